@@ -44,7 +44,7 @@ def resolve_backend(backend: str) -> str:
 class ArmBatch:
     """``K`` arms: state arrays, per-arm task, plant and controller, and the two backends."""
 
-    def __init__(self, n: int, backend: str = "auto", parallel_threshold: int = 32) -> None:
+    def __init__(self, n: int, backend: str = "auto", parallel_threshold: int = 2 * K.BLOCK) -> None:
         self.n = n
         self.backend = resolve_backend(backend)
         self.parallel_threshold = parallel_threshold

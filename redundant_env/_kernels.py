@@ -5,7 +5,13 @@ computed-torque controller with the null-space servo (:mod:`redundant_env.contro
 torque from the state, the plant is integrated by RK4 with the torque held
 (:func:`redundant_env.simulate.rk4_step`), and per-step metrics are accumulated. The formulas are
 the closed forms of ``docs/dynamics.md`` written out in scalars; ``tests/test_env_kernels.py``
-checks them against the numpy core to 1e-10.
+checks them against the numpy core to 1e-9.
+
+The arms are advanced in blocks of :data:`BLOCK` by a loop that LLVM vectorises across arms
+(SIMD: 4 arms per instruction with AVX2): the block's state and parameters sit in one scratch
+array with a compile-time row stride, the loop body has no branches (per-arm masks and selects)
+and no libm calls (:func:`_sincos`). An arm computes the same bits in a SIMD lane as in the scalar
+remainder loop, so a vector env reproduces single envs exactly (tested).
 
 Parameters travel as flat float64 rows (:func:`pack_params`, :func:`pack_controller`) so that
 every sub-environment can have its own plant, model and task.
@@ -24,6 +30,7 @@ import numpy as np
 from .params import PumaParams
 
 __all__ = [
+    "BLOCK",
     "CTRL_SIZE",
     "HAVE_NUMBA",
     "METRIC_SIZE",
@@ -51,7 +58,15 @@ try:  # pragma: no cover - exercised through HAVE_NUMBA
     # fastmath without "nnan"/"ninf": the finiteness checks below must stay meaningful
     _FM = {"contract", "arcp", "reassoc", "nsz"}
     _jit = numba.njit(cache=True, nogil=True, fastmath=_FM)
-    _pjit = numba.njit(cache=True, nogil=True, parallel=True, fastmath=_FM)
+    # the SIMD block kernel: no reassociation (a lane computes exactly what the scalar remainder
+    # loop computes, so results do not depend on an arm's position in its block) and numpy's
+    # error model (no zero-division branches in the loop body)
+    _FMV = {"contract", "nsz"}
+    _vjit = numba.njit(cache=True, nogil=True, fastmath=_FMV, error_model="numpy")
+    _pjit = numba.njit(cache=True, nogil=True, parallel=True, fastmath=_FMV, error_model="numpy")
+    # helpers inlined into their callers (compiled with the caller's flags; the flags here are
+    # those of a direct call from Python, as in the tests)
+    _ijit = numba.njit(cache=True, nogil=True, fastmath=_FMV, error_model="numpy", inline="always")
     _prange = numba.prange
 except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
@@ -59,7 +74,7 @@ except ImportError:  # pragma: no cover
     def _jit(f):
         return f
 
-    _pjit = _jit
+    _pjit = _vjit = _ijit = _jit
     _prange = range
 
 
@@ -140,7 +155,7 @@ def pack_controller(
     return row
 
 
-@_jit
+@_ijit
 def _dyn(C1, S1, C2, S2, C3, S3, v1, v2, v3, P):
     """``A`` (6 unique entries) and the bias ``c + g + B q̇`` of one arm, from the sines and
     cosines of the absolute angles ``φ_k`` (relative angles by angle-difference identities)."""
@@ -177,7 +192,7 @@ def _dyn(C1, S1, C2, S2, C3, S3, v1, v2, v3, P):
     return a11, a12, a13, a22, a23, a33, b1, b2, b3
 
 
-@_jit
+@_ijit
 def _fd(C1, S1, C2, S2, C3, S3, v1, v2, v3, t1, t2, t3, P):
     """Forward dynamics ``A⁻¹ (tau - c - g - B q̇)`` of one arm, in scalars."""
     a11, a12, a13, a22, a23, a33, b1, b2, b3 = _dyn(C1, S1, C2, S2, C3, S3, v1, v2, v3, P)
@@ -196,7 +211,7 @@ def _fd(C1, S1, C2, S2, C3, S3, v1, v2, v3, t1, t2, t3, P):
     )
 
 
-@_jit
+@_ijit
 def _trig(q1, q2, q3):
     """cos and sin of the absolute angles ``φ1 = q1``, ``φ2 = q1 + q2``, ``φ3 = φ2 + q3``."""
     p2 = q1 + q2
@@ -204,7 +219,7 @@ def _trig(q1, q2, q3):
     return math.cos(q1), math.sin(q1), math.cos(p2), math.sin(p2), math.cos(p3), math.sin(p3)
 
 
-@_jit
+@_ijit
 def _kin(C1, S1, C2, S2, C3, S3, v1, v2, v3, P):
     """Tool point, velocity, Jacobian rows, ``J̇ q̇``, ``c = r1 × r2`` and the tails
     ``P2 + P3``, ``P3`` of one arm, from the sines and cosines of the absolute angles."""
@@ -233,16 +248,107 @@ def _kin(C1, S1, C2, S2, C3, S3, v1, v2, v3, P):
     return (x, z, xd, zd, j11, j12, j13, j21, j22, j23, jdx, jdz, cx, cy, cz, P2x + P3x, P2z + P3z, P3x, P3z)
 
 
-@_jit
+# ---------------------------------------------------------------- the SIMD block kernel
+# The arms are advanced in blocks of ``BLOCK``: a block's state and parameters are copied into
+# one flat scratch array whose row stride is the compile-time constant ``BLOCK``, and each control
+# step is one branch-free loop over the block's arms. With a constant stride LLVM can prove the
+# rows disjoint without runtime alias checks, and with no calls (the polynomial ``_sincos``) and
+# no branches (masks and selects) in the body, it vectorises the loop across arms (SIMD).
+BLOCK = 32
+_RQ = 0  # q (3 rows)
+_RV = 3  # q̇ (3)
+_RT = 6  # t
+_RS = 7  # self-motion speed s
+_RM = 8  # metrics (METRIC_SIZE rows)
+_RST = _RM + METRIC_SIZE  # status: 0 running, > 0 ended in this call, -1 inactive arm
+_RP = _RST + 1  # plant row (PARAM_SIZE)
+_RMD = _RP + PARAM_SIZE  # controller's model row (PARAM_SIZE)
+_RC = _RMD + PARAM_SIZE  # controller row (CTRL_SIZE)
+_RTK = _RC + CTRL_SIZE  # task row (5)
+_NROWS = _RTK + 5
+
+# sin/cos: Cody–Waite reduction by π/2 and the fdlibm kernel polynomials on [-π/4, π/4]
+_TWO_OVER_PI = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e00  # first 33 bits of π/2
+_PIO2_1T = 6.07710050650619224932e-11  # π/2 - _PIO2_1
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@_ijit
+def _sincos(x):
+    """``(cos x, sin x)`` without a libm call, branch-free (vectorisable); within 1e-15 of
+    ``math.cos``/``math.sin`` for ``|x| < 1e3`` (``tests/test_env_kernels.py``)."""
+    k = np.floor(x * _TWO_OVER_PI + 0.5)
+    r = (x - k * _PIO2_1) - k * _PIO2_1T
+    z = r * r
+    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    quad = k - 4.0 * np.floor(0.25 * k)  # k mod 4 in {0, 1, 2, 3}
+    odd = (quad == 1.0) | (quad == 3.0)
+    sn = c if odd else s
+    cs = s if odd else c
+    sn = -sn if quad >= 2.0 else sn
+    cs = -cs if (quad == 1.0) | (quad == 2.0) else cs
+    return cs, sn
+
+
+@_ijit
+def _trig_v(q1, q2, q3):
+    """:func:`_trig` with :func:`_sincos`."""
+    p2 = q1 + q2
+    p3 = p2 + q3
+    C1, S1 = _sincos(q1)
+    C2, S2 = _sincos(p2)
+    C3, S3 = _sincos(p3)
+    return C1, S1, C2, S2, C3, S3
+
+
+@_ijit
+def _ld_params(W, o):
+    """A packed params row from block scratch column ``o`` (stride ``BLOCK``), as a tuple."""
+    b = BLOCK
+    return (
+        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
+        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
+        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b], W[o + 16 * b], W[o + 17 * b], W[o + 18 * b],
+        W[o + 19 * b], W[o + 20 * b], W[o + 21 * b], W[o + 22 * b], W[o + 23 * b], W[o + 24 * b],
+        W[o + 25 * b], W[o + 26 * b], W[o + 27 * b], W[o + 28 * b],
+    )  # fmt: skip
+
+
+@_ijit
+def _ld_ctrl(W, o):
+    """A packed controller row from block scratch column ``o``, as a tuple."""
+    b = BLOCK
+    return (
+        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
+        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
+        W[o + 13 * b],
+    )  # fmt: skip
+
+
+@_ijit
+def _ld_task(W, o):
+    """A task row from block scratch column ``o``, as a tuple."""
+    b = BLOCK
+    return W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b]
+
+
+@_ijit
 def _control(C1, S1, C2, S2, C3, S3, v1, v2, v3, t, task, M, C, s):
-    """Computed torque with the null-space servo for one arm (trig of the absolute angles in);
-    returns the commanded torque, the tool position, the tracking error and h (model geometry)."""
+    """Computed torque with the null-space servo for one arm (trig of the absolute angles in),
+    branch-free; returns the commanded torque, the tracking error and h (model geometry)."""
     (x, z, xd, zd, j11, j12, j13, j21, j22, j23, jdx, jdz, cx, cy, cz, _t2x, _t2z, _t3x, _t3z) = _kin(
         C1, S1, C2, S2, C3, S3, v1, v2, v3, M
     )
     h = math.sqrt(cx * cx + cy * cy + cz * cz)
     th = task[4] + task[3] * t
-    cth, sth = math.cos(th), math.sin(th)
+    cth, sth = _sincos(th)
     r, om = task[2], task[3]
     xdx, xdz = task[0] + r * cth, task[1] + r * sth
     vdx, vdz = -r * om * sth, r * om * cth
@@ -251,148 +357,182 @@ def _control(C1, S1, C2, S2, C3, S3, v1, v2, v3, t, task, M, C, s):
     wx = adx + C[1] * (vdx - xd) + C[0] * ex - jdx
     wz = adz + C[1] * (vdz - zd) + C[0] * ez - jdz
     # (damped) pseudo-inverse: J* = Jᵀ (J Jᵀ + λ² I)⁻¹, λ² = λ²_max (1 - h/h_t)² below h_t
-    lam2 = 0.0
-    if h < C[4]:
-        u = 1.0 - h / C[4]
-        lam2 = C[3] * u * u
+    u = 1.0 - h / C[4]
+    lam2 = C[3] * u * u if h < C[4] else 0.0
     ja = j11 * j11 + j12 * j12 + j13 * j13 + lam2
     jb = j11 * j21 + j12 * j22 + j13 * j23
     jd = j21 * j21 + j22 * j22 + j23 * j23 + lam2
-    det = ja * jd - jb * jb
-    if det < 1e-14:
-        det = 1e-14
+    det = max(ja * jd - jb * jb, 1e-14)
     y1 = (jd * wx - jb * wz) / det
     y2 = (ja * wz - jb * wx) / det
-    a1 = j11 * y1 + j21 * y2
-    a2 = j12 * y1 + j22 * y2
-    a3 = j13 * y1 + j23 * y2
-    if h > 1e-12:
-        n1, n2, n3 = cx / h, cy / h, cz / h
-        k = C[2] * (s - (n1 * v1 + n2 * v2 + n3 * v3))
-        a1 += n1 * k
-        a2 += n2 * k
-        a3 += n3 * k
+    # null-space servo (off where h is 0 and n undefined)
+    ih = 1.0 / h if h > 1e-12 else 0.0
+    n1, n2, n3 = cx * ih, cy * ih, cz * ih
+    k = C[2] * (s - (n1 * v1 + n2 * v2 + n3 * v3))
+    a1 = j11 * y1 + j21 * y2 + n1 * k
+    a2 = j12 * y1 + j22 * y2 + n2 * k
+    a3 = j13 * y1 + j23 * y2 + n3 * k
     A11, A12, A13, A22, A23, A33, b1, b2, b3 = _dyn(C1, S1, C2, S2, C3, S3, v1, v2, v3, M)
     tc1 = A11 * a1 + A12 * a2 + A13 * a3 + b1
     tc2 = A12 * a1 + A22 * a2 + A23 * a3 + b2
     tc3 = A13 * a1 + A23 * a2 + A33 * a3 + b3
-    return tc1, tc2, tc3, x, z, ex, ez, h
+    return tc1, tc2, tc3, ex, ez, h
 
 
-@_jit
-def _advance_one(i, q, qd, t, s, task, plant, model, ctrl, n_sub, dt, metrics):
-    """Advance arm ``i`` by up to ``n_sub`` control steps; returns its status code."""
-    P = plant[i]
-    M = model[i]
-    C = ctrl[i]
-    tk = task[i]
-    q1, q2, q3 = q[i, 0], q[i, 1], q[i, 2]
-    v1, v2, v3 = qd[i, 0], qd[i, 1], qd[i, 2]
-    ti = t[i]
-    si = s[i]
-    L1, L2, L3 = M[26], M[27], M[28]
-    status = 0
-    # metric accumulators (layout of METRIC_SIZE in the module header)
-    sa1 = sa2 = sa3 = sn = 0.0
-    pk1 = pk2 = pk3 = 0.0
-    nsat = sex = sez = se2 = emax = 0.0
-    hmin = np.inf
-    nrun = 0.0
-    for _ in range(n_sub):
-        C1, S1, C2, S2, C3, S3 = _trig(q1, q2, q3)
-        tc1, tc2, tc3, _x, _z, ex, ez, h = _control(C1, S1, C2, S2, C3, S3, v1, v2, v3, ti, tk, M, C, si)
-        if not (math.isfinite(tc1) and math.isfinite(tc2) and math.isfinite(tc3)):
-            status = 3
-            break
-        ta1, ta2, ta3 = tc1, tc2, tc3
-        if C[5] > 0.5:
-            ta1 = min(max(tc1, -L1), L1)
-            ta2 = min(max(tc2, -L2), L2)
-            ta3 = min(max(tc3, -L3), L3)
-        # metrics of this control step (state before the step, torque during it)
-        sa1 += abs(ta1)
-        sa2 += abs(ta2)
-        sa3 += abs(ta3)
-        sn += ((ta1 / L1) ** 2 + (ta2 / L2) ** 2 + (ta3 / L3) ** 2) / 3.0
-        pk1 = max(pk1, abs(tc1))
-        pk2 = max(pk2, abs(tc2))
-        pk3 = max(pk3, abs(tc3))
-        if ta1 != tc1 or ta2 != tc2 or ta3 != tc3:
-            nsat += 1.0
-        sex += abs(ex)
-        sez += abs(ez)
+@_ijit
+def _finite(x):
+    """``True`` unless ``x`` is NaN or ±inf (a compare, no call)."""
+    return abs(x) < np.inf
+
+
+@_vjit
+def _block_step(W, nb, dt):
+    """One control step of the arms ``0 .. nb-1`` of a block scratch (see the row layout above):
+    the controller, the metrics, the termination checks and one RK4 step with the torque held,
+    masked per arm by its status. The loop is branch-free so that it vectorises."""
+    B = BLOCK
+    hd = 0.5 * dt
+    s6 = dt / 6.0
+    for j in range(nb):
+        st = W[_RST * B + j]
+        alive = st == 0.0
+        q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
+        v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
+        ti = W[_RT * B + j]
+        P = _ld_params(W, _RP * B + j)
+        M = _ld_params(W, _RMD * B + j)
+        C = _ld_ctrl(W, _RC * B + j)
+        tk = _ld_task(W, _RTK * B + j)
+        L1, L2, L3 = M[26], M[27], M[28]
+        C1, S1, C2, S2, C3, S3 = _trig_v(q1, q2, q3)
+        tc1, tc2, tc3, ex, ez, h = _control(C1, S1, C2, S2, C3, S3, v1, v2, v3, ti, tk, M, C, W[_RS * B + j])
+        fin_tc = _finite(tc1) & _finite(tc2) & _finite(tc3)
+        sat = C[5] > 0.5
+        ta1 = min(max(tc1, -L1), L1) if sat else tc1
+        ta2 = min(max(tc2, -L2), L2) if sat else tc2
+        ta3 = min(max(tc3, -L3), L3) if sat else tc3
         e2 = ex * ex + ez * ez
-        se2 += e2
-        emax = max(emax, math.sqrt(e2))
-        hmin = min(hmin, h)
-        nrun += 1.0
+        acc = alive & fin_tc  # this control step runs: its metrics count
         f = C[6]
-        if abs(tc1) > f * L1 or abs(tc2) > f * L2 or abs(tc3) > f * L3:
-            status = 1
-            break
-        if e2 > C[7] * C[7]:
-            status = 2
-            break
-        # RK4 with the torque held
-        hd = 0.5 * dt
+        over_tau = (abs(tc1) > f * L1) | (abs(tc2) > f * L2) | (abs(tc3) > f * L3)
+        over_e = e2 > C[7] * C[7]
+        integ = acc & (not over_tau) & (not over_e)
+        # RK4 with the torque held (computed in every lane, kept where ``integ``)
         k1a, k1b, k1c = _fd(C1, S1, C2, S2, C3, S3, v1, v2, v3, ta1, ta2, ta3, P)
         va1, va2, va3 = v1 + hd * k1a, v2 + hd * k1b, v3 + hd * k1c
-        r = _trig(q1 + hd * v1, q2 + hd * v2, q3 + hd * v3)
+        r = _trig_v(q1 + hd * v1, q2 + hd * v2, q3 + hd * v3)
         k2a, k2b, k2c = _fd(r[0], r[1], r[2], r[3], r[4], r[5], va1, va2, va3, ta1, ta2, ta3, P)
         vb1, vb2, vb3 = v1 + hd * k2a, v2 + hd * k2b, v3 + hd * k2c
-        r = _trig(q1 + hd * va1, q2 + hd * va2, q3 + hd * va3)
+        r = _trig_v(q1 + hd * va1, q2 + hd * va2, q3 + hd * va3)
         k3a, k3b, k3c = _fd(r[0], r[1], r[2], r[3], r[4], r[5], vb1, vb2, vb3, ta1, ta2, ta3, P)
         vc1, vc2, vc3 = v1 + dt * k3a, v2 + dt * k3b, v3 + dt * k3c
-        r = _trig(q1 + dt * vb1, q2 + dt * vb2, q3 + dt * vb3)
+        r = _trig_v(q1 + dt * vb1, q2 + dt * vb2, q3 + dt * vb3)
         k4a, k4b, k4c = _fd(r[0], r[1], r[2], r[3], r[4], r[5], vc1, vc2, vc3, ta1, ta2, ta3, P)
-        s6 = dt / 6.0
         n1 = q1 + s6 * (v1 + 2.0 * va1 + 2.0 * vb1 + vc1)
         n2 = q2 + s6 * (v2 + 2.0 * va2 + 2.0 * vb2 + vc2)
         n3 = q3 + s6 * (v3 + 2.0 * va3 + 2.0 * vb3 + vc3)
         u1 = v1 + s6 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
         u2 = v2 + s6 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
         u3 = v3 + s6 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
-        if not (
-            math.isfinite(n1)
-            and math.isfinite(n2)
-            and math.isfinite(n3)
-            and math.isfinite(u1)
-            and math.isfinite(u2)
-            and math.isfinite(u3)
-        ):
-            status = 3
-            break
-        q1, q2, q3, v1, v2, v3 = n1, n2, n3, u1, u2, u3
-        ti += dt
-        if q1 < C[8] or q2 < C[9] or q3 < C[10] or q1 > C[11] or q2 > C[12] or q3 > C[13]:
-            status = 4
-            break
-    if nrun == 0.0:
-        hmin = 0.0  # no control step ran: no h to report
-    m = metrics[i]
-    m[0], m[1], m[2], m[3] = sa1, sa2, sa3, sn
-    m[4], m[5], m[6], m[7] = pk1, pk2, pk3, nsat
-    m[8], m[9], m[10], m[11], m[12], m[13] = sex, sez, se2, emax, hmin, nrun
-    q[i, 0], q[i, 1], q[i, 2] = q1, q2, q3
-    qd[i, 0], qd[i, 1], qd[i, 2] = v1, v2, v3
-    t[i] = ti
-    return status
+        fin_n = _finite(n1) & _finite(n2) & _finite(n3) & _finite(u1) & _finite(u2) & _finite(u3)
+        upd = integ & fin_n
+        out_lim = (n1 < C[8]) | (n2 < C[9]) | (n3 < C[10]) | (n1 > C[11]) | (n2 > C[12]) | (n3 > C[13])
+        # status of this step (the first failing check wins, as in the core's order)
+        new = 0.0
+        new = 4.0 if out_lim else new
+        new = 3.0 if not fin_n else new
+        new = 2.0 if over_e else new
+        new = 1.0 if over_tau else new
+        new = 3.0 if not fin_tc else new
+        W[_RST * B + j] = new if alive else st
+        W[_RQ * B + j] = n1 if upd else q1
+        W[(_RQ + 1) * B + j] = n2 if upd else q2
+        W[(_RQ + 2) * B + j] = n3 if upd else q3
+        W[_RV * B + j] = u1 if upd else v1
+        W[(_RV + 1) * B + j] = u2 if upd else v2
+        W[(_RV + 2) * B + j] = u3 if upd else v3
+        W[_RT * B + j] = ti + dt if upd else ti
+        # metrics of this control step (state before the step, torque during it)
+        o = _RM * B + j
+        one = 1.0 if acc else 0.0
+        W[o] += one * abs(ta1)
+        W[o + B] += one * abs(ta2)
+        W[o + 2 * B] += one * abs(ta3)
+        w1, w2, w3 = ta1 / L1, ta2 / L2, ta3 / L3
+        W[o + 3 * B] += one * ((w1 * w1 + w2 * w2 + w3 * w3) / 3.0)
+        W[o + 4 * B] = max(W[o + 4 * B], abs(tc1)) if acc else W[o + 4 * B]
+        W[o + 5 * B] = max(W[o + 5 * B], abs(tc2)) if acc else W[o + 5 * B]
+        W[o + 6 * B] = max(W[o + 6 * B], abs(tc3)) if acc else W[o + 6 * B]
+        W[o + 7 * B] += one if (ta1 != tc1) | (ta2 != tc2) | (ta3 != tc3) else 0.0
+        W[o + 8 * B] += one * abs(ex)
+        W[o + 9 * B] += one * abs(ez)
+        W[o + 10 * B] += one * e2
+        W[o + 11 * B] = max(W[o + 11 * B], math.sqrt(e2)) if acc else W[o + 11 * B]
+        W[o + 12 * B] = min(W[o + 12 * B], h) if acc else W[o + 12 * B]
+        W[o + 13 * B] += one
 
 
-@_jit
+@_vjit
+def _advance_block(i0, nb, q, qd, t, s, task, plant, model, ctrl, n_sub, dt, active, metrics, status):
+    """Advance arms ``i0 .. i0+nb-1`` (``nb <= BLOCK``) through a block scratch."""
+    B = BLOCK
+    W = np.empty(_NROWS * B)
+    for j in range(nb):
+        i = i0 + j
+        for k in range(3):
+            W[(_RQ + k) * B + j] = q[i, k]
+            W[(_RV + k) * B + j] = qd[i, k]
+        W[_RT * B + j] = t[i]
+        W[_RS * B + j] = s[i]
+        for k in range(METRIC_SIZE):
+            W[(_RM + k) * B + j] = 0.0
+        W[(_RM + 12) * B + j] = np.inf  # min h
+        W[_RST * B + j] = 0.0 if active[i] else -1.0
+        for k in range(PARAM_SIZE):
+            W[(_RP + k) * B + j] = plant[i, k]
+            W[(_RMD + k) * B + j] = model[i, k]
+        for k in range(CTRL_SIZE):
+            W[(_RC + k) * B + j] = ctrl[i, k]
+        for k in range(5):
+            W[(_RTK + k) * B + j] = task[i, k]
+    for _ in range(n_sub):
+        _block_step(W, nb, dt)
+    for j in range(nb):
+        i = i0 + j
+        if not active[i]:
+            continue
+        for k in range(3):
+            q[i, k] = W[(_RQ + k) * B + j]
+            qd[i, k] = W[(_RV + k) * B + j]
+        t[i] = W[_RT * B + j]
+        for k in range(METRIC_SIZE):
+            metrics[i, k] = W[(_RM + k) * B + j]
+        if metrics[i, 13] == 0.0:
+            metrics[i, 12] = 0.0  # no control step ran: no h to report
+        status[i] = int(W[_RST * B + j])
+
+
+@_vjit
 def advance(q, qd, t, s, task, plant, model, ctrl, n_sub, dt, active, metrics, status):
-    """Advance every active arm in place (``q``, ``qd``, ``t``); fill ``metrics``, ``status``."""
-    for i in range(q.shape[0]):
-        if active[i]:
-            status[i] = _advance_one(i, q, qd, t, s, task, plant, model, ctrl, n_sub, dt, metrics)
+    """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
+    ``qd``, ``t``); fill ``metrics`` and ``status`` (an arm stops at its first failing check)."""
+    n = q.shape[0]
+    for b in range((n + BLOCK - 1) // BLOCK):
+        i0 = b * BLOCK
+        _advance_block(
+            i0, min(BLOCK, n - i0), q, qd, t, s, task, plant, model, ctrl, n_sub, dt, active, metrics, status
+        )
 
 
 @_pjit
 def advance_parallel(q, qd, t, s, task, plant, model, ctrl, n_sub, dt, active, metrics, status):
-    """:func:`advance` with the arms spread over threads (worth it from a few dozen arms)."""
-    for i in _prange(q.shape[0]):
-        if active[i]:
-            status[i] = _advance_one(i, q, qd, t, s, task, plant, model, ctrl, n_sub, dt, metrics)
+    """:func:`advance` with the blocks spread over threads (worth it from a few blocks)."""
+    n = q.shape[0]
+    for b in _prange((n + BLOCK - 1) // BLOCK):
+        i0 = b * BLOCK
+        _advance_block(
+            i0, min(BLOCK, n - i0), q, qd, t, s, task, plant, model, ctrl, n_sub, dt, active, metrics, status
+        )
 
 
 @_jit

@@ -145,7 +145,7 @@ def test_same_seed_same_episode():
 def test_vector_env_reproduces_single_envs_with_autoreset(kw, T):
     """Truncation (T steps) and, in the default task, termination of sub-env 0 at the singular
     point (step 100) are both followed by a NEXT_STEP autoreset."""
-    K, steps = 3, 130
+    K, steps = 6, 130  # with 4-wide SIMD, sub-envs 0-3 run in vector lanes, 4-5 in the remainder loop
     venv = gym.make_vec("RedundantPuma-v0", num_envs=K, max_episode_steps=T, **kw)
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
     singles = [gym.make("RedundantPuma-v0", max_episode_steps=T, **kw) for _ in range(K)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -96,3 +97,82 @@ def test_compiled_task_construction_equals_numpy(monkeypatch):
     slow = make_task.__wrapped__(cfg, MODEL)
     np.testing.assert_allclose(fast.q_start, slow.q_start, atol=1e-12)
     np.testing.assert_allclose(fast.qd_start, slow.qd_start, atol=1e-12)
+
+
+def test_branch_free_sincos_matches_libm():
+    """The kernel's polynomial sin/cos against libm: within 1.2e-16 (an ulp of the result) up to
+    |x| = 1e3, quadrant boundaries included; NaN for non-finite input."""
+    rng = np.random.default_rng(3)
+    xs = np.concatenate(
+        [
+            rng.uniform(-4 * np.pi, 4 * np.pi, 20000),
+            np.arange(-16, 17) * (np.pi / 4),  # quadrant boundaries
+            rng.uniform(-1e3, 1e3, 2000),
+            [0.0, -0.0, 1e-300, -1e-12],
+        ]
+    )
+    got = np.array([K._sincos(x) for x in xs])
+    assert np.all(np.abs(got[:, 0] - [math.cos(x) for x in xs]) <= 1.2e-16)
+    assert np.all(np.abs(got[:, 1] - [math.sin(x) for x in xs]) <= 1.2e-16)
+    for bad in (np.inf, -np.inf, np.nan):
+        assert np.all(np.isnan(K._sincos(bad)))
+
+
+def _random_arms(n, seed):
+    """``n`` arms with varied tasks, plants (payload, friction), controllers and self-motion."""
+    rng = np.random.default_rng(seed)
+    tasks = [SETUP, make_task(TaskConfig(radius=0.08, direction=-1, q1_singular=0.3, gap=0.002))]
+    plants = [MODEL, replace(MODEL, payload=1.5, viscous_friction=(1.0, 0.5, 0.05))]
+    ctrls = [
+        ComputedTorqueController(model=MODEL),
+        ComputedTorqueController(model=MODEL, dls_lambda_max=0.05, dls_threshold=0.02),
+    ]
+    arms = []
+    for _ in range(n):
+        arms.append(
+            (
+                tasks[rng.integers(2)],
+                plants[rng.integers(2)],
+                ctrls[rng.integers(2)],
+                float(rng.choice([5.0, 0.3])),  # 0.3 × the torque limits ends some episodes early
+                float(rng.uniform(-3, 3)),
+            )
+        )
+    return arms
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_an_arm_computes_the_same_bits_in_any_lane_and_block(parallel):
+    """70 arms span three blocks, SIMD lanes and the scalar remainder loop; each must equal the
+    same arm advanced alone, bit for bit (status, state, metrics), inactive arms untouched."""
+    n = 70
+    arms = _random_arms(n, 0)
+    big = ArmBatch(n, "numba", parallel_threshold=1 if parallel else 10**9)
+    for i, (s, p, c, f, _) in enumerate(arms):
+        big.set_arm(i, s.q_start, s.qd_start, s.task, p, c, f, 0.02)
+    big.s[:] = [a[4] for a in arms]
+    active = np.ones(n, bool)
+    active[[5, 40, 66]] = False
+    big.qd[12] = np.nan  # a non-finite state ends arm 12 at once
+    frozen = big.q[active == 0].copy(), big.metrics[active == 0].copy()
+    alone = []
+    for i, (s, p, c, f, sm) in enumerate(arms):
+        b = ArmBatch(1, "numba")
+        b.set_arm(0, s.q_start, s.qd_start, s.task, p, c, f, 0.02)
+        b.qd[0] = big.qd[i]
+        b.s[:] = sm
+        alone.append(b)
+    for _ in range(40):
+        run = active & (big.status == 0)
+        big.advance(10, 1e-3, run)
+        for i, b in enumerate(alone):
+            if run[i]:
+                b.advance(10, 1e-3, np.ones(1, bool))
+                assert big.status[i] == b.status[0]
+                np.testing.assert_array_equal(big.q[i], b.q[0])
+                np.testing.assert_array_equal(big.qd[i], b.qd[0])
+                np.testing.assert_array_equal(big.metrics[i], b.metrics[0])
+    np.testing.assert_array_equal(big.q[active == 0], frozen[0])
+    np.testing.assert_array_equal(big.metrics[active == 0], frozen[1])
+    ended = set(big.status[active].tolist())
+    assert {K.STATUS_OK, K.STATUS_TORQUE, K.STATUS_NONFINITE} <= ended
