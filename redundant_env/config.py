@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import Field, dataclass, fields, replace
 
 import numpy as np
 
@@ -18,31 +18,129 @@ from .control import ComputedTorqueController
 from .params import PUMA560_JOINT_LIMITS, PumaParams
 from .task import TaskConfig
 
-__all__ = ["EnvConfig"]
+__all__ = ["DOCS", "RANGES", "EnvConfig", "Interval", "arguments_markdown"]
 
 
-def _check_range(
-    name: str,
-    value: object,
-    lo: float,
-    hi: float,
-    lo_open: bool = False,
-    hi_open: bool = False,
-    allow_inf: bool = False,
-) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if math.isnan(v) or (math.isinf(v) and not (allow_inf and v > 0)):
-        raise ValueError(f"{name} must be {'finite or +inf' if allow_inf else 'finite'}, got {value!r}")
-    bad_lo = v <= lo if lo_open else v < lo
-    bad_hi = (v >= hi if hi_open else v > hi) and not (allow_inf and math.isinf(v))
-    if bad_lo or bad_hi:
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        extra = " or inf" if allow_inf else ""
-        raise ValueError(f"{name} must be in {lb}{lo:g}, {hi:g}{rb}{extra}, got {value!r}")
-    return v
+def _num(v: float) -> str:
+    """A range end for the docs: multiples of π as such (``2π``), others in ``%g``."""
+    k = v / math.pi
+    if v != 0.0 and abs(k - round(k)) < 1e-12 and abs(k) <= 4:
+        n = round(k)
+        return {1: "π", -1: "-π"}.get(n, f"{n}π")
+    return f"{v:g}"
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An allowed range of a numeric option: ``[lo, hi]``, ends open or closed, ``+inf`` allowed."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+    allow_inf: bool = False
+
+    def text(self) -> str:
+        """The range as written in the docs, e.g. ``(0, 1e+05]`` or ``[1, 1e+06] or inf``."""
+        lb, rb = "(" if self.lo_open else "[", ")" if self.hi_open else "]"
+        return f"{lb}{_num(self.lo)}, {_num(self.hi)}{rb}" + (" or inf" if self.allow_inf else "")
+
+    def check(self, name: str, value: object) -> float:
+        """``value`` as a float; :class:`ValueError` naming ``name`` and the range if outside."""
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{name} must be a number in {self.text()}, got {value!r}")
+        v = float(value)
+        if math.isnan(v) or (math.isinf(v) and not (self.allow_inf and v > 0)):
+            fin = "finite or +inf" if self.allow_inf else "finite"
+            raise ValueError(f"{name} must be {fin}, in {self.text()}, got {value!r}")
+        bad_lo = v <= self.lo if self.lo_open else v < self.lo
+        bad_hi = (v >= self.hi if self.hi_open else v > self.hi) and not (self.allow_inf and math.isinf(v))
+        if bad_lo or bad_hi:
+            raise ValueError(f"{name} must be in {self.text()}, got {value!r}")
+        return v
+
+
+TASKS = ("default", "random", "random-mismatch")
+CONTROLLERS = ("pinv", "dls")
+BACKENDS = ("auto", "numba", "numpy")
+FRAME_SKIP = (1, 100)
+OFFSET_MAX = 0.5
+
+#: The numeric options and their allowed ranges (validation and the docs' argument table).
+RANGES: dict[str, Interval] = {
+    "radius": Interval(0.02, 0.3),
+    "period": Interval(1.0, 20.0),
+    "start_phase": Interval(0.05, 2 * math.pi, hi_open=True),
+    "tangent_angle": Interval(-math.pi, math.pi),
+    "gap": Interval(0.0, 0.05, hi_open=True),
+    "payload": Interval(0.0, 10.0),
+    "obs_noise_q": Interval(0.0, 0.1),
+    "obs_noise_qd": Interval(0.0, 1.0),
+    "dls_lambda_max": Interval(0.0, 1.0),
+    "dls_threshold": Interval(0.0, 1.0, lo_open=True),
+    "kp": Interval(0.0, 1e5, lo_open=True),
+    "kv": Interval(0.0, 1e4, lo_open=True),
+    "null_space_gain": Interval(0.0, 1e3),
+    "max_self_motion_speed": Interval(0.0, 100.0, lo_open=True),
+    "control_dt": Interval(1e-4, 5e-3),
+    "reward_manipulability": Interval(0.0, 1e6),
+    "h_safe_fraction": Interval(0.0, 1.0, lo_open=True),
+    "reward_error": Interval(0.0, 1e6),
+    "reward_torque": Interval(0.0, 1e6),
+    "termination_penalty": Interval(0.0, 1e6),
+    "torque_limit_factor": Interval(1.0, 1e6, allow_inf=True),
+    "max_tracking_error": Interval(0.0, 1.0, lo_open=True, allow_inf=True),
+}
+
+
+def _choices(values: tuple[str, ...]) -> str:
+    return ", ".join(f"`{v!r}`" for v in values)
+
+
+#: ``(unit, range, meaning)`` of every option, in table order; numeric ranges come from
+#: :data:`RANGES`, so the table and the validation cannot disagree.
+DOCS: dict[str, tuple[str, str, str]] = {
+    "task": ("", _choices(TASKS), "the paper's task from the options below, or a held-out suite"),
+    "radius": ("m", "", "circle radius"),
+    "period": ("s", "", "time for one lap"),
+    "start_phase": ("rad", "", "path angle between the start and the tangent point"),
+    "tangent_angle": ("rad", "", "polar angle of the tangent point seen from the shoulder"),
+    "gap": ("m", "", "the circle passes this far inside the singular point"),
+    "direction": ("", "+1 or -1", "counter-clockwise (+1) or clockwise in the x–z plane"),
+    "offset": (
+        "rad",
+        f"0 < abs < {OFFSET_MAX:g}",
+        "θ5 offset from `q0` of the configuration the start is traced back from",
+    ),
+    "motor_inertia": ("", "bool", "reflected rotor inertias in plant and model"),
+    "joint_limits": (
+        "rad",
+        "bool or 3 (lo, hi) pairs",
+        "True: the real PUMA ranges (the paper's task then cannot start: `ValueError`)",
+    ),
+    "payload": ("kg", "", "point mass at the flange, unknown to the controller"),
+    "plant_params": ("", "`PumaParams` or None", "the simulated robot (None: the controller's model)"),
+    "model_params": ("", "`PumaParams` or None", "the controller's model (None: AKB 1986)"),
+    "obs_noise_q": ("rad", "", "std of the joint-angle noise in the observation"),
+    "obs_noise_qd": ("rad/s", "", "std of the joint-velocity noise in the observation"),
+    "controller": ("", _choices(CONTROLLERS), "pseudo-inverse, or damped least squares"),
+    "dls_lambda_max": ("m", "", "DLS: `λ_max` of `λ² = λ_max² (1 − h/h_t)²` below `h_t`"),
+    "dls_threshold": ("m²", "", "DLS: `h_t`"),
+    "kp": ("s⁻²", "", "task-space position gain"),
+    "kv": ("s⁻¹", "", "task-space velocity gain"),
+    "null_space_gain": ("s⁻¹", "", "gain `K_n` of the null-space velocity servo"),
+    "max_self_motion_speed": ("rad/s", "", "the self-motion speed of action 1"),
+    "control_dt": ("s", "", "control and RK4 integration step"),
+    "frame_skip": ("", f"int in [{FRAME_SKIP[0]}, {FRAME_SKIP[1]}]", "control steps per agent step"),
+    "reward_manipulability": ("", "", "reward weight `w_h` of the manipulability term"),
+    "h_safe_fraction": ("", "", "manipulability (fraction of `h_max`) above which it earns no more"),
+    "reward_error": ("", "", "reward weight `w_e` of the RMS tracking error (per mm)"),
+    "reward_torque": ("", "", "reward weight `w_τ` of the normalised torque effort"),
+    "termination_penalty": ("", "", "subtracted on a terminating step"),
+    "torque_limit_factor": ("", "", "termination: commanded torque over this many actuator limits"),
+    "max_tracking_error": ("m", "", "termination: tracking-error bound"),
+    "backend": ("", _choices(BACKENDS), "compiled kernels or the numpy fallback"),
+}
 
 
 @dataclass(frozen=True)
@@ -84,49 +182,38 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        if self.task not in ("default", "random", "random-mismatch"):
-            raise ValueError(f"task must be 'default', 'random' or 'random-mismatch', got {self.task!r}")
-        if self.controller not in ("pinv", "dls"):
-            raise ValueError(f"controller must be 'pinv' or 'dls', got {self.controller!r}")
-        if self.backend not in ("auto", "numba", "numpy"):
-            raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
-        if self.direction not in (1, -1) or isinstance(self.direction, bool):
+        for name, choices in (("task", TASKS), ("controller", CONTROLLERS), ("backend", BACKENDS)):
+            v = getattr(self, name)
+            if not isinstance(v, str) or v not in choices:
+                raise ValueError(f"{name} must be one of {list(choices)}, got {v!r}")
+        if (
+            isinstance(self.direction, bool)
+            or not isinstance(self.direction, (int, np.integer))
+            or self.direction not in (1, -1)
+        ):
             raise ValueError(f"direction must be +1 or -1, got {self.direction!r}")
-        for name in ("motor_inertia",):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        if isinstance(self.frame_skip, bool) or not isinstance(self.frame_skip, (int, np.integer)):
-            raise ValueError(f"frame_skip must be an int in [1, 100], got {self.frame_skip!r}")
-        if not 1 <= self.frame_skip <= 100:
-            raise ValueError(f"frame_skip must be an int in [1, 100], got {self.frame_skip!r}")
-        ranges = {
-            "radius": (0.02, 0.3, False, False, False),
-            "period": (1.0, 20.0, False, False, False),
-            "start_phase": (0.05, 2 * math.pi, False, True, False),
-            "tangent_angle": (-math.pi, math.pi, False, False, False),
-            "gap": (0.0, 0.05, False, True, False),
-            "payload": (0.0, 10.0, False, False, False),
-            "obs_noise_q": (0.0, 0.1, False, False, False),
-            "obs_noise_qd": (0.0, 1.0, False, False, False),
-            "dls_lambda_max": (0.0, 1.0, False, False, False),
-            "dls_threshold": (0.0, 1.0, True, False, False),
-            "kp": (0.0, 1e5, True, False, False),
-            "kv": (0.0, 1e4, True, False, False),
-            "null_space_gain": (0.0, 1e3, False, False, False),
-            "max_self_motion_speed": (0.0, 100.0, True, False, False),
-            "control_dt": (1e-4, 5e-3, False, False, False),
-            "reward_manipulability": (0.0, 1e6, False, False, False),
-            "h_safe_fraction": (0.0, 1.0, True, False, False),
-            "reward_error": (0.0, 1e6, False, False, False),
-            "reward_torque": (0.0, 1e6, False, False, False),
-            "termination_penalty": (0.0, 1e6, False, False, False),
-            "torque_limit_factor": (1.0, 1e6, False, False, True),
-            "max_tracking_error": (0.0, 1.0, True, False, True),
-        }
-        for name, (lo, hi, lo_open, hi_open, allow_inf) in ranges.items():
-            set_(self, name, _check_range(name, getattr(self, name), lo, hi, lo_open, hi_open, allow_inf))
-        if not 0.0 < abs(self.offset) < 0.5 or not math.isfinite(self.offset):
-            raise ValueError(f"offset must satisfy 0 < |offset| < 0.5 rad, got {self.offset!r}")
+        set_(self, "direction", int(self.direction))
+        if not isinstance(self.motor_inertia, (bool, np.bool_)):
+            raise ValueError(f"motor_inertia must be a bool, got {self.motor_inertia!r}")
+        lo, hi = FRAME_SKIP
+        if (
+            isinstance(self.frame_skip, bool)
+            or not isinstance(self.frame_skip, (int, np.integer))
+            or not lo <= self.frame_skip <= hi
+        ):
+            raise ValueError(f"frame_skip must be an int in [{lo}, {hi}], got {self.frame_skip!r}")
+        for name, interval in RANGES.items():
+            set_(self, name, interval.check(name, getattr(self, name)))
+        if (
+            isinstance(self.offset, bool)
+            or not isinstance(self.offset, (int, float, np.integer, np.floating))
+            or not math.isfinite(self.offset)
+            or not 0.0 < abs(self.offset) < OFFSET_MAX
+        ):
+            raise ValueError(
+                f"offset must be a number with 0 < |offset| < {OFFSET_MAX:g} rad, got {self.offset!r}"
+            )
+        set_(self, "offset", float(self.offset))
         for name in ("plant_params", "model_params"):
             v = getattr(self, name)
             if v is not None and not isinstance(v, PumaParams):
@@ -201,3 +288,25 @@ class EnvConfig:
         if unknown:
             raise TypeError(f"unknown option(s) {unknown}; valid: {sorted(names)}")
         return cls(**kwargs)  # type: ignore[arg-type]
+
+
+def _default_text(f: Field) -> str:
+    v = f.default
+    if isinstance(v, str):
+        return f"`{v!r}`"
+    if isinstance(v, float) and v == math.pi / 2:
+        return "π/2"
+    return f"{v}" if isinstance(v, (bool, int, type(None))) else f"{v:g}"
+
+
+def arguments_markdown() -> str:
+    """The argument table of the docs (README, env docstring): one row per option, with its
+    default (from :class:`EnvConfig`), its range (from :data:`RANGES` and the checks above)
+    and its meaning (:data:`DOCS`)."""
+    rows = ["| argument | default | range | unit | meaning |", "|---|---|---|---|---|"]
+    for f in fields(EnvConfig):
+        unit, rng, meaning = DOCS[f.name]
+        if f.name in RANGES:
+            rng = RANGES[f.name].text()
+        rows.append(f"| `{f.name}` | {_default_text(f)} | {rng} | {unit} | {meaning} |")
+    return "\n".join(rows)

@@ -37,7 +37,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .dynamics import dynamics_terms
-from .kinematics import KinematicState, as_joint_array, damped_pseudo_inverse, kinematic_state
+from .kinematics import (
+    KinematicState,
+    as_joint_array,
+    as_real_array,
+    damped_pseudo_inverse,
+    kinematic_state,
+)
 from .params import PumaParams
 
 __all__ = ["ComputedTorqueController", "ControlOutput", "gradient_self_motion"]
@@ -65,6 +71,8 @@ class ControlOutput(NamedTuple):
 
 
 def _gain(name: str, value: float, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
     v = float(value)
     if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
         rel = ">= 0" if allow_zero else "> 0"
@@ -111,7 +119,7 @@ class ComputedTorqueController:
 
     def damping_sq(self, h: ArrayLike) -> Array:
         """``λ²`` of the damped least squares at manipulability ``h`` (m²); zeros when off."""
-        h = np.asarray(h, dtype=float)
+        h = as_real_array(h, "h")
         if self.dls_lambda_max == 0.0:
             return np.zeros_like(h)
         u = np.clip(1.0 - h / self.dls_threshold, 0.0, None)
@@ -130,25 +138,24 @@ class ComputedTorqueController:
         """Torque for state ``(q, q̇)`` tracking ``(x_d, ẋ_d, ẍ_d)`` (m, m/s, m/s²).
 
         ``self_motion`` is the null-space speed ``s`` (rad/s, shape ``(...)``) or ``None`` for
-        the pure paper law 6a. ``state`` may pass a :func:`kinematic_state` already computed for
-        ``(q, q̇)`` with the controller's model.
+        the pure paper law 6a. Every input must be real and finite (:class:`ValueError`
+        otherwise): a NaN target would otherwise become a NaN torque. ``state`` may pass a
+        :func:`kinematic_state` already computed for ``(q, q̇)`` with the controller's model.
         """
         q = as_joint_array(q)
         qd = as_joint_array(qd, "qd")
         if state is None:
             state = kinematic_state(q, qd, self.model)
-        x_d = np.asarray(x_d, dtype=float)
-        xd_d = np.asarray(xd_d, dtype=float)
-        xdd_d = np.asarray(xdd_d, dtype=float)
+        x_d = as_real_array(x_d, "x_d", (2,))
+        xd_d = as_real_array(xd_d, "xd_d", (2,))
+        xdd_d = as_real_array(xdd_d, "xdd_d", (2,))
         w = xdd_d + self.kv * (xd_d - state.xd) + self.kp * (x_d - state.x)
         J_inv = state.J_pinv
         if self.dls_lambda_max > 0.0:
             J_inv = damped_pseudo_inverse(state.J, self.damping_sq(state.h))
         qdd = np.einsum("...ij,...j->...i", J_inv, w - state.Jdot_qd)
         if self_motion is not None:
-            s = np.asarray(self_motion, dtype=float)
-            if not np.all(np.isfinite(s)):
-                raise ValueError(f"self_motion must be finite, got {s!r}")
+            s = as_real_array(self_motion, "self_motion")
             sigma = np.einsum("...i,...i->...", state.n, qd)
             qdd = qdd + state.n * (self.null_space_gain * (s - sigma))[..., None]
         A, bias = dynamics_terms(q, qd, self.model)

@@ -75,12 +75,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _kernels as K
 from ._batch import OBS_SIZE, ArmBatch
-from .config import EnvConfig
+from .config import EnvConfig, arguments_markdown
 from .kinematics import max_manipulability
 from .params import PumaParams
 from .task import TaskConfig, TaskSetup, make_task
@@ -266,15 +267,24 @@ class _Core:
         }
 
 
+def _real_array(x: Any, what: str, shape: str) -> np.ndarray:
+    """``x`` as a float64 array; ``ValueError`` unless it holds real numbers (int or float):
+    a complex action would lose its imaginary part, an object array is not a number."""
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} must be a float array of shape {shape}, got {x!r}") from exc
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{what} must be real numbers (int or float), got dtype {arr.dtype}: {x!r}")
+    return arr.astype(np.float64, copy=False)
+
+
 def _scalar_action(action: Any) -> float:
     """The single env's action as a float in [-1, 1]; ``ValueError`` if malformed."""
-    if type(action) is np.ndarray and action.shape == (1,):
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
         a = float(action[0])
     else:
-        try:
-            arr = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action must be a float array of shape (1,), got {action!r}") from exc
+        arr = _real_array(action, "action", "(1,)")
         if arr.shape != (1,):
             raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
         a = float(arr[0])
@@ -285,10 +295,7 @@ def _scalar_action(action: Any) -> float:
 
 def _vector_actions(actions: Any, n: int) -> np.ndarray:
     """The vector env's actions as ``(n,)`` floats in [-1, 1]; ``ValueError`` if malformed."""
-    try:
-        a = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"actions must be a float array of shape ({n}, 1), got {actions!r}") from exc
+    a = _real_array(actions, "actions", f"({n}, 1)")
     if a.shape != (n, 1):
         raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -297,7 +304,11 @@ def _vector_actions(actions: Any, n: int) -> np.ndarray:
 
 
 class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
-    __doc__ = __doc__
+    __doc__ = (
+        f"{__doc__}\n## Arguments\nKeyword arguments of ``gym.make`` / ``gym.make_vec`` and the "
+        "constructors (generated from the validation in :mod:`redundant_env.config`; a value out of "
+        f"range raises ``ValueError`` naming the argument):\n\n{arguments_markdown()}\n"
+    )
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
@@ -327,7 +338,7 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: Any):
         if self.setup is None:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeeded("call reset() before step()")
         core = self._core
         b = core.batch
         b.s[0] = _scalar_action(action) * core.s_max
@@ -360,7 +371,8 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        assert self.setup is not None
+        if self.setup is None:
+            raise ResetNeeded("call reset() before render(): there is no episode to draw yet")
         self._renderer, frame = self._core.render(
             self._renderer, self.render_mode == "human", self.metadata["render_fps"], self.setup.x_singular
         )
@@ -460,7 +472,7 @@ class RedundantPumaVectorEnv(VectorEnv):
 
     def step(self, actions: Any):
         if self._rngs is None:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeeded("call reset() before step()")
         core = self._core
         b = core.batch
         b.s[:] = _vector_actions(actions, self.num_envs) * core.s_max
@@ -493,7 +505,8 @@ class RedundantPumaVectorEnv(VectorEnv):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
         s = self._setups[0]
-        assert s is not None
+        if s is None:
+            raise ResetNeeded("call reset() before render(): there is no episode to draw yet")
         self._renderer, frame = self._core.render(
             self._renderer, False, self.metadata["render_fps"], s.x_singular
         )

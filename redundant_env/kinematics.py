@@ -36,6 +36,7 @@ __all__ = [
     "DET_FLOOR",
     "KinematicState",
     "as_joint_array",
+    "as_real_array",
     "damped_pseudo_inverse",
     "find_singular_configuration",
     "forward_kinematics",
@@ -67,14 +68,37 @@ Array = NDArray[np.float64]
 _MAX_IJ = np.maximum.outer(np.arange(3), np.arange(3))  # max(i, j) for ∂J[:, j]/∂q_i
 
 
-def as_joint_array(q: ArrayLike, name: str = "q") -> Array:
-    """``q`` as a float64 array of shape ``(..., 3)``; :class:`ValueError` if not or non-finite."""
-    arr = np.asarray(q, dtype=np.float64)
-    if arr.ndim == 0 or arr.shape[-1] != 3:
-        raise ValueError(f"{name} must have shape (..., 3), got shape {arr.shape}")
+def as_real_array(x: ArrayLike, name: str, tail: tuple[int, ...] | None = None) -> Array:
+    """``x`` as a finite float64 array; :class:`ValueError` naming ``name`` otherwise.
+
+    Only real numbers are accepted: integers and floats (of any width). Complex values (which a
+    float cast would truncate to their real part), booleans, strings and objects are refused,
+    as is any NaN or infinity. ``tail`` is the required trailing shape (e.g. ``(3,)`` for
+    joint vectors, ``(2, 3)`` for a Jacobian), any leading batch shape allowed.
+    """
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise ValueError(f"{name} must be an array of real numbers, got {x!r}") from exc
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be real numbers (int or float), got dtype {arr.dtype}")
+    arr = arr.astype(np.float64, copy=False)
+    if tail is not None and (arr.ndim < len(tail) or arr.shape[arr.ndim - len(tail) :] != tail):
+        want = ", ".join(["..."] + [str(k) for k in tail])
+        raise ValueError(f"{name} must have shape ({want}), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr!r}")
     return arr
+
+
+def as_joint_array(q: ArrayLike, name: str = "q") -> Array:
+    """``q`` as a float64 array of shape ``(..., 3)``; :class:`ValueError` if not, if
+    non-finite or if not real (see :func:`as_real_array`)."""
+    if type(q) is np.ndarray and q.dtype == np.float64 and q.ndim > 0 and q.shape[-1] == 3:
+        if not np.all(np.isfinite(q)):  # the common case, without a copy or a dtype check
+            raise ValueError(f"{name} must be finite, got {q!r}")
+        return q
+    return as_real_array(q, name, (3,))
 
 
 def _p(params: PumaParams | None) -> PumaParams:
@@ -158,7 +182,7 @@ def pseudo_inverse(J: ArrayLike) -> Array:
     """Right pseudo-inverse ``J⁺ = Jᵀ (J Jᵀ)⁻¹`` (paper eq. 6) of a ``(..., 2, 3)`` Jacobian.
 
     The 2×2 inverse is explicit; ``det(J Jᵀ)`` is floored at :data:`DET_FLOOR` so the result is
-    finite at an exact singularity.
+    finite at an exact singularity. A non-finite or non-real ``J`` raises :class:`ValueError`.
     """
     return damped_pseudo_inverse(J, 0.0)
 
@@ -167,11 +191,9 @@ def damped_pseudo_inverse(J: ArrayLike, damping_sq: ArrayLike) -> Array:
     """Singularity-robust inverse ``J* = Jᵀ (J Jᵀ + λ² I)⁻¹`` (Nakamura & Hanafusa 1986;
     Wampler 1986) with ``damping_sq = λ²`` (m², >= 0, broadcast over the batch). ``λ = 0`` is
     :func:`pseudo_inverse`. The determinant is floored at :data:`DET_FLOOR`."""
-    J = np.asarray(J, dtype=np.float64)
-    if J.shape[-2:] != (2, 3):
-        raise ValueError(f"J must have shape (..., 2, 3), got {J.shape}")
-    lam2 = np.asarray(damping_sq, dtype=np.float64)
-    if np.any(~np.isfinite(lam2)) or np.any(lam2 < 0):
+    J = as_real_array(J, "J", (2, 3))
+    lam2 = as_real_array(damping_sq, "damping_sq")
+    if np.any(lam2 < 0):
         raise ValueError(f"damping_sq must be finite and >= 0, got {lam2!r}")
     r1, r2 = J[..., 0, :], J[..., 1, :]
     a = np.einsum("...i,...i->...", r1, r1) + lam2

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .kinematics import (
+    as_real_array,
     find_singular_configuration,
     forward_kinematics,
     jacobian,
@@ -60,10 +61,15 @@ class CircleTask:
     direction: int = 1
 
     def __post_init__(self) -> None:
-        c = tuple(float(v) for v in self.center)
-        if len(c) != 2 or not all(math.isfinite(v) for v in c):
+        c = tuple(as_real_array(self.center, "center (m)", (2,)).reshape(-1).tolist())
+        if len(c) != 2:
             raise ValueError(f"center must be two finite numbers (m), got {self.center!r}")
         object.__setattr__(self, "center", c)
+        for name in ("radius", "period", "phase0"):
+            v = as_real_array(getattr(self, name), name)
+            if v.ndim != 0:
+                raise ValueError(f"{name} must be a number, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, float(v))
         if not (math.isfinite(self.radius) and self.radius > 0.0):
             raise ValueError(f"radius must be finite and > 0 m, got {self.radius!r}")
         if not (math.isfinite(self.period) and self.period > 0.0):
@@ -80,9 +86,7 @@ class CircleTask:
 
     def desired(self, t: ArrayLike) -> tuple[Array, Array, Array]:
         """``(x_d, ẋ_d, ẍ_d)`` at time(s) ``t`` (s), each of shape ``t.shape + (2,)``."""
-        t = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(t)):
-            raise ValueError(f"t must be finite, got {t!r}")
+        t = as_real_array(t, "t")
         w = self.omega
         th = self.phase0 + w * t
         cs = np.stack([np.cos(th), np.sin(th)], axis=-1)

@@ -113,6 +113,17 @@ def test_invalid_controller_raises(kw, match):
         ComputedTorqueController(**kw)
 
 
+@pytest.mark.parametrize("which", [2, 3, 4])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e-3j])
+def test_non_finite_or_complex_targets_raise(which, bad):
+    """A NaN, infinite or complex target would become a NaN (or truncated) torque."""
+    args = [np.array([0.3, 1.2, 2.0]), np.zeros(3), X_D.copy(), XD_D.copy(), XDD_D.copy()]
+    args[which] = args[which] + np.array([bad, 0.0])
+    name = {2: "x_d", 3: "xd_d", 4: "xdd_d"}[which]
+    with pytest.raises(ValueError, match=name):
+        ComputedTorqueController().command(*args)
+
+
 def test_non_finite_self_motion_raises():
     with pytest.raises(ValueError, match="self_motion"):
         ComputedTorqueController().command(np.zeros(3), np.zeros(3), X_D, XD_D, XDD_D, np.nan)

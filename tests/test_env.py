@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import redundant_env  # noqa: F401  (registration)
+from redundant_env.config import EnvConfig
 from redundant_env.env import H_MAX, RedundantPumaEnv, RedundantPumaVectorEnv
 from redundant_env.simulate import simulate, summarize
 from redundant_env.task import make_task
@@ -190,7 +191,21 @@ def test_vector_env_batched_spaces():
 
 
 @pytest.mark.parametrize(
-    "bad", [np.array([np.nan], np.float32), np.array([np.inf]), np.zeros(2), np.zeros((1, 1)), "x", None]
+    "bad",
+    [
+        np.array([np.nan], np.float32),
+        np.array([np.inf]),
+        np.zeros(2),
+        np.zeros((1, 1)),
+        "x",
+        None,
+        np.array([0.5 + 0.5j]),
+        [0.5j],
+        np.array([0.5], dtype=object),
+        np.array([object()]),
+        np.array([True]),
+    ],
+    ids=repr,
 )
 def test_bad_action_raises(bad):
     env = gym.make("RedundantPuma-v0").unwrapped
@@ -199,7 +214,18 @@ def test_bad_action_raises(bad):
         env.step(bad)
 
 
-@pytest.mark.parametrize("bad", [np.full((2, 1), np.nan), np.zeros((2,)), np.zeros((3, 1))])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.full((2, 1), np.nan),
+        np.zeros((2,)),
+        np.zeros((3, 1)),
+        np.full((2, 1), 0.5 + 1j),
+        np.zeros((2, 1), dtype=object),
+        [[0.1], [0.2, 0.3]],
+    ],
+    ids=repr,
+)
 def test_bad_vector_action_raises(bad):
     venv = RedundantPumaVectorEnv(num_envs=2)
     venv.reset(seed=0)
@@ -257,13 +283,48 @@ BAD_KWARGS = [
     ("max_tracking_error", 0.0),
     ("backend", "cuda"),
     ("radius", "big"),
+    ("offset", "a"),
 ]
+
+#: values of the wrong type: each must give a ValueError for every option, never a TypeError
+WRONG_TYPES = ["a", 1j, np.complex128(1.0), [1.0], np.array([1.0, 2.0]), object(), None]
 
 
 @pytest.mark.parametrize("name,value", BAD_KWARGS)
 def test_out_of_range_kwargs_raise(name, value):
     with pytest.raises(ValueError, match=name):
         RedundantPumaEnv(**{name: value})
+
+
+@pytest.mark.parametrize("value", WRONG_TYPES, ids=repr)
+def test_wrongly_typed_kwargs_raise_value_error(value):
+    from dataclasses import fields
+
+    from redundant_env.config import EnvConfig
+
+    for f in fields(EnvConfig):
+        if value is None and f.default is None:
+            continue  # None is the documented default of plant_params and model_params
+        with pytest.raises(ValueError, match=f.name):
+            EnvConfig(**{f.name: value})
+
+
+def test_argument_table_is_generated_from_the_validation():
+    """The documented range of each numeric option is the one the validation enforces."""
+    from redundant_env.config import RANGES, arguments_markdown
+
+    table = arguments_markdown()
+    for name, interval in RANGES.items():
+        assert f"| `{name}` |" in table and interval.text() in table
+        hi = interval.hi
+        if not interval.hi_open:
+            EnvConfig(**{name: hi})  # the closed end is accepted ...
+        bigger = 10 * abs(hi) + 1.0
+        if not interval.allow_inf:
+            with pytest.raises(ValueError, match=name):  # ... and beyond it is not
+                EnvConfig(**{name: bigger})
+    assert "(0, 100000]" in table  # kp: the cap is documented, not only "> 0"
+    assert RedundantPumaEnv.__doc__ is not None and table in RedundantPumaEnv.__doc__
 
 
 def test_every_documented_kwarg_is_tested():
@@ -372,6 +433,21 @@ def test_human_render_runs_headless(monkeypatch):
         env.reset(seed=0)
         env.step(ZERO)
     env.close()
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_render_before_reset_says_so(vector):
+    from gymnasium.error import ResetNeeded
+
+    env = (
+        RedundantPumaVectorEnv(num_envs=2, render_mode="rgb_array")
+        if vector
+        else RedundantPumaEnv(render_mode="rgb_array")
+    )
+    with pytest.raises(ResetNeeded, match="reset"):
+        env.render()
+    with pytest.raises(ResetNeeded, match="reset"):
+        env.step(np.zeros((2, 1)) if vector else ZERO)
 
 
 def test_bad_render_mode_raises():

@@ -265,7 +265,21 @@ def test_kinematic_state_agrees_with_separate_functions():
     np.testing.assert_allclose(st.grad_h, manipulability_gradient(q))
 
 
-@pytest.mark.parametrize("bad", [np.zeros(2), np.zeros((4, 2)), 1.0, [0.0, np.nan, 0.0], [np.inf, 0.0, 0.0]])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros(2),
+        np.zeros((4, 2)),
+        1.0,
+        [0.0, np.nan, 0.0],
+        [np.inf, 0.0, 0.0],
+        np.array([0.1 + 1e-3j, 0.0, 0.0]),
+        ["0.1", "0", "0"],
+        np.array([0.1, 0.0, 0.0], dtype=object),
+        [[0.0, 0.0, 0.0], [0.0, 0.0]],
+    ],
+    ids=repr,
+)
 def test_invalid_q_raises(bad):
     with pytest.raises(ValueError, match="q"):
         forward_kinematics(bad)
@@ -281,3 +295,17 @@ def test_invalid_qd_raises():
 def test_pseudo_inverse_rejects_wrong_shape():
     with pytest.raises(ValueError, match="J"):
         pseudo_inverse(np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e-3j])
+def test_pseudo_inverses_reject_non_finite_or_complex_jacobians(bad):
+    from redundant_env.kinematics import damped_pseudo_inverse
+
+    J = np.tile(jacobian(np.array([0.3, 1.2, 2.0])), (4, 1, 1)).astype(np.result_type(bad, float))
+    J[2, 1, 0] += bad
+    with pytest.raises(ValueError, match="J"):
+        pseudo_inverse(J)
+    with pytest.raises(ValueError, match="J"):
+        damped_pseudo_inverse(J, 1e-4)
+    with pytest.raises(ValueError, match="damping_sq"):
+        damped_pseudo_inverse(jacobian(np.array([0.3, 1.2, 2.0])), bad)
