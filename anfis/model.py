@@ -14,9 +14,13 @@ The output is linear in the consequents: ``ŷ = Φ(x) θ`` with the design matri
 ``Φ = [w̄_i, w̄_i x_1, …, w̄_i x_n]_i`` (:meth:`ANFIS.design_matrix`), which hybrid learning
 solves by least squares (:mod:`anfis.train`).
 
-Files: :meth:`ANFIS.save` writes JSON of named arrays (no pickle); :meth:`ANFIS.load` checks the
-format tag, every shape and that every number is finite, and raises :class:`ValueError` on a
-corrupt or mismatched file.
+Files: :meth:`ANFIS.save` writes JSON of named arrays (no pickle). :meth:`ANFIS.load` treats the
+file as untrusted: it bounds the file size (:data:`MAX_FILE_BYTES`) and the declared sizes
+(:data:`MAX_INPUTS`, :data:`MAX_SETS`, :data:`MAX_RULES`) before anything is allocated, accepts
+only exact JSON integers for counts and JSON numbers for parameters (no strings, booleans or
+floats standing in for integers), checks the format tag, every shape and that every number is
+finite, and raises :class:`ValueError` for anything else — deep nesting and out-of-range
+literals included.
 """
 
 from __future__ import annotations
@@ -36,9 +40,16 @@ from redundant_env._io import atomic_write_text
 
 from .membership import DTYPE, MF_TYPES, make_mf
 
-__all__ = ["ANFIS", "FORMAT"]
+__all__ = ["ANFIS", "FORMAT", "MAX_FILE_BYTES", "MAX_INPUTS", "MAX_RULES", "MAX_SETS"]
 
 FORMAT = "redundant-puma/anfis/v1"
+
+#: Largest net file :meth:`ANFIS.load` reads, bytes (the shipped nets are under 2 kB).
+MAX_FILE_BYTES = 4 * 1024 * 1024
+#: Bounds on a net's size: inputs, sets per input, rules (the product of the sets).
+MAX_INPUTS = 8
+MAX_SETS = 64
+MAX_RULES = 20_000
 
 
 class ANFIS(nn.Module):
@@ -59,11 +70,15 @@ class ANFIS(nn.Module):
         input_ranges: Sequence[tuple[float, float]] | None = None,
     ) -> None:
         super().__init__()
-        if not isinstance(n_inputs, int) or n_inputs < 1:
-            raise ValueError(f"n_inputs must be an int >= 1, got {n_inputs!r}")
-        m = [mfs_per_input] * n_inputs if isinstance(mfs_per_input, int) else list(mfs_per_input)
-        if len(m) != n_inputs or any(not isinstance(k, int) or k < 2 for k in m):
-            raise ValueError(f"mfs_per_input must be ints >= 2, one per input, got {mfs_per_input!r}")
+        if not _is_int(n_inputs) or not 1 <= n_inputs <= MAX_INPUTS:
+            raise ValueError(f"n_inputs must be an int in [1, {MAX_INPUTS}], got {n_inputs!r}")
+        m = [mfs_per_input] * n_inputs if _is_int(mfs_per_input) else list(mfs_per_input)  # type: ignore[arg-type]
+        if len(m) != n_inputs or any(not _is_int(k) or not 2 <= k <= MAX_SETS for k in m):
+            raise ValueError(
+                f"mfs_per_input must be ints in [2, {MAX_SETS}], one per input, got {mfs_per_input!r}"
+            )
+        if math.prod(m) > MAX_RULES:
+            raise ValueError(f"mfs_per_input {m} give {math.prod(m)} rules, more than {MAX_RULES}")
         if mf_type not in MF_TYPES:
             raise ValueError(f"mf_type must be one of {sorted(MF_TYPES)}, got {mf_type!r}")
         ranges = (
@@ -145,45 +160,119 @@ class ANFIS(nn.Module):
 
     @classmethod
     def from_dict(cls, d: Any) -> ANFIS:
+        """The net described by a parsed file; :class:`ValueError` unless every entry has the
+        exact type and shape the format prescribes (checked before any allocation)."""
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             raise ValueError(f"not an ANFIS file of format {FORMAT!r}")
-        try:
-            net = cls(
-                int(d["n_inputs"]),
-                list(d["mfs_per_input"]),
-                str(d["mf_type"]),
-                [tuple(r) for r in d["input_ranges"]],
+        missing = [
+            k
+            for k in ("n_inputs", "mfs_per_input", "mf_type", "input_ranges", "premises", "consequents")
+            if k not in d
+        ]
+        if missing:
+            raise ValueError(f"corrupt ANFIS file: missing {missing}")
+        n = d["n_inputs"]
+        if not _is_json_int(n) or not 1 <= n <= MAX_INPUTS:
+            raise ValueError(
+                f"corrupt ANFIS file: n_inputs must be an integer in [1, {MAX_INPUTS}], got {n!r}"
             )
-        except (KeyError, TypeError) as exc:
+        m = d["mfs_per_input"]
+        if (
+            not isinstance(m, list)
+            or len(m) != n
+            or any(not _is_json_int(k) or not 2 <= k <= MAX_SETS for k in m)
+        ):
+            raise ValueError(
+                f"corrupt ANFIS file: mfs_per_input must be {n} integers in [2, {MAX_SETS}], got {_short(m)}"
+            )
+        rules = math.prod(m)
+        if rules > MAX_RULES:
+            raise ValueError(f"corrupt ANFIS file: {m} sets give {rules} rules, more than {MAX_RULES}")
+        kind = d["mf_type"]
+        if not isinstance(kind, str) or kind not in MF_TYPES:
+            raise ValueError(
+                f"corrupt ANFIS file: mf_type must be one of {sorted(MF_TYPES)}, got {_short(kind)}"
+            )
+        ranges = _numbers(d["input_ranges"], (n, 2), "input_ranges")
+        premises = d["premises"]
+        if not isinstance(premises, list) or len(premises) != n:
+            raise ValueError(f"corrupt ANFIS file: premises must be {n} blocks, one per input")
+        k = MF_TYPES[kind].n_params
+        prem = [_numbers(p, (m[j], k), f"premises[{j}]") for j, p in enumerate(premises)]
+        cons = _numbers(d["consequents"], (rules, n + 1), "consequents")
+        try:
+            net = cls(n, list(m), kind, [tuple(r) for r in ranges.tolist()])
+        except ValueError as exc:
             raise ValueError(f"corrupt ANFIS file: {exc}") from exc
-        try:
-            premises = [np.asarray(p, dtype=np.float64) for p in d["premises"]]
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"corrupt ANFIS file: premises are not arrays of numbers ({exc})") from exc
-        try:
-            cons = np.asarray(d["consequents"], dtype=np.float64)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"corrupt ANFIS file: consequents are not an array of numbers ({exc})") from exc
-        if len(premises) != net.n_inputs:
-            raise ValueError(f"ANFIS file has {len(premises)} premise blocks for {net.n_inputs} inputs")
-        for j, (p, mf) in enumerate(zip(premises, net.mfs, strict=True)):
-            if p.shape != tuple(mf.params.shape):
-                raise ValueError(f"premises[{j}] has shape {p.shape}, expected {tuple(mf.params.shape)}")
-        if cons.shape != tuple(net.consequents.shape):
-            raise ValueError(f"consequents have shape {cons.shape}, expected {tuple(net.consequents.shape)}")
-        if not (all(np.all(np.isfinite(p)) for p in premises) and np.all(np.isfinite(cons))):
-            raise ValueError("ANFIS file contains non-finite parameters")
         with torch.no_grad():
-            for p, mf in zip(premises, net.mfs, strict=True):
+            for p, mf in zip(prem, net.mfs, strict=True):
                 mf.params.copy_(torch.from_numpy(p))
             net.consequents.copy_(torch.from_numpy(cons))
         return net
 
     @classmethod
     def load(cls, path: str | Path) -> ANFIS:
-        """Read a file written by :meth:`save`; ``ValueError`` if corrupt or mismatched."""
+        """Read a file written by :meth:`save`; ``ValueError`` if it is not one (too large, not
+        JSON, nested too deeply, wrong types, shapes or sizes, non-finite numbers)."""
+        path = Path(path)
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise ValueError(f"{path}: larger than {MAX_FILE_BYTES} bytes, not an ANFIS net")
         try:
-            d = json.loads(Path(path).read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: not valid JSON ({exc})") from exc
-        return cls.from_dict(d)
+            d = json.loads(raw.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
+        except (UnicodeDecodeError, json.JSONDecodeError, ValueError) as exc:
+            raise ValueError(f"{path}: not valid JSON of finite numbers ({exc})") from exc
+        except RecursionError as exc:
+            raise ValueError(f"{path}: JSON nested too deeply") from exc
+        try:
+            return cls.from_dict(d)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from exc
+
+
+def _is_int(v: Any) -> bool:
+    """An integer (Python or NumPy), not a bool."""
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _is_json_int(v: Any) -> bool:
+    """An integer literal of the JSON file: exactly ``int`` (``true``, ``1.0``, ``"1"`` are not)."""
+    return type(v) is int
+
+
+def _short(v: Any) -> str:
+    r = repr(v)
+    return r if len(r) <= 80 else r[:77] + "..."
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError(f"number {text[:40]!r} is out of range")
+    return v
+
+
+def _no_constant(text: str) -> float:
+    raise ValueError(f"{text} is not a finite number")
+
+
+def _numbers(obj: Any, shape: tuple[int, int], name: str) -> np.ndarray:
+    """A ``rows × cols`` list of lists of JSON numbers as a float64 array; ``ValueError`` if the
+    nesting, the lengths or a type differ (no strings or booleans coerced to numbers)."""
+    rows, cols = shape
+    if not isinstance(obj, list) or len(obj) != rows:
+        raise ValueError(f"corrupt ANFIS file: {name} must be a list of {rows} rows")
+    for i, row in enumerate(obj):
+        if not isinstance(row, list) or len(row) != cols:
+            raise ValueError(f"corrupt ANFIS file: {name}[{i}] must be a list of {cols} numbers")
+        for v in row:
+            if type(v) not in (int, float):
+                raise ValueError(f"corrupt ANFIS file: {name}[{i}] holds {_short(v)}, not a number")
+    try:
+        out = np.array(obj, dtype=np.float64)
+    except OverflowError as exc:  # an integer literal beyond the float range
+        raise ValueError(f"corrupt ANFIS file: {name} holds a number out of range") from exc
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"corrupt ANFIS file: {name} holds non-finite numbers")
+    return out

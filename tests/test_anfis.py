@@ -151,7 +151,7 @@ def test_save_load_round_trip_and_tampering(tmp_path):
         (lambda d: d.update(format="other"), "format"),
         (lambda d: d["consequents"].pop(), "consequents"),
         (lambda d: d["premises"][0][0].append(1.0), "premises"),
-        (lambda d: d["premises"][0][0].__setitem__(0, math.inf), "non-finite"),
+        (lambda d: d["premises"][0][0].__setitem__(0, math.inf), "finite"),
         (lambda d: d.pop("mf_type"), "corrupt"),
         (lambda d: d.update(mf_type="trimf"), "mf_type"),
     ]:
@@ -166,7 +166,83 @@ def test_save_load_round_trip_and_tampering(tmp_path):
         ANFIS.load(q)
 
 
+def _hostile_files(good: dict) -> dict[str, str]:
+    """Texts an attacker (or a bad disk) might put where a net file belongs."""
+    fmt = good["format"]
+
+    def with_(**kw):
+        return json.dumps({**good, **kw})
+
+    depth = 200_000
+    return {
+        "deep nesting": with_(consequents="@").replace('"@"', "[" * depth + "]" * depth),
+        "n_inputs 1e400": with_(n_inputs="@").replace('"@"', "1e400"),
+        "n_inputs huge int": with_(n_inputs="@").replace('"@"', "9" * 400),
+        "n_inputs string": with_(n_inputs="1"),
+        "n_inputs float": with_(n_inputs=1.7),
+        "n_inputs 1.0": with_(n_inputs=1.0),
+        "n_inputs true": with_(n_inputs=True),
+        "sets true": with_(mfs_per_input=[True]),
+        "sets float": with_(mfs_per_input=[4.0]),
+        "premise string": with_(premises=[[["0.1", 0.1, 0.2, 0.3], *good["premises"][0][1:]]]),
+        "premise bool": with_(premises=[[[True, 0.1, 0.2, 0.3], *good["premises"][0][1:]]]),
+        "premise NaN": with_(premises="@").replace('"@"', "[[NaN, 1, 2, 3]]"),
+        "consequent out of range": with_(consequents="@").replace('"@"', "[[1" + "0" * 400 + ", 0]]"),
+        "ranges string": with_(input_ranges=[["0", 1]]),
+        "mf_type list": with_(mf_type=["gbellmf"]),
+        "not an object": "[1, 2, 3]",
+        "not UTF-8": '{"format": "\udcff"}',  # written as the byte 0xff
+        # 8 inputs x 10 sets: 10^8 rules; the old loader built the whole rule grid first
+        "rule bomb": json.dumps(
+            {
+                "format": fmt,
+                "n_inputs": 8,
+                "mfs_per_input": [10] * 8,
+                "mf_type": "gbellmf",
+                "input_ranges": [[0, 1]] * 8,
+                "premises": [],
+                "consequents": [],
+            }
+        ),
+    }
+
+
+def test_hostile_files_are_refused_quickly_and_in_bounded_memory(tmp_path):
+    import time
+    import tracemalloc
+
+    from anfis.model import MAX_FILE_BYTES
+
+    net = ANFIS(1, 4, "psigmf", [(0.0, 0.2)])
+    p = tmp_path / "net.json"
+    net.save(p)
+    good = json.loads(p.read_text())
+    files = _hostile_files(good)
+    assert len(files["rule bomb"]) < 500
+    for name, text in files.items():
+        q = tmp_path / "bad.json"
+        q.write_text(text, encoding="utf-8", errors="surrogateescape")
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        with pytest.raises(ValueError):
+            ANFIS.load(q)
+        seconds = time.perf_counter() - t0
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert seconds < 1.0, name
+        assert peak < 64e6, (name, peak)
+    big = tmp_path / "big.json"
+    big.write_bytes(b" " * (MAX_FILE_BYTES + 1))
+    with pytest.raises(ValueError, match="larger"):
+        ANFIS.load(big)
+    ANFIS.load(p)  # and the genuine file still loads
+
+
 def test_invalid_construction():
+    with pytest.raises(ValueError, match="mfs_per_input"):
+        ANFIS(8, 10)  # 10^8 rules: refused before the grid is built
+    with pytest.raises(ValueError, match="n_inputs"):
+        ANFIS(True, 3)
     with pytest.raises(ValueError, match="mfs_per_input"):
         ANFIS(1, 1)
     with pytest.raises(ValueError, match="mf_type"):
