@@ -29,7 +29,7 @@ import platform
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -44,6 +44,7 @@ from redundant_env.env import H_MAX
 from redundant_env.kinematics import forward_kinematics
 from redundant_env.simulate import SimulationRecord
 
+from .agents import AGENTS
 from .metrics import aggregate, episode_metrics
 from .policies import Policy, SB3Policy, classical_policies
 
@@ -54,16 +55,21 @@ ENV_ID = "RedundantPuma-v0"
 
 @dataclass
 class Entry:
-    """A leaderboard row: one policy per stratum (e.g. per training seed), evaluated alike."""
+    """A leaderboard row: one policy per stratum (e.g. per training seed), evaluated alike.
+
+    ``load`` builds the policies when the row is evaluated, not before: a trained artefact is
+    read only for the rows asked for, and one that is missing or corrupt makes its own row
+    fail (with the reason) while the others run.
+    """
 
     name: str
-    policies: list[Policy]
+    load: Callable[[], list[Policy]]
     note: str = ""
-    strata: list[str] = field(default_factory=list)
+    strata: list[str] = field(default_factory=lambda: ["0"])
 
     @classmethod
     def single(cls, policy: Policy, note: str = "") -> Entry:
-        return cls(policy.name, [policy], note, ["0"])
+        return cls(policy.name, lambda: [policy], note, ["0"])
 
 
 def run_episode(
@@ -183,14 +189,12 @@ def evaluate(
     }
     traces: dict[str, SimulationRecord] = {}
     setups: dict[str, Any] = {}
-    total = sum(len(e.policies) for e in entries) * episodes
+    total = sum(len(e.strata) for e in entries) * episodes
     bar = tqdm(total=total, desc="episodes", disable=not progress, leave=False)
     for entry in entries:
         row: dict[str, Any] = {"status": "ok", "reason": "", "note": entry.note, "episodes": []}
         try:
-            for stratum, policy in zip(
-                entry.strata or ["0"] * len(entry.policies), entry.policies, strict=True
-            ):
+            for stratum, policy in zip(entry.strata, entry.load(), strict=True):
                 kwargs = {**base_kwargs, **policy.env_kwargs}
                 row["env_kwargs"] = {k: v for k, v in policy.env_kwargs.items()}
                 env = gym.make(ENV_ID, **kwargs)
@@ -322,37 +326,86 @@ def write_figures(traces: dict[str, SimulationRecord], setups: dict[str, Any], f
     atomic_savefig(fig, folder / "comparison.png")
 
 
-def available_entries() -> dict[str, Entry]:
-    """Every row the evaluator knows: the classical baselines and the trained artefacts found
-    by path — the ANFIS nets in ``anfis/models/`` and the SB3 agents shipped in
-    ``leaderboards/agents/`` (one row per algorithm, its training seeds as strata)."""
+def _anfis_models() -> Path:
+    import anfis  # the package alone: its nets' folder, without importing torch
+
+    return Path(anfis.__file__).resolve().parent / "models"
+
+
+def _anfis_loader(models: Path, files: tuple[str, ...], build: str) -> Callable[[], list[Policy]]:
+    def load() -> list[Policy]:
+        missing = [f for f in files if not (models / f).is_file()]
+        if missing:
+            raise FileNotFoundError(
+                f"{', '.join(missing)} missing in {models}: train the nets with `python -m anfis.train`"
+            )
+        from anfis import policy as ap  # imports torch: only when the row runs
+
+        return [getattr(ap, build).from_folder(models)]
+
+    return load
+
+
+def _agent_loader(algo: str, runs: list[tuple[str, Path]], agents: Path) -> Callable[[], list[Policy]]:
+    def load() -> list[Policy]:
+        from .agents import load_policy
+
+        return [SB3Policy(load_policy(folder, agents)[0], f"{algo}-seed{seed}") for seed, folder in runs]
+
+    return load
+
+
+def available_entries(agents: Path = AGENTS, models: Path | None = None) -> dict[str, Entry]:
+    """Every row the evaluator knows, by name; nothing is loaded until a row runs.
+
+    The classical baselines; the ANFIS nets (``anfis``, ``anfis-miso``), expected in
+    ``models`` (default ``anfis/models/``); the SB3 agents shipped in ``agents`` (one row per
+    algorithm, its training seeds as strata), found by folder name (``<algo>-seed<S>``) in the
+    safe format of :mod:`baselines.agents`.
+    """
+    from .agents import discover
+
+    models = _anfis_models() if models is None else Path(models)
     entries = {p.name: Entry.single(p) for p in classical_policies()}
-    from anfis.policy import available  # imports torch: only when the evaluator runs
-
-    from .train import shipped_agents
-
-    for p in available():
-        entries[p.name] = Entry.single(p, note="trained by `python -m anfis.train` (anfis/models/)")
-    for algo, runs in shipped_agents().items():
+    note = "trained by `python -m anfis.train` (anfis/models/)"
+    entries["anfis"] = Entry(
+        "anfis", _anfis_loader(models, ("net1.json", "net2.json", "net3.json"), "ANFISPolicy"), note
+    )
+    entries["anfis-miso"] = Entry("anfis-miso", _anfis_loader(models, ("miso.json",), "MISOPolicy"), note)
+    for algo, runs in discover(agents).items():
+        seeds = [s for s, _ in runs]
         entries[algo] = Entry(
             algo,
-            [SB3Policy(model, f"{algo}-seed{seed}") for seed, model in runs],
-            note=f"stable-baselines3 {algo.upper()}, {len(runs)} training seeds "
-            f"({', '.join(s for s, _ in runs)}) as strata; leaderboards/agents/{algo}-seed*/",
-            strata=[s for s, _ in runs],
+            _agent_loader(algo, runs, Path(agents)),
+            note=f"stable-baselines3 {algo.upper()}, {len(runs)} training seeds ({', '.join(seeds)}) as "
+            f"strata; {Path(agents).name}/{algo}-seed*/",
+            strata=seeds,
         )
     return entries
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.evaluate", description=__doc__.split("\n")[0])
-    known = available_entries()
     parser.add_argument(
         "--policies",
         nargs="+",
         default=None,
         metavar="NAME",
-        help=f"rows to evaluate (default: all of {', '.join(known)})",
+        help="rows to evaluate (default: all): the classical baselines "
+        f"({', '.join(p.name for p in classical_policies())}), anfis, anfis-miso and one row per "
+        "algorithm of the shipped agents",
+    )
+    parser.add_argument(
+        "--agents",
+        type=Path,
+        default=AGENTS,
+        help="folder of shipped SB3 agents (default: leaderboards/agents); only the safe format is read",
+    )
+    parser.add_argument(
+        "--anfis-models",
+        type=Path,
+        default=None,
+        help="folder of the ANFIS nets (default: anfis/models, as `python -m anfis.train` writes them)",
     )
     parser.add_argument("--episodes", type=int, default=10, help="episodes per policy (seeds 0…N-1)")
     parser.add_argument(
@@ -367,6 +420,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
+    known = available_entries(args.agents, args.anfis_models)
     names = args.policies or list(known)
     unknown = [n for n in names if n not in known]
     if unknown:

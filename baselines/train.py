@@ -1,33 +1,44 @@
 """Train stable-baselines3 agents on ``RedundantPuma-v0`` and ship them to the leaderboard.
 
     python -m baselines.train --algo sac --timesteps 50000 --seed 0 [--num-envs 1]
-                              [--run-dir runs/sac-seed0] [--ship leaderboards/agents] [--resume]
+                              [--run-dir runs/sac-seed0] [--ship leaderboards/agents]
+                              [--resume [--allow-empty-buffer]]
     python -m baselines.train --plot            # the learning-curve figure of the shipped agents
 
 SAC, TD3 and PPO share one code path; their settings are :data:`HYPERPARAMS` (one table, here).
-A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints with the replay buffer
-every ``--checkpoint-freq`` steps (``checkpoints/``: ``--resume`` continues from the latest),
-``best_model.zip`` (the best by the leaderboard's primary score) and ``history.json``. Every
-``--eval-freq`` steps an evaluation callback plays the default task on a separate env with the
-leaderboard's own episode metrics (:func:`baselines.evaluate.run_episode`), logs them and keeps
-the best model. ``--ship`` copies the best model, ``config.json`` (algo, settings, seeds, steps,
-wall time, versions, git commit) and ``history.json`` to ``<ship>/<algo>-seed<S>/``, where
+A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints (``checkpoints/``),
+``best_policy.safetensors`` and ``best_model.zip`` (the best by the leaderboard's primary
+score), ``config.json`` and ``history.json``. Every ``--eval-freq`` steps an evaluation callback
+plays the default task on a separate env with the leaderboard's own episode metrics
+(:func:`baselines.evaluate.run_episode`), logs them and keeps the best model. ``--ship`` copies
+the best policy's weights, ``config.json`` (algo, settings, the policy's constructor settings,
+seeds, steps, wall time, versions, git commit) and ``history.json`` to
+``<ship>/<algo>-seed<S>/`` in the format of :mod:`baselines.agents` (no pickle), where
 ``python -m baselines.evaluate`` finds them: one row per algorithm, training seeds as strata.
+
+**Checkpoints** (:class:`Checkpoints`): the model zip, the replay buffer (off-policy) and a
+small JSON record (steps, wall time so far), every ``--checkpoint-freq`` steps, at the end of
+the run and when it is interrupted (Ctrl-C); the record is written last, so a checkpoint without
+one is incomplete. ``--resume`` continues from the newest checkpoint that loads, says which, and
+falls back to the previous one when the newest is unreadable (a truncated file). A checkpoint
+without its replay buffer is refused, since an off-policy agent would silently restart from an
+empty buffer; ``--allow-empty-buffer`` accepts that, with a warning. ``wall_time_s`` counts the
+whole run, across resumptions. The zips and buffers are pickles: training artefacts of your own
+run, never loaded by the evaluator.
 
 Seeds: the model's (``seed``: networks, exploration, replay sampling) and the training envs'
 (``seed + i`` for env ``i``); the evaluation env is reset with seed 0. ``torch.set_num_threads``
 is 1: with the 64×64 networks SAC ran 215 steps/s on one thread and 221 on two here, so two
 runs in parallel use the two cores better.
-
-Loading an SB3 zip unpickles Python objects: :func:`load_agent` loads only files under the
-project's ``leaderboards/agents/`` or a path the caller names explicitly.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import shutil
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,13 +50,13 @@ import numpy as np
 import redundant_env  # noqa: F401
 from redundant_env._io import atomic_path, atomic_savefig, atomic_write_text
 
+from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE, policy_settings, save_policy
 from .evaluate import ENV_ID, _git_commit, _versions, run_episode
 from .policies import SB3Policy
 
-__all__ = ["AGENTS", "HYPERPARAMS", "load_agent", "main", "shipped_agents", "train"]
+__all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 
 ROOT = Path(__file__).resolve().parent.parent
-AGENTS = ROOT / "leaderboards" / "agents"
 
 #: Settings of each algorithm (SB3 keyword arguments); the networks are small on purpose (CPU).
 _OFF_POLICY: dict[str, Any] = {
@@ -83,8 +94,122 @@ def _algo_class(algo: str):
     return classes[algo]
 
 
-def _make_callbacks(run_dir: Path, eval_freq: int, checkpoint_freq: int, num_envs: int, history: list):
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+class _Clock:
+    """Wall time of a run across resumptions: ``offset`` seconds done before this process."""
+
+    def __init__(self, offset: float = 0.0) -> None:
+        self.offset = float(offset)
+        self.t0 = time.perf_counter()
+
+    def __call__(self) -> float:
+        return self.offset + time.perf_counter() - self.t0
+
+
+_CKPT = re.compile(r"^ckpt_(?P<steps>[0-9]+)_steps\.zip$")
+
+
+class Checkpoints:
+    """The checkpoints of a run folder: ``ckpt_<N>_steps.zip`` (model),
+    ``ckpt_replay_buffer_<N>_steps.pkl`` (replay buffer, off-policy only) and
+    ``ckpt_<N>_steps.json`` (record: steps, wall time, whether a buffer was saved), the record
+    written last."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+
+    def paths(self, steps: int) -> tuple[Path, Path, Path]:
+        f = self.folder
+        return (
+            f / f"ckpt_{steps}_steps.zip",
+            f / f"ckpt_replay_buffer_{steps}_steps.pkl",
+            f / f"ckpt_{steps}_steps.json",
+        )
+
+    def save(self, model: Any, wall_s: float) -> Path:
+        """Write a checkpoint of ``model`` at its current step count."""
+        steps = int(model.num_timesteps)
+        zip_path, buf, rec = self.paths(steps)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        with atomic_path(zip_path, suffix=".zip") as tmp:
+            model.save(tmp)
+        has_buffer = (
+            hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None
+        )
+        if has_buffer:
+            with atomic_path(buf, suffix=".pkl") as tmp:
+                model.save_replay_buffer(tmp)
+        record = {"timesteps": steps, "wall_time_s": wall_s, "replay_buffer": has_buffer}
+        atomic_write_text(rec, json.dumps(record, indent=1) + "\n")
+        return zip_path
+
+    def newest_first(self) -> list[int]:
+        """Step counts of the complete checkpoints (those with a record), newest first."""
+        if not self.folder.is_dir():
+            return []
+        steps = [int(m["steps"]) for p in self.folder.iterdir() if (m := _CKPT.match(p.name))]
+        return sorted((n for n in steps if self.paths(n)[2].is_file()), reverse=True)
+
+    def load_newest(
+        self, cls: Any, env: Any, allow_empty_buffer: bool = False, log: Any = print
+    ) -> tuple[Any, dict[str, Any]]:
+        """The model of the newest checkpoint that loads (with its buffer), and its record.
+
+        An unreadable checkpoint (truncated zip, corrupt buffer or record) is reported and the
+        previous one tried. A checkpoint whose replay buffer is missing raises
+        :class:`FileNotFoundError` unless ``allow_empty_buffer``.
+        """
+        candidates = self.newest_first()
+        if not candidates:
+            raise FileNotFoundError(
+                f"--resume: no complete checkpoint in {self.folder} (one is written every "
+                "--checkpoint-freq steps, at the end of a run and on Ctrl-C)"
+            )
+        for steps in candidates:
+            zip_path, buf, rec = self.paths(steps)
+            try:
+                record = json.loads(rec.read_text(encoding="utf-8"))
+                model = cls.load(zip_path, env=env, device="cpu")
+            except Exception as exc:  # an unreadable checkpoint: try the one before
+                log(
+                    f"checkpoint {zip_path.name} is unreadable ({type(exc).__name__}: {exc}); "
+                    "trying the previous one"
+                )
+                continue
+            if hasattr(model, "load_replay_buffer") and record.get("replay_buffer", True):
+                if not buf.is_file():
+                    if not allow_empty_buffer:
+                        raise FileNotFoundError(
+                            f"--resume: the replay buffer {buf} of checkpoint {zip_path.name} is missing; "
+                            "resuming would restart off-policy learning from an empty buffer. Pass "
+                            "--allow-empty-buffer to accept that."
+                        )
+                    log(f"warning: {buf.name} is missing; resuming with an EMPTY replay buffer")
+                else:
+                    try:
+                        model.load_replay_buffer(buf)
+                    except Exception as exc:
+                        log(
+                            f"replay buffer {buf.name} is unreadable ({type(exc).__name__}: {exc}); "
+                            "trying the previous checkpoint"
+                        )
+                        continue
+            log(
+                f"resuming from {zip_path.name} ({steps} steps, "
+                f"{record.get('wall_time_s', 0.0):.0f} s of wall time so far)"
+            )
+            return model, record
+        raise FileNotFoundError(f"--resume: no checkpoint in {self.folder} could be read (see above)")
+
+
+def _make_callbacks(
+    run_dir: Path,
+    eval_freq: int,
+    checkpoint_freq: int,
+    history: list,
+    clock: _Clock,
+    checkpoints: Checkpoints,
+):
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
     class LeaderboardEval(BaseCallback):
         """Every ``eval_freq`` steps: one episode of the default task with the leaderboard's
@@ -100,7 +225,7 @@ def _make_callbacks(run_dir: Path, eval_freq: int, checkpoint_freq: int, num_env
             if self.num_timesteps >= self.next_eval:
                 self.next_eval += eval_freq
                 m, _ = run_episode(self.env, SB3Policy(self.model, "agent"), seed=0)
-                row = {"timesteps": int(self.num_timesteps), "wall_s": time.perf_counter() - T0} | {
+                row = {"timesteps": int(self.num_timesteps), "wall_s": clock()} | {
                     k: m[k]
                     for k in (
                         "return",
@@ -116,21 +241,29 @@ def _make_callbacks(run_dir: Path, eval_freq: int, checkpoint_freq: int, num_env
                     self.logger.record(f"leaderboard/{k}", v)
                 if m["return"] > self.best:
                     self.best = m["return"]
+                    save_policy(self.model.policy, run_dir / f"best_{POLICY_FILE}")
                     with atomic_path(run_dir / "best_model.zip", suffix=".zip") as tmp:
                         self.model.save(tmp)
-                atomic_write_text(run_dir / "history.json", json.dumps(history, indent=1) + "\n")
+                atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
             return True
 
-    ckpt = CheckpointCallback(
-        max(checkpoint_freq // num_envs, 1),
-        str(run_dir / "checkpoints"),
-        name_prefix="ckpt",
-        save_replay_buffer=True,
-    )
-    return CallbackList([LeaderboardEval(), ckpt])
+    class Periodic(BaseCallback):
+        """A checkpoint every ``checkpoint_freq`` steps."""
 
+        def __init__(self) -> None:
+            super().__init__()
+            self.last = 0
 
-T0 = time.perf_counter()
+        def _on_training_start(self) -> None:
+            self.last = self.num_timesteps
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps - self.last >= checkpoint_freq:
+                self.last = self.num_timesteps
+                checkpoints.save(self.model, clock())
+            return True
+
+    return CallbackList([LeaderboardEval(), Periodic()])
 
 
 def train(
@@ -143,39 +276,40 @@ def train(
     checkpoint_freq: int = 10_000,
     resume: bool = False,
     progress: bool = True,
+    allow_empty_buffer: bool = False,
 ) -> dict[str, Any]:
-    """Train (or resume) one agent; returns its config (also written to ``run_dir``)."""
+    """Train (or resume) one agent; returns its config (also written to ``run_dir``).
+
+    A checkpoint is written every ``checkpoint_freq`` steps, at the end and on
+    :class:`KeyboardInterrupt` (which is then re-raised); see the module docs for ``resume``.
+    """
     import torch
     from stable_baselines3.common.env_util import make_vec_env
 
-    global T0
-    T0 = time.perf_counter()
     cls = _algo_class(algo)
-    if timesteps < 1 or num_envs < 1 or eval_freq < 1 or checkpoint_freq < 1:
-        raise ValueError("timesteps, num_envs, eval_freq and checkpoint_freq must be >= 1")
+    for name, v in (
+        ("timesteps", timesteps),
+        ("num_envs", num_envs),
+        ("eval_freq", eval_freq),
+        ("checkpoint_freq", checkpoint_freq),
+    ):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
     torch.set_num_threads(1)
     run_dir = Path(run_dir or ROOT / "runs" / f"{algo}-seed{seed}")
     run_dir.mkdir(parents=True, exist_ok=True)
+    checkpoints = Checkpoints(run_dir / "checkpoints")
     env = make_vec_env(ENV_ID, n_envs=num_envs, seed=seed)
     history: list[dict[str, Any]] = []
-    done = 0
-    ckpts = sorted(
-        (run_dir / "checkpoints").glob("ckpt_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])
-    )
-    if resume and ckpts:
-        last = ckpts[-1]
-        model = cls.load(last, env=env, device="cpu")
-        buf = last.with_name(last.name.replace("ckpt_", "ckpt_replay_buffer_").replace(".zip", ".pkl"))
-        if hasattr(model, "load_replay_buffer") and buf.exists():
-            model.load_replay_buffer(buf)
-        done = model.num_timesteps
-        if (run_dir / "history.json").exists():
-            history = [
-                h for h in json.loads((run_dir / "history.json").read_text()) if h["timesteps"] <= done
-            ]
-    elif resume:
-        raise FileNotFoundError(f"--resume: no checkpoint in {run_dir / 'checkpoints'}")
+    clock = _Clock()
+    if resume:
+        model, record = checkpoints.load_newest(cls, env, allow_empty_buffer)
+        clock = _Clock(record.get("wall_time_s", 0.0))
+        done = int(model.num_timesteps)
+        if (run_dir / HISTORY_FILE).exists():
+            history = [h for h in json.loads((run_dir / HISTORY_FILE).read_text()) if h["timesteps"] <= done]
     else:
+        done = 0
         model = cls(
             "MlpPolicy",
             env,
@@ -185,25 +319,32 @@ def train(
             tensorboard_log=str(run_dir / "tb"),
             **HYPERPARAMS[algo],
         )
-    callbacks = _make_callbacks(run_dir, eval_freq, checkpoint_freq, num_envs, history)
+    callbacks = _make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints)
     remaining = max(timesteps - done, 0)
-    if remaining:
-        model.learn(
-            remaining,
-            callback=callbacks,
-            progress_bar=progress,
-            reset_num_timesteps=not resume,
-            tb_log_name="run",
+    try:
+        if remaining:
+            model.learn(
+                remaining,
+                callback=callbacks,
+                progress_bar=progress,
+                reset_num_timesteps=not resume,
+                tb_log_name="run",
+            )
+    except KeyboardInterrupt:
+        checkpoints.save(model, clock())
+        print(
+            f"interrupted at {model.num_timesteps} steps; checkpoint saved, continue with --resume",
+            file=sys.stderr,
         )
+        raise
+    finally:
+        env.close()
+    if int(model.num_timesteps) not in checkpoints.newest_first()[:1]:
+        checkpoints.save(model, clock())
     model.save(run_dir / "final_model.zip")
-    if not (run_dir / "best_model.zip").exists():
+    if not (run_dir / f"best_{POLICY_FILE}").exists():
+        save_policy(model.policy, run_dir / f"best_{POLICY_FILE}")
         model.save(run_dir / "best_model.zip")
-    wall = time.perf_counter() - T0
-    prev = (
-        json.loads((run_dir / "config.json").read_text())
-        if resume and (run_dir / "config.json").exists()
-        else {}
-    )
     config = {
         "algo": algo,
         "env_id": ENV_ID,
@@ -214,8 +355,9 @@ def train(
         "eval_env_seed": 0,
         "num_envs": num_envs,
         "hyperparams": HYPERPARAMS[algo],
+        "policy": policy_settings(model.policy),
         "eval_freq": eval_freq,
-        "wall_time_s": prev.get("wall_time_s", 0.0) + wall,
+        "wall_time_s": clock(),
         "torch_threads": 1,
         "best_return": max((h["return"] for h in history), default=None),
         "command": f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} "
@@ -223,42 +365,20 @@ def train(
         "git_commit": _git_commit(),
         "versions": _versions(),
     }
-    atomic_write_text(run_dir / "config.json", json.dumps(config, indent=1) + "\n")
-    atomic_write_text(run_dir / "history.json", json.dumps(history, indent=1) + "\n")
-    env.close()
+    atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
+    atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
     return config
 
 
 def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
-    """Copy a run's best model, config and history to ``dest/<algo>-seed<S>/``."""
-    cfg = json.loads((run_dir / "config.json").read_text())
-    out = dest / f"{cfg['algo']}-seed{cfg['seed']}"
+    """Copy a run's best policy (weights), config and history to ``dest/<algo>-seed<S>/``."""
+    cfg = json.loads((Path(run_dir) / CONFIG_FILE).read_text())
+    out = Path(dest) / f"{cfg['algo']}-seed{cfg['seed']}"
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "model.zip", suffix=".zip") as tmp:
-        shutil.copyfile(run_dir / "best_model.zip", tmp)
-    for name in ("config.json", "history.json"):
-        atomic_write_text(out / name, (run_dir / name).read_text())
-    return out
-
-
-def load_agent(path: Path, allow_any_path: bool = False):
-    """Load a shipped model zip. SB3 zips unpickle objects: only files under
-    ``leaderboards/agents/`` are loaded unless ``allow_any_path`` (a path the user named)."""
-    path = Path(path).resolve()
-    if not allow_any_path and AGENTS.resolve() not in path.parents:
-        raise ValueError(f"refusing to unpickle {path}: not under {AGENTS} (pass allow_any_path=True)")
-    cfg = json.loads((path.parent / "config.json").read_text())
-    return _algo_class(cfg["algo"]).load(path, device="cpu"), cfg
-
-
-def shipped_agents(folder: Path = AGENTS, allow_any_path: bool = False) -> dict[str, list[tuple[str, Any]]]:
-    """``{algo: [(seed, model), ...]}`` of the agents shipped in ``folder``."""
-    out: dict[str, list[tuple[str, Any]]] = {}
-    for cfg_path in sorted(Path(folder).glob("*/config.json")):
-        if not (cfg_path.parent / "model.zip").exists():
-            continue
-        model, cfg = load_agent(cfg_path.parent / "model.zip", allow_any_path)
-        out.setdefault(cfg["algo"], []).append((str(cfg["seed"]), model))
+    with atomic_path(out / POLICY_FILE, suffix=".safetensors.tmp") as tmp:
+        shutil.copyfile(Path(run_dir) / f"best_{POLICY_FILE}", tmp)
+    for name in (CONFIG_FILE, HISTORY_FILE):
+        atomic_write_text(out / name, (Path(run_dir) / name).read_text())
     return out
 
 
@@ -323,7 +443,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--run-dir", type=Path, default=None, help="default: runs/<algo>-seed<S>")
     ap.add_argument("--eval-freq", type=int, default=2_000, help="steps between evaluations")
     ap.add_argument("--checkpoint-freq", type=int, default=10_000, help="steps between checkpoints")
-    ap.add_argument("--resume", action="store_true", help="continue from the run's latest checkpoint")
+    ap.add_argument(
+        "--resume", action="store_true", help="continue from the run's newest readable checkpoint"
+    )
+    ap.add_argument(
+        "--allow-empty-buffer",
+        action="store_true",
+        help="with --resume: accept a checkpoint whose replay buffer is missing (learning restarts from an "
+        "empty buffer)",
+    )
     ap.add_argument(
         "--ship",
         type=Path,
@@ -339,17 +467,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.timesteps < 1 or args.num_envs < 1:
         ap.error("--timesteps and --num-envs must be >= 1")
-    cfg = train(
-        args.algo,
-        args.timesteps,
-        args.seed,
-        args.num_envs,
-        args.run_dir,
-        args.eval_freq,
-        args.checkpoint_freq,
-        args.resume,
-        not args.no_progress,
-    )
+    try:
+        cfg = train(
+            args.algo,
+            args.timesteps,
+            args.seed,
+            args.num_envs,
+            args.run_dir,
+            args.eval_freq,
+            args.checkpoint_freq,
+            args.resume,
+            not args.no_progress,
+            args.allow_empty_buffer,
+        )
+    except FileNotFoundError as exc:
+        if not args.resume:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
     print(
         f"{cfg['algo']} seed {cfg['seed']}: {cfg['timesteps']} steps in {cfg['wall_time_s']:.0f} s, "
         f"best return {cfg['best_return']}"

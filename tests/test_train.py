@@ -1,15 +1,20 @@
-"""SB3 training through the entry point: smoke run, save, load, evaluate, resume, safe loading."""
+"""SB3 training through the entry point: smoke run, ship, safe load, evaluate, resume and its faults."""
 
 from __future__ import annotations
 
 import json
+import shutil
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
+from baselines import agents as ag
 from baselines import train as tr
 from baselines.evaluate import run_episode
 from baselines.policies import SB3Policy
+
+ARGS = ["--algo", "sac", "--seed", "3", "--eval-freq", "200", "--no-progress"]
 
 
 @pytest.fixture(scope="module")
@@ -17,19 +22,13 @@ def run(tmp_path_factory):
     d = tmp_path_factory.mktemp("run")
     tr.main(
         [
-            "--algo",
-            "sac",
+            *ARGS,
             "--timesteps",
             "400",
-            "--seed",
-            "3",
-            "--eval-freq",
-            "200",
             "--checkpoint-freq",
             "200",
             "--run-dir",
             str(d),
-            "--no-progress",
             "--ship",
             str(d / "agents"),
         ]
@@ -37,42 +36,91 @@ def run(tmp_path_factory):
     return d
 
 
-def test_smoke_train_save_load_evaluate(run):
+def _copy(run, tmp_path):
+    d = tmp_path / "run"
+    shutil.copytree(run, d)
+    return d
+
+
+def _resume(d, *extra):
+    return tr.main(
+        [*ARGS, "--timesteps", "600", "--checkpoint-freq", "200", "--run-dir", str(d), "--resume", *extra]
+    )
+
+
+def test_smoke_train_ship_load_evaluate(run):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["algo"] == "sac" and cfg["seed"] == 3 and cfg["timesteps"] == 400 and cfg["env_seeds"] == [3]
     assert "versions" in cfg and cfg["hyperparams"]["policy_kwargs"]["net_arch"] == [64, 64]
+    assert cfg["policy"]["class"] == "SACPolicy" and cfg["policy"]["kwargs"]["activation_fn"] == "ReLU"
     hist = json.loads((run / "history.json").read_text())
     assert [h["timesteps"] for h in hist] == [200, 400]
     shipped = run / "agents" / "sac-seed3"
-    assert {p.name for p in shipped.iterdir()} == {"model.zip", "config.json", "history.json"}
-    model, cfg2 = tr.load_agent(shipped / "model.zip", allow_any_path=True)
-    m, _ = run_episode(gym.make("RedundantPuma-v0", max_episode_steps=30), SB3Policy(model, "sac"), seed=0)
+    assert {p.name for p in shipped.iterdir()} == {"policy.safetensors", "config.json", "history.json"}
+    policy, cfg2 = ag.load_policy(shipped, run / "agents")
+    m, _ = run_episode(gym.make("RedundantPuma-v0", max_episode_steps=30), SB3Policy(policy, "sac"), seed=0)
     assert m["steps"] == 30 and cfg2["seed"] == 3
-    assert tr.shipped_agents(run / "agents", allow_any_path=True)["sac"][0][0] == "3"
+    assert [s for s, _ in ag.discover(run / "agents")["sac"]] == ["3"]
 
 
-def test_resume_continues_from_the_last_checkpoint(run):
-    tr.main(
-        [
-            "--algo",
-            "sac",
-            "--timesteps",
-            "600",
-            "--seed",
-            "3",
-            "--eval-freq",
-            "200",
-            "--checkpoint-freq",
-            "200",
-            "--run-dir",
-            str(run),
-            "--no-progress",
-            "--resume",
-        ]
+def test_shipped_weights_act_exactly_as_the_sb3_model(run):
+    """The safe format rebuilds the policy bit for bit: same deterministic actions as the zip."""
+    from stable_baselines3 import SAC
+
+    model = SAC.load(run / "best_model.zip", device="cpu")  # our own training artefact
+    policy, _ = ag.load_policy(run / "agents" / "sac-seed3", run / "agents")
+    env = gym.make("RedundantPuma-v0", task="random")
+    obs = np.stack(
+        [env.reset(seed=i)[0] for i in range(20)] + [env.observation_space.sample() for _ in range(20)]
     )
-    cfg = json.loads((run / "config.json").read_text())
+    a1, _ = model.predict(obs, deterministic=True)
+    a2, _ = policy.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+
+
+def test_resume_continues_from_the_last_checkpoint(run, tmp_path):
+    d = _copy(run, tmp_path)
+    assert _resume(d) == 0
+    cfg = json.loads((d / "config.json").read_text())
     assert cfg["timesteps"] == 600
-    assert [h["timesteps"] for h in json.loads((run / "history.json").read_text())] == [200, 400, 600]
+    assert [h["timesteps"] for h in json.loads((d / "history.json").read_text())] == [200, 400, 600]
+    first = json.loads((run / "config.json").read_text())["wall_time_s"]
+    assert cfg["wall_time_s"] > first  # the whole run, not only the resumed part
+
+
+def test_a_short_run_can_be_resumed(tmp_path):
+    """A run shorter than the checkpoint period still leaves a checkpoint at its end."""
+    d = tmp_path / "short"
+    tr.main([*ARGS, "--timesteps", "300", "--run-dir", str(d)])  # checkpoint-freq 10 000
+    assert tr.Checkpoints(d / "checkpoints").newest_first() == [300]
+    assert tr.main([*ARGS, "--timesteps", "500", "--run-dir", str(d), "--resume"]) == 0
+    assert json.loads((d / "config.json").read_text())["timesteps"] == 500
+
+
+def test_resume_falls_back_from_a_truncated_checkpoint(run, tmp_path, capsys):
+    d = _copy(run, tmp_path)
+    ckpts = tr.Checkpoints(d / "checkpoints")
+    assert ckpts.newest_first() == [400, 200]
+    newest = ckpts.paths(400)[0]
+    newest.write_bytes(newest.read_bytes()[:1000])  # a truncated zip
+    assert _resume(d) == 0
+    out = capsys.readouterr().out
+    assert "ckpt_400_steps.zip is unreadable" in out and "resuming from ckpt_200_steps.zip" in out
+    cfg = json.loads((d / "config.json").read_text())
+    assert cfg["timesteps"] == 600
+    assert [h["timesteps"] for h in json.loads((d / "history.json").read_text())] == [200, 400, 600]
+
+
+def test_resume_refuses_a_missing_replay_buffer_unless_accepted(run, tmp_path, capsys):
+    d = _copy(run, tmp_path)
+    tr.Checkpoints(d / "checkpoints").paths(400)[1].unlink()
+    assert _resume(d) == 2
+    err = capsys.readouterr().err
+    assert "replay buffer" in err and "--allow-empty-buffer" in err
+    assert json.loads((d / "config.json").read_text())["timesteps"] == 400  # nothing happened
+    assert _resume(d, "--allow-empty-buffer") == 0
+    assert "EMPTY replay buffer" in capsys.readouterr().out
+    assert json.loads((d / "config.json").read_text())["timesteps"] == 600
 
 
 def test_resume_without_checkpoint_fails(tmp_path):
@@ -80,9 +128,17 @@ def test_resume_without_checkpoint_fails(tmp_path):
         tr.train("sac", 100, run_dir=tmp_path, resume=True, progress=False)
 
 
-def test_loading_refuses_foreign_paths(run):
-    with pytest.raises(ValueError, match="refusing to unpickle"):
-        tr.load_agent(run / "agents" / "sac-seed3" / "model.zip")
+def test_loading_refuses_foreign_paths_and_links(run, tmp_path):
+    shipped = run / "agents" / "sac-seed3"
+    with pytest.raises(ValueError, match="not a folder directly under"):
+        ag.load_policy(shipped)  # not under leaderboards/agents
+    agents = tmp_path / "agents"
+    agents.mkdir()
+    (agents / "sac-seed9").symlink_to(shipped, target_is_directory=True)
+    with pytest.raises(ValueError, match="symbolic link"):
+        ag.load_policy(agents / "sac-seed9", agents)
+    with pytest.raises(ValueError, match="not a folder directly under"):
+        ag.load_policy(agents / ".." / "run" / "agents" / "sac-seed3", agents)
 
 
 def test_bad_arguments():

@@ -1,0 +1,330 @@
+"""Shipped SB3 agents in a format that holds no code: weights as safetensors, settings as JSON.
+
+A stable-baselines3 ``.zip`` unpickles Python objects when it is loaded, so a zip found in a
+folder (a pull request, an unpacked archive) could run any code. A shipped agent is therefore
+two plain files and a history, in ``<agents>/<algo>-seed<S>/``:
+
+* ``policy.safetensors`` — the SB3 policy's ``state_dict`` (tensors only; the safetensors
+  format has no code path);
+* ``config.json`` — the algorithm, seed, env id and options, the policy's constructor settings
+  (:func:`policy_settings`: JSON values, classes by whitelisted name), training provenance;
+* ``history.json`` — the evaluation history of the training run (the learning curves).
+
+:func:`load_policy` rebuilds the SB3 policy from the settings, with the observation and action
+spaces of the named env, and loads the weights strictly (every tensor, every shape). It never
+unpickles. The zips stay where they are made, as training artefacts under ``runs/``;
+:func:`import_sb3_zip` (``python -m baselines.agents import-zip``) converts a zip *you* made (it
+unpickles it, so only for your own files).
+
+Files are untrusted input: sizes are bounded (:data:`MAX_CONFIG_BYTES`,
+:data:`MAX_WEIGHTS_BYTES`), symbolic links and anything outside the agents folder are refused,
+and every problem raises :class:`ValueError` (or :class:`FileNotFoundError`) naming the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from redundant_env._io import atomic_path, atomic_write_text
+
+__all__ = [
+    "AGENTS",
+    "CONFIG_FILE",
+    "HISTORY_FILE",
+    "POLICY_FILE",
+    "discover",
+    "import_sb3_zip",
+    "load_policy",
+    "policy_settings",
+    "read_json",
+    "save_policy",
+]
+
+ROOT = Path(__file__).resolve().parent.parent
+#: Where the evaluator finds shipped agents by default.
+AGENTS = ROOT / "leaderboards" / "agents"
+POLICY_FILE = "policy.safetensors"
+CONFIG_FILE = "config.json"
+HISTORY_FILE = "history.json"
+#: Bounds on what :func:`load_policy` reads (the shipped files are about 1 kB and 150 kB).
+MAX_CONFIG_BYTES = 1024 * 1024
+MAX_WEIGHTS_BYTES = 256 * 1024 * 1024
+
+_FOLDER = re.compile(r"^(?P<algo>[a-z][a-z0-9]*)-seed(?P<seed>[0-9]{1,9})$")
+
+#: Policy class of each algorithm (SB3's ``MlpPolicy``).
+_POLICY_CLASSES = {
+    "sac": ("stable_baselines3.sac.policies", "SACPolicy"),
+    "td3": ("stable_baselines3.td3.policies", "TD3Policy"),
+    "ppo": ("stable_baselines3.common.policies", "ActorCriticPolicy"),
+}
+#: Constructor settings that hold classes: the classes allowed, by name.
+_CLASS_SETTINGS = {
+    "activation_fn": ("torch.nn", ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid")),
+    "features_extractor_class": ("stable_baselines3.common.torch_layers", ("FlattenExtractor",)),
+}
+#: Constructor settings that do not shape the network (the optimiser is not shipped).
+_DROPPED = ("observation_space", "action_space", "lr_schedule", "optimizer_class", "optimizer_kwargs")
+
+
+def _import(module: str, name: str) -> Any:
+    import importlib
+
+    return getattr(importlib.import_module(module), name)
+
+
+def _is_json_value(v: Any, depth: int = 0) -> bool:
+    """A JSON scalar, or a short list / string-keyed dict of them (nesting at most 4)."""
+    if v is None or type(v) in (bool, int, str):
+        return True
+    if type(v) is float:
+        return math.isfinite(v)
+    if depth >= 4:
+        return False
+    if isinstance(v, list):
+        return len(v) <= 64 and all(_is_json_value(x, depth + 1) for x in v)
+    if isinstance(v, dict):
+        return len(v) <= 64 and all(type(k) is str and _is_json_value(x, depth + 1) for k, x in v.items())
+    return False
+
+
+def policy_settings(policy: Any) -> dict[str, Any]:
+    """The constructor settings of an SB3 policy as JSON: ``{"class": ..., "kwargs": {...}}``.
+
+    Spaces and the optimiser are left out (the spaces come from the env at load time; the
+    optimiser is not needed to act); classes are stored by their whitelisted names.
+    """
+    kwargs: dict[str, Any] = {}
+    for key, value in policy._get_constructor_parameters().items():
+        if key in _DROPPED:
+            continue
+        if key in _CLASS_SETTINGS:
+            allowed = _CLASS_SETTINGS[key][1]
+            if getattr(value, "__name__", None) not in allowed:
+                raise ValueError(f"policy setting {key}={value!r} is not one of {allowed}")
+            kwargs[key] = value.__name__
+        elif _is_json_value(value):
+            kwargs[key] = value
+        else:
+            raise ValueError(f"policy setting {key}={value!r} cannot be stored as JSON")
+    return {"class": type(policy).__name__, "kwargs": kwargs}
+
+
+def save_policy(policy: Any, path: str | Path) -> Path:
+    """Write the policy's weights to ``path`` (safetensors, atomically)."""
+    from safetensors.torch import save_file
+
+    tensors = {k: v.detach().cpu().contiguous().clone() for k, v in policy.state_dict().items()}
+    path = Path(path)
+    with atomic_path(path, suffix=".safetensors.tmp") as tmp:
+        save_file(tensors, str(tmp), metadata={"format": "redundant-puma/sb3-policy/v1"})
+    return path
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError(f"number {text[:40]!r} is out of range")
+    return v
+
+
+def _no_constant(text: str) -> Any:
+    raise ValueError(f"{text} is not a JSON number")
+
+
+def read_json(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> Any:
+    """Parse a JSON file of bounded size; ``ValueError`` naming the file if it is not one."""
+    path = Path(path)
+    if path.is_symlink():
+        raise ValueError(f"{path}: a symbolic link; refusing to follow it")
+    with open(path, "rb") as f:
+        raw = f.read(max_bytes + 1)
+    if len(raw) > max_bytes:
+        raise ValueError(f"{path}: larger than {max_bytes} bytes")
+    try:
+        return json.loads(raw.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from exc
+    except RecursionError as exc:
+        raise ValueError(f"{path}: JSON nested too deeply") from exc
+
+
+def _check_folder(folder: Path, agents: Path | None) -> Path:
+    """``folder`` resolved; refused if it is a link, or outside ``agents`` (when given)."""
+    if folder.is_symlink():
+        raise ValueError(f"{folder}: a symbolic link; refusing to follow it")
+    resolved = folder.resolve()
+    if agents is not None and resolved.parent != Path(agents).resolve():
+        raise ValueError(f"{folder}: not a folder directly under {agents}")
+    if not resolved.is_dir():
+        raise FileNotFoundError(f"{folder}: no such agent folder")
+    return resolved
+
+
+def _settings_kwargs(policy: Any, where: str) -> dict[str, Any]:
+    if not isinstance(policy, dict) or type(policy.get("kwargs")) is not dict:
+        raise ValueError(f"{where}: 'policy' must be an object with 'class' and 'kwargs'")
+    out: dict[str, Any] = {}
+    for key, value in policy["kwargs"].items():
+        if key in _CLASS_SETTINGS:
+            module, allowed = _CLASS_SETTINGS[key]
+            if value not in allowed:
+                raise ValueError(f"{where}: policy setting {key}={value!r} is not one of {allowed}")
+            out[key] = _import(module, value)
+        elif key in _DROPPED or not _is_json_value(value):
+            raise ValueError(f"{where}: policy setting {key!r} is not allowed or not plain JSON")
+        else:
+            out[key] = value
+    return out
+
+
+def load_policy(folder: str | Path, agents: str | Path | None = AGENTS) -> tuple[Any, dict[str, Any]]:
+    """Rebuild a shipped SB3 policy from ``folder`` (weights + settings); never unpickles.
+
+    ``agents``: the folder it must lie directly in (``None``: anywhere the caller names).
+    Returns ``(policy, config)``; the policy is in evaluation mode and acts with
+    ``policy.predict(obs, deterministic=True)``.
+    """
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    folder = _check_folder(Path(folder), None if agents is None else Path(agents))
+    cfg_path, weights = folder / CONFIG_FILE, folder / POLICY_FILE
+    for p in (cfg_path, weights):
+        if p.is_symlink():
+            raise ValueError(f"{p}: a symbolic link; refusing to follow it")
+        if not p.is_file():
+            raise FileNotFoundError(f"{p}: missing (a shipped agent is {POLICY_FILE} + {CONFIG_FILE})")
+    cfg = read_json(cfg_path)
+    where = str(cfg_path)
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{where}: not a JSON object")
+    algo, seed, env_id = cfg.get("algo"), cfg.get("seed"), cfg.get("env_id")
+    if algo not in _POLICY_CLASSES:
+        raise ValueError(f"{where}: algo must be one of {sorted(_POLICY_CLASSES)}, got {algo!r}")
+    if type(seed) is not int:
+        raise ValueError(f"{where}: seed must be an integer, got {seed!r}")
+    if not isinstance(env_id, str) or not env_id.startswith("RedundantPuma-") or env_id not in gym.registry:
+        raise ValueError(f"{where}: env_id must be a registered RedundantPuma env, got {env_id!r}")
+    env_kwargs = cfg.get("env_kwargs", {})
+    if not isinstance(env_kwargs, dict) or not _is_json_value(env_kwargs):
+        raise ValueError(f"{where}: env_kwargs must be an object of plain JSON values")
+    settings = cfg.get("policy")
+    cls_module, cls_name = _POLICY_CLASSES[algo]
+    if not isinstance(settings, dict) or settings.get("class") != cls_name:
+        raise ValueError(f"{where}: 'policy.class' must be {cls_name!r} for {algo}")
+    kwargs = _settings_kwargs(settings, where)
+    if weights.stat().st_size > MAX_WEIGHTS_BYTES:
+        raise ValueError(f"{weights}: larger than {MAX_WEIGHTS_BYTES} bytes")
+    try:
+        state = load_file(str(weights), device="cpu")
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise ValueError(f"{weights}: not a safetensors file ({exc})") from exc
+
+    try:
+        env = gym.make(env_id, **env_kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: env_kwargs do not make {env_id} ({exc})") from exc
+    obs_space, act_space = env.observation_space, env.action_space
+    env.close()
+    try:
+        policy = _import(cls_module, cls_name)(obs_space, act_space, lambda _: 0.0, **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: the policy settings do not build a {cls_name} ({exc})") from exc
+    try:
+        policy.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        raise ValueError(f"{weights}: the weights do not fit the {cls_name} of {where} ({exc})") from exc
+    policy.set_training_mode(False)
+    return policy, cfg
+
+
+def discover(agents: str | Path = AGENTS) -> dict[str, list[tuple[str, Path]]]:
+    """``{algo: [(seed, folder), ...]}`` of the agent folders in ``agents``, found by name
+    (``<algo>-seed<S>``) and nothing else: no file is opened. Sorted by seed."""
+    out: dict[str, list[tuple[str, Path]]] = {}
+    root = Path(agents)
+    if not root.is_dir():
+        return out
+    for d in sorted(root.iterdir()):
+        m = _FOLDER.match(d.name)
+        if m and (d.is_dir() or d.is_symlink()):
+            out.setdefault(m["algo"], []).append((str(int(m["seed"])), d))
+    for runs in out.values():
+        runs.sort(key=lambda sf: int(sf[0]))
+    return out
+
+
+def import_sb3_zip(
+    zip_path: str | Path,
+    dest: str | Path = AGENTS,
+    algo: str | None = None,
+    seed: int | None = None,
+    env_id: str = "RedundantPuma-v0",
+) -> Path:
+    """Convert an SB3 ``.zip`` into a shipped agent folder ``dest/<algo>-seed<S>/``.
+
+    **Unpickles the zip**: only for files you made or trust. A ``config.json`` beside the zip
+    (as :mod:`baselines.train` writes) supplies ``algo``, ``seed`` and the provenance, and a
+    ``history.json`` beside it is copied.
+    """
+    zip_path = Path(zip_path)
+    side = zip_path.parent / CONFIG_FILE
+    cfg: dict[str, Any] = read_json(side) if side.is_file() else {}
+    algo = algo or cfg.get("algo")
+    seed = cfg.get("seed") if seed is None else seed
+    if algo not in _POLICY_CLASSES or type(seed) is not int:
+        raise ValueError(
+            f"give algo (one of {sorted(_POLICY_CLASSES)}) and an int seed, got {algo!r}, {seed!r}"
+        )
+    model = _import("stable_baselines3", algo.upper()).load(zip_path, device="cpu")
+    out = Path(dest) / f"{algo}-seed{seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = {**cfg, "algo": algo, "seed": seed, "env_id": cfg.get("env_id", env_id)}
+    cfg.setdefault("env_kwargs", {})
+    cfg["policy"] = policy_settings(model.policy)
+    cfg["imported_from"] = f"{zip_path.name}, by `python -m baselines.agents import-zip`"
+    save_policy(model.policy, out / POLICY_FILE)
+    atomic_write_text(out / CONFIG_FILE, json.dumps(cfg, indent=1) + "\n")
+    hist = zip_path.parent / HISTORY_FILE
+    if hist.is_file() and hist.resolve() != (out / HISTORY_FILE).resolve():
+        atomic_write_text(out / HISTORY_FILE, hist.read_text(encoding="utf-8"))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m baselines.agents", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    imp = sub.add_parser("import-zip", help="convert an SB3 zip you made into a shipped agent (unpickles it)")
+    imp.add_argument("zip", type=Path)
+    imp.add_argument("--out", type=Path, default=AGENTS, help="agents folder (default: leaderboards/agents)")
+    imp.add_argument("--algo", choices=sorted(_POLICY_CLASSES), default=None)
+    imp.add_argument("--seed", type=int, default=None)
+    chk = sub.add_parser("check", help="load every shipped agent in a folder (no unpickling)")
+    chk.add_argument("--agents", type=Path, default=AGENTS)
+    args = ap.parse_args(argv)
+    if args.cmd == "import-zip":
+        print(f"written: {import_sb3_zip(args.zip, args.out, args.algo, args.seed)}")
+        return 0
+    bad = 0
+    for algo, runs in discover(args.agents).items():
+        for seed, folder in runs:
+            try:
+                load_policy(folder, args.agents)
+                print(f"ok      {algo} seed {seed}: {folder}")
+            except (ValueError, OSError) as exc:
+                bad += 1
+                print(f"failed  {algo} seed {seed}: {exc}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
