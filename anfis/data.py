@@ -77,7 +77,7 @@ def make_dataset(n_pairs: int = 400, alpha: float | None = None) -> dict[str, np
 
 def save_dataset(data: dict[str, np.ndarray], path: str | Path) -> None:
     """Write ``data`` as ``.npz`` atomically."""
-    with atomic_path(path, suffix=".npz") as tmp:
+    with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez(f, **data)
 

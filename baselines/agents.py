@@ -124,7 +124,7 @@ def save_policy(policy: Any, path: str | Path) -> Path:
 
     tensors = {k: v.detach().cpu().contiguous().clone() for k, v in policy.state_dict().items()}
     path = Path(path)
-    with atomic_path(path, suffix=".safetensors.tmp") as tmp:
+    with atomic_path(path) as tmp:
         save_file(tensors, str(tmp), metadata={"format": "redundant-puma/sb3-policy/v1"})
     return path
 

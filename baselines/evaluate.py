@@ -39,7 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env)
-from redundant_env._io import atomic_savefig, atomic_write_text
+from redundant_env._io import atomic_write_group, figure_png, read_consistent
 from redundant_env.env import H_MAX
 from redundant_env.kinematics import forward_kinematics
 from redundant_env.simulate import SimulationRecord
@@ -48,7 +48,15 @@ from .agents import AGENTS
 from .metrics import aggregate, episode_metrics
 from .policies import Policy, SB3Policy, classical_policies
 
-__all__ = ["Entry", "evaluate", "main", "run_episode"]
+__all__ = [
+    "Entry",
+    "available_entries",
+    "evaluate",
+    "main",
+    "read_leaderboard",
+    "run_episode",
+    "write_leaderboard",
+]
 
 ENV_ID = "RedundantPuma-v0"
 
@@ -219,9 +227,8 @@ def evaluate(
         results["policies"][entry.name] = row
     bar.close()
     if out is not None:
-        write_leaderboard(results, Path(out))
-        if figures and traces:
-            write_figures(traces, setups, Path(out) / "figures" / task)
+        pngs = render_figures(traces, setups, f"figures/{task}") if figures and traces else {}
+        write_leaderboard(results, Path(out), pngs)
     return results
 
 
@@ -236,24 +243,49 @@ def _fmt(v: tuple[float, float, float] | list[float], digits: int) -> str:
     return f"{point:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
-COLUMNS = [  # (metric, header, digits, scale)
+COLUMNS = [  # (metric, header, digits, scale): the reproducible table, the one the README copies
     ("return", "score (return)", 1, 1.0),
     ("success", "success rate", 2, 1.0),
     ("mean_abs_tau_1", "mean abs τ1 (N·m)", 2, 1.0),
     ("mean_abs_tau_2", "mean abs τ2 (N·m)", 2, 1.0),
     ("mean_abs_tau_3", "mean abs τ3 (N·m)", 3, 1.0),
-    ("peak_abs_tau_cmd", "peak commanded abs τ (N·m)", 0, 1.0),
+    ("peak_abs_tau_cmd", "worst peak commanded abs τ (N·m)", 0, 1.0),
     ("mean_abs_ex_mm", "mean abs e_x (mm)", 4, 1.0),
     ("mean_abs_ez_mm", "mean abs e_z (mm)", 4, 1.0),
     ("rms_error_mm", "RMS error (mm)", 4, 1.0),
     ("min_h_frac", "min h / h_max (%)", 2, 100.0),
-    ("policy_us", "policy time per call (µs)", 1, 1.0),
+    ("min_h_frac_worst", "worst min h / h_max (%)", 2, 100.0),
 ]
+#: Machine-dependent columns: a table of their own, below the reproducible one.
+TIMING_COLUMNS = [("policy_us", "policy time per call (µs)", 1, 1.0)]
+
+
+def _table(
+    ranked: list[tuple[str, dict[str, Any]]], columns: list, failed: list[tuple[str, str]]
+) -> list[str]:
+    lines = [
+        "| rank | policy | " + " | ".join(c[1] for c in columns) + " |",
+        "|---|---|" + "---|" * len(columns),
+    ]
+    for rank, (name, r) in enumerate(ranked, 1):
+        cells = []
+        for key, _, digits, scale in columns:
+            p, lo, hi = (x * scale for x in r["aggregate"][key])
+            cells.append(_fmt((p, lo, hi), digits))
+        lines.append(f"| {rank} | {name} | " + " | ".join(cells) + " |")
+    for name, reason in failed:
+        lines.append(f"| — | {name} | failed: {reason.replace('|', '/')} |" + " |" * (len(columns) - 1))
+    return lines
 
 
 def render_markdown(results: dict[str, Any]) -> str:
-    """The leaderboard table and its header, as Markdown."""
+    """The leaderboard as Markdown: how it was made, the ranked table (reproducible: the same
+    code and seeds give the same cells on any machine) and the policy-time table (this
+    machine's wall clock)."""
     v = results["versions"]
+    ok = [(n, r) for n, r in results["policies"].items() if r["status"] == "ok"]
+    ok.sort(key=lambda nr: -nr[1]["aggregate"]["return"][0])
+    failed = [(n, r["reason"]) for n, r in results["policies"].items() if r["status"] != "ok"]
     lines = [
         f"# {ENV_ID} leaderboard — task `{results['task']}`",
         "",
@@ -263,53 +295,64 @@ def render_markdown(results: dict[str, Any]) -> str:
         + ", ".join(f"{k} {val}" for k, val in v.items())
         + ".",
         "",
-        "Each cell: interquartile mean over episodes [95 % stratified-bootstrap CI] (a single number "
-        "when every episode gave the same value). Ranked by the primary score, the episode return of "
-        "the env's documented reward. Peak commanded torque is before saturation at the actuator "
-        "limits (186.4, 89.4, 20.1 N·m); the success rate counts episodes that ran to the time limit "
-        "without a termination; the policy time is the wall time of one call, made once per agent step "
-        "(10 control steps), on a shared machine. Raw per-episode metrics: the `.json` file beside this one.",
+        "Ranked by the primary score, the episode return of the env's documented reward. Score, "
+        "torques, errors and min h: interquartile mean over episodes [95 % stratified-bootstrap CI] "
+        "(a single number when every episode gave the same value). Success rate: the fraction of "
+        "episodes that ran to the time limit without a termination [95 % Wilson interval]. The two "
+        "'worst' columns are the worst episode: the largest commanded torque (before saturation at "
+        "the actuator limits 186.4, 89.4, 20.1 N·m) and the smallest min h. Raw per-episode "
+        "metrics: the `.json` file beside this one.",
         "",
-        "| rank | policy | " + " | ".join(c[1] for c in COLUMNS) + " |",
-        "|---|---|" + "---|" * len(COLUMNS),
+        *_table(ok, COLUMNS, failed),
+        "",
+        "## Policy cost on this machine",
+        "",
+        "Wall time of one policy call (made once per agent step, i.e. every 10 control steps), IQM "
+        "over episodes [95 % CI]. It depends on the machine and its load: compare rows of one run "
+        "only. `python benchmarks/anfis_speed.py` measures the ANFIS cost against its peer.",
+        "",
+        *_table(ok, TIMING_COLUMNS, []),
     ]
-    ok = [(n, r) for n, r in results["policies"].items() if r["status"] == "ok"]
-    ok.sort(key=lambda nr: -nr[1]["aggregate"]["return"][0])
-    for rank, (name, r) in enumerate(ok, 1):
-        cells = []
-        for key, _, digits, scale in COLUMNS:
-            p, lo, hi = (x * scale for x in r["aggregate"][key])
-            cells.append(_fmt((p, lo, hi), digits))
-        lines.append(f"| {rank} | {name} | " + " | ".join(cells) + " |")
-    for name, r in results["policies"].items():
-        if r["status"] != "ok":
-            lines.append(
-                f"| — | {name} | failed: {r['reason'].replace('|', '/')} |" + " |" * (len(COLUMNS) - 1)
-            )
     notes = [f"* `{n}`: {r['note']}" for n, r in results["policies"].items() if r.get("note")]
     if notes:
         lines += ["", "Notes:", "", *notes]
     return "\n".join(lines) + "\n"
 
 
-def write_leaderboard(results: dict[str, Any], out: Path) -> None:
-    """Write the ``.md`` and ``.json`` files atomically."""
+def write_leaderboard(results: dict[str, Any], out: Path, figures: dict[str, bytes] | None = None) -> None:
+    """Write the ``.md``, the ``.json`` and the ``figures`` (paths relative to ``out``) as one
+    group (:func:`redundant_env._io.atomic_write_group`): a crash or a kill at any point leaves
+    the old set or, once recovered, the new one, never a mix."""
     stem = _stem(results["task"])
-    atomic_write_text(out / f"{stem}.json", json.dumps(results, indent=1, default=float) + "\n")
-    atomic_write_text(out / f"{stem}.md", render_markdown(results))
+    files: dict[str, bytes | str] = {
+        f"{stem}.json": json.dumps(results, indent=1, default=float) + "\n",
+        f"{stem}.md": render_markdown(results),
+        **(figures or {}),
+    }
+    atomic_write_group(out, stem, files)
 
 
-def write_figures(traces: dict[str, SimulationRecord], setups: dict[str, Any], folder: Path) -> None:
-    """Per policy the demo's figure set; plus the comparison of h(t) and |τ|(t)."""
+def read_leaderboard(path: Path) -> dict[str, Any]:
+    """A leaderboard's ``.json``, after completing a write that a crash interrupted."""
+    return json.loads(read_consistent(path))
+
+
+def render_figures(
+    traces: dict[str, SimulationRecord], setups: dict[str, Any], folder: str
+) -> dict[str, bytes]:
+    """Per policy the demo's figure set, plus the comparison of h(t) and |τ|(t): PNG bytes by
+    path ``<folder>/<name>.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from redundant_env.demo import save_figure
+    from redundant_env.demo import draw_figure
 
-    for name, rec in traces.items():
-        save_figure({name: rec}, setups[name], H_MAX, folder / f"{name}.png")
+    out = {
+        f"{folder}/{name}.png": figure_png(draw_figure({name: rec}, setups[name], H_MAX))
+        for name, rec in traces.items()
+    }
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     styles = ["-", "--", "-.", ":"]
     for k, (name, rec) in enumerate(traces.items()):
@@ -323,7 +366,8 @@ def write_figures(traces: dict[str, SimulationRecord], setups: dict[str, Any], f
     ax2.set_ylabel("peak commanded abs τ per step (N·m)")
     ax2.set_xlabel("t (s)")
     fig.tight_layout()
-    atomic_savefig(fig, folder / "comparison.png")
+    out[f"{folder}/comparison.png"] = figure_png(fig)
+    return out
 
 
 def _anfis_models() -> Path:

@@ -12,11 +12,21 @@ number of control steps so that the result equals a 1 kHz record's summary):
 * ``success`` (1 if the episode ran to its time limit without terminating), ``termination``;
 * ``steps``, ``duration`` (s), ``policy_us`` (mean wall time of one policy call, µs).
 
-Across episodes (:func:`aggregate`): the interquartile mean (IQM) and its 95 % confidence
-interval from a stratified percentile bootstrap (Agarwal et al. 2021, "Deep RL at the edge of
-the statistical precipice"), with :func:`scipy.stats.bootstrap` resampling within each stratum
-independently: for a row of several training runs the strata are the evaluation episodes and
-the runs are resampled; for a single run its episodes are resampled (:func:`aggregate`).
+Across episodes (:func:`aggregate`), each column by the estimand that does not hide failures
+(:data:`ESTIMANDS`):
+
+* the scores (return, mean torques, errors, min h, policy time): the interquartile mean (IQM)
+  and its 95 % confidence interval from a stratified percentile bootstrap (Agarwal et al. 2021,
+  "Deep RL at the edge of the statistical precipice"), with :func:`scipy.stats.bootstrap`
+  resampling within each stratum independently: for a row of several training runs the strata
+  are the evaluation episodes and the runs are resampled; for a single run its episodes are
+  resampled. The IQM drops the best and the worst quarter of the episodes, which is what makes
+  it robust, and also what makes it blind to rare failures; hence:
+* ``success``: the plain fraction of episodes that ran to the time limit, with the 95 % Wilson
+  score interval (episodes as independent trials);
+* ``peak_abs_tau_cmd``: the largest commanded torque of any episode (the worst case);
+* ``min_h_frac_worst``: the smallest ``min h / h_max`` of any episode (the closest passage to
+  the singularity over the whole evaluation).
 """
 
 from __future__ import annotations
@@ -28,22 +38,35 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["SCORE_KEYS", "aggregate", "bootstrap_iqm", "episode_metrics", "iqm"]
+__all__ = [
+    "ESTIMANDS",
+    "SCORE_KEYS",
+    "aggregate",
+    "bootstrap_iqm",
+    "episode_metrics",
+    "iqm",
+    "wilson_interval",
+]
 
-#: The metrics that the leaderboard aggregates, in table order.
-SCORE_KEYS = (
-    "return",
-    "success",
-    "mean_abs_tau_1",
-    "mean_abs_tau_2",
-    "mean_abs_tau_3",
-    "peak_abs_tau_cmd",
-    "mean_abs_ex_mm",
-    "mean_abs_ez_mm",
-    "rms_error_mm",
-    "min_h_frac",
-    "policy_us",
-)
+#: How :func:`aggregate` summarises each metric over a row's episodes: ``"iqm"`` (with a
+#: stratified-bootstrap CI), ``"fraction"`` (with a Wilson CI), ``"max"`` or ``"min"`` (the worst
+#: episode); a pair ``(estimand, source)`` aggregates another per-episode metric.
+ESTIMANDS: dict[str, str | tuple[str, str]] = {
+    "return": "iqm",
+    "success": "fraction",
+    "mean_abs_tau_1": "iqm",
+    "mean_abs_tau_2": "iqm",
+    "mean_abs_tau_3": "iqm",
+    "peak_abs_tau_cmd": "max",
+    "mean_abs_ex_mm": "iqm",
+    "mean_abs_ez_mm": "iqm",
+    "rms_error_mm": "iqm",
+    "min_h_frac": "iqm",
+    "min_h_frac_worst": ("min", "min_h_frac"),
+    "policy_us": "iqm",
+}
+#: The aggregated metrics of the leaderboard, in table order.
+SCORE_KEYS = tuple(ESTIMANDS)
 
 
 def episode_metrics(
@@ -143,18 +166,43 @@ def bootstrap_iqm(
     return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float, float]:
+    """``(k/n, low, high)``: the fraction and its Wilson score interval (``scipy.stats.binomtest``)."""
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n >= 1, got {successes}, {n}")
+    ci = stats.binomtest(successes, n).proportion_ci(confidence_level=confidence, method="wilson")
+    return successes / n, float(ci.low), float(ci.high)
+
+
 def aggregate(
     episodes: Sequence[Mapping[str, Any]], keys: Sequence[str] = SCORE_KEYS
 ) -> dict[str, tuple[float, float, float]]:
-    """IQM and 95 % CI of each key over a row's episodes.
+    """``(point, low, high)`` of each key over a row's episodes, by its :data:`ESTIMANDS` entry
+    (keys not listed there: the IQM).
 
-    A row of several training runs (``episode["stratum"]``, e.g. seeds): the evaluation
+    IQM: for a row of several training runs (``episode["stratum"]``, e.g. seeds) the evaluation
     episodes (``episode["seed"]``: the tasks) are the strata and the runs are resampled within
-    each, as Agarwal et al. do, so the interval reflects run-to-run variation. A single run: a
-    percentile bootstrap over its episodes.
+    each, as Agarwal et al. do, so the interval reflects run-to-run variation; for a single run,
+    a percentile bootstrap over its episodes. A worst case (``max``/``min``) is a single number.
     """
+    if not episodes:
+        raise ValueError("aggregate needs at least one episode")
     runs = {ep.get("stratum", "0") for ep in episodes}
     by: dict[Any, list[Mapping[str, Any]]] = {}
     for ep in episodes:
         by.setdefault(ep.get("seed", 0) if len(runs) > 1 else 0, []).append(ep)
-    return {k: bootstrap_iqm([[float(e[k]) for e in g] for g in by.values()]) for k in keys}
+    out: dict[str, tuple[float, float, float]] = {}
+    for k in keys:
+        spec = ESTIMANDS.get(k, "iqm")
+        how, source = spec if isinstance(spec, tuple) else (spec, k)
+        values = [float(e[source]) for e in episodes]
+        if how == "iqm":
+            out[k] = bootstrap_iqm([[float(e[source]) for e in g] for g in by.values()])
+        elif how == "fraction":
+            out[k] = wilson_interval(int(sum(v == 1.0 for v in values)), len(values))
+        elif how in ("max", "min"):
+            v = max(values) if how == "max" else min(values)
+            out[k] = (v, v, v)
+        else:
+            raise ValueError(f"unknown estimand {how!r} for {k!r}")
+    return out

@@ -6,7 +6,8 @@ between the markers with the table of that file (from its ``| rank |`` header on
 README shows exactly what the evaluator wrote. Two more generated blocks reproduce the paper's
 tables: ``paper-table1.md`` (the ANFIS nets, from the metadata that ``python -m anfis.train``
 stores in ``anfis/models/*.json``) and ``paper-table2.md`` (analytic vs ANFIS, from
-``leaderboards/RedundantPuma-v0.json``).
+``leaderboards/RedundantPuma-v0.json``); ``env-arguments`` is the env's argument table, generated
+from its validation (:func:`redundant_env.config.arguments_markdown`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import re
 import sys
 from pathlib import Path
 
-from redundant_env._io import atomic_write_text
+from redundant_env._io import atomic_write_text, read_consistent
+from redundant_env.config import arguments_markdown
 
 _BLOCK = re.compile(r"(<!-- table:(?P<file>[\w.\-/]+) -->\n)(?P<body>.*?)(<!-- /table -->)", re.S)
 
@@ -50,7 +52,7 @@ def paper_table1(models: Path) -> str:
 
 
 def paper_table2(leaderboard_json: Path) -> str:
-    res = json.loads(leaderboard_json.read_text(encoding="utf-8"))["policies"]
+    res = json.loads(read_consistent(leaderboard_json))["policies"]
     rows = ["| method | τ1 (N·m) | τ2 (N·m) | τ3 (N·m) | e_x | e_z |", "|---|---|---|---|---|---|"]
     for name, paper in PAPER_TABLE2.items():
         a = res[name]["aggregate"]
@@ -85,7 +87,10 @@ def update(readme: Path, leaderboards: Path) -> int:
         if m.group("file") == "paper-table2.md":
             count += 1
             return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group(4)}"
-        source = (leaderboards / m.group("file")).read_text(encoding="utf-8")
+        if m.group("file") == "env-arguments":
+            count += 1
+            return f"{m.group(1)}{arguments_markdown()}\n{m.group(4)}"
+        source = read_consistent(leaderboards / m.group("file"))
         i = source.find("| rank |")
         if i < 0:
             raise ValueError(f"no table in {m.group('file')}")

@@ -48,7 +48,7 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
-from redundant_env._io import atomic_path, atomic_savefig, atomic_write_text
+from redundant_env._io import atomic_path, atomic_savefig, atomic_write_text, read_consistent
 
 from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE, policy_settings, save_policy
 from .evaluate import ENV_ID, _git_commit, _versions, run_episode
@@ -130,13 +130,13 @@ class Checkpoints:
         steps = int(model.num_timesteps)
         zip_path, buf, rec = self.paths(steps)
         self.folder.mkdir(parents=True, exist_ok=True)
-        with atomic_path(zip_path, suffix=".zip") as tmp:
+        with atomic_path(zip_path) as tmp:
             model.save(tmp)
         has_buffer = (
             hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None
         )
         if has_buffer:
-            with atomic_path(buf, suffix=".pkl") as tmp:
+            with atomic_path(buf) as tmp:
                 model.save_replay_buffer(tmp)
         record = {"timesteps": steps, "wall_time_s": wall_s, "replay_buffer": has_buffer}
         atomic_write_text(rec, json.dumps(record, indent=1) + "\n")
@@ -242,7 +242,7 @@ def _make_callbacks(
                 if m["return"] > self.best:
                     self.best = m["return"]
                     save_policy(self.model.policy, run_dir / f"best_{POLICY_FILE}")
-                    with atomic_path(run_dir / "best_model.zip", suffix=".zip") as tmp:
+                    with atomic_path(run_dir / "best_model.zip") as tmp:
                         self.model.save(tmp)
                 atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
             return True
@@ -375,7 +375,7 @@ def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
     cfg = json.loads((Path(run_dir) / CONFIG_FILE).read_text())
     out = Path(dest) / f"{cfg['algo']}-seed{cfg['seed']}"
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / POLICY_FILE, suffix=".safetensors.tmp") as tmp:
+    with atomic_path(out / POLICY_FILE) as tmp:
         shutil.copyfile(Path(run_dir) / f"best_{POLICY_FILE}", tmp)
     for name in (CONFIG_FILE, HISTORY_FILE):
         atomic_write_text(out / name, (Path(run_dir) / name).read_text())
@@ -395,7 +395,7 @@ def plot_learning_curves(
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
-    rows = json.loads(leaderboard.read_text())["policies"]
+    rows = json.loads(read_consistent(leaderboard))["policies"]
     lines = [
         ("analytic-gradient", "k", "--"),
         ("anfis", "r", ":"),

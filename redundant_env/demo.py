@@ -66,8 +66,13 @@ def format_table(summaries: dict[str, dict], h_max: float) -> str:
 
 
 def save_figure(records: dict[str, SimulationRecord], setup: TaskSetup, h_max: float, path: Path) -> None:
-    """One row per run: path and arm, commanded torques, tracking errors, h(t). Written
-    atomically (temporary file, then rename)."""
+    """:func:`draw_figure`, written atomically (temporary file, then rename) as PNG."""
+    atomic_savefig(draw_figure(records, setup, h_max), path)
+
+
+def draw_figure(records: dict[str, SimulationRecord], setup: TaskSetup, h_max: float):
+    """One row per run: path and arm, commanded torques, tracking errors, h(t); a matplotlib
+    figure (the caller saves and closes it)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,7 +118,7 @@ def save_figure(records: dict[str, SimulationRecord], setup: TaskSetup, h_max: f
         ax.set_xlabel("t (s)")
         ax.set_ylabel("h / h_max")
     fig.tight_layout()
-    atomic_savefig(fig, path)
+    return fig
 
 
 def main(argv: Sequence[str] | None = None) -> int:

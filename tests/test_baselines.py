@@ -93,6 +93,26 @@ def test_aggregate_resamples_runs_within_episodes():
     assert lo < point < hi
 
 
+def test_aggregate_does_not_hide_failures():
+    """One episode in ten terminates near the singularity: the IQM of the return cannot see it
+    (it drops the worst quarter), so success and the worst-case columns must."""
+    from baselines.metrics import aggregate
+
+    eps = [
+        {"seed": e, "return": 390.0, "success": 1.0, "min_h_frac": 0.3, "peak_abs_tau_cmd": 50.0}
+        for e in range(9)
+    ]
+    eps.append({"seed": 9, "return": -20.0, "success": 0.0, "min_h_frac": 0.0004, "peak_abs_tau_cmd": 1400.0})
+    a = aggregate(eps, keys=["return", "success", "min_h_frac", "min_h_frac_worst", "peak_abs_tau_cmd"])
+    assert a["return"][0] == 390.0 and a["min_h_frac"][0] == pytest.approx(0.3)  # the IQM is blind
+    point, lo, hi = a["success"]
+    assert point == 0.9 and lo == pytest.approx(0.5958, abs=1e-4) and hi == pytest.approx(0.9821, abs=1e-4)
+    assert a["min_h_frac_worst"] == (0.0004, 0.0004, 0.0004)
+    assert a["peak_abs_tau_cmd"] == (1400.0, 1400.0, 1400.0)
+    all_ok = aggregate(eps[:9], keys=["success"])["success"]
+    assert all_ok[0] == 1.0 and all_ok[1] < 0.75 and all_ok[2] == 1.0  # 9/9 is not certainty
+
+
 def test_policies_batch_and_single_agree():
     obs = np.random.default_rng(0).normal(size=(5, 21)).astype(np.float32)
     for p in (NoAvoidancePolicy(), AnalyticGradientPolicy(), DampedLeastSquaresPolicy()):
@@ -185,6 +205,41 @@ def test_a_crash_while_writing_keeps_the_old_leaderboard(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         ev.write_leaderboard(res, tmp_path)
     assert (tmp_path / "RedundantPuma-v0.md").read_text() == "old table\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["RedundantPuma-v0.md"]  # no new .json beside it
+
+
+def _small_results(**kw):
+    return ev.evaluate(
+        [ev.Entry.single(NoAvoidancePolicy())],
+        episodes=1,
+        out=None,
+        figures=False,
+        progress=False,
+        env_kwargs={"max_episode_steps": 5, **kw},
+    )
+
+
+def test_a_crash_between_the_md_and_json_renames_is_completed(tmp_path, monkeypatch):
+    """Fault injection between the two renames: the pair on disk is mixed for a moment, and the
+    next reader (or writer) completes the commit, so it is read as the new pair."""
+    from redundant_env import _io
+
+    old, new = _small_results(), _small_results(kp=300.0)
+    ev.write_leaderboard(old, tmp_path)
+
+    def crash(event, target):
+        if event == "renamed":
+            raise KeyboardInterrupt("killed between the renames")
+
+    monkeypatch.setattr(_io, "FAULT_HOOK", [crash])
+    with pytest.raises(KeyboardInterrupt):
+        ev.write_leaderboard(new, tmp_path)
+    monkeypatch.setattr(_io, "FAULT_HOOK", [])
+    js, md = tmp_path / "RedundantPuma-v0.json", tmp_path / "RedundantPuma-v0.md"
+    assert json.loads(js.read_text())["env_kwargs"]["kp"] == 300.0  # the .json is new ...
+    assert md.read_text() == ev.render_markdown(old) != ev.render_markdown(new)  # ... the .md old
+    got = ev.read_leaderboard(js)
+    assert got["env_kwargs"]["kp"] == 300.0 and md.read_text() == ev.render_markdown(got)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["RedundantPuma-v0.json", "RedundantPuma-v0.md"]
 
 
@@ -213,3 +268,58 @@ def test_readme_tables_match_the_leaderboards(tmp_path):
     copy.write_text((ROOT / "README.md").read_text())
     assert update(copy, ROOT / "leaderboards") == 5
     assert copy.read_text() == (ROOT / "README.md").read_text()
+
+
+_KILL = """
+import os, sys
+from pathlib import Path
+from redundant_env import _io
+
+root, when = Path(sys.argv[1]), sys.argv[2]
+
+def kill(event, target):
+    if event == when:
+        os._exit(137)  # as SIGKILL: no cleanup, no finally
+
+_io.FAULT_HOOK.append(kill)
+_io.atomic_write_group(root, "board", {"board.json": "new json", "board.md": "new md"})
+"""
+
+
+@pytest.mark.parametrize("when,expect", [("written", "old"), ("renamed", "new")])
+def test_a_kill_leaves_the_old_pair_or_a_pair_that_recovers_as_new(tmp_path, when, expect):
+    """A process killed (no cleanup) while writing a group: before its commit record exists,
+    the old pair stands and the temporary files are swept; after, recovery completes it."""
+    import subprocess
+    import sys
+
+    from redundant_env import _io
+
+    (tmp_path / "board.json").write_text("old json")
+    (tmp_path / "board.md").write_text("old md")
+    r = subprocess.run([sys.executable, "-c", _KILL, str(tmp_path), when], cwd=ROOT, timeout=60)
+    assert r.returncode == 137
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert len(left) > 2  # the kill left temporary files (and, after the commit, its record)
+    assert _io.read_consistent(tmp_path / "board.md") == f"{expect} md"
+    assert (tmp_path / "board.json").read_text() == f"{expect} json"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["board.json", "board.md"]
+
+
+def test_recovery_leaves_a_live_writers_temporary_files(tmp_path):
+    import subprocess
+    import sys
+
+    from redundant_env import _io
+
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        mine = tmp_path / f".board.md.{sleeper.pid}-abc123.tmp"
+        mine.write_text("being written")
+        dead = tmp_path / ".board.md.999999999-abc123.tmp"
+        dead.write_text("left by a kill")
+        _io.recover(tmp_path)
+        assert mine.exists() and not dead.exists()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
