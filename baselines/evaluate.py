@@ -1,14 +1,19 @@
 """Score every policy on ``RedundantPuma-v0`` and write the leaderboard.
 
-    python -m baselines.evaluate [--policies NAME ...] [--episodes 10] [--task default|random]
-                                 [--out leaderboards] [--no-figures]
+    python -m baselines.evaluate [--policies NAME ...] [--episodes 10]
+                                 [--task default|random|random-mismatch] [--out leaderboards]
+                                 [--agents leaderboards/agents] [--anfis-models anfis/models]
+                                 [--no-figures]
 
 For each policy, episodes with seeds ``0 … N-1`` on the chosen task; per episode the metrics of
-:func:`baselines.metrics.episode_metrics`; per policy the interquartile mean (IQM) of each
-metric with a 95 % stratified-bootstrap confidence interval. Written atomically (temporary file,
-then rename), so a crash never leaves a half-written leaderboard:
+:func:`baselines.metrics.episode_metrics`; per policy each column by the estimand of
+:data:`baselines.metrics.ESTIMANDS` (interquartile mean with a 95 % stratified-bootstrap CI for
+the scores, the plain fraction with a Wilson CI for success, the worst episode for peak torque
+and min h). Written as one group (``redundant_env._io.atomic_write_group``): a crash or a kill
+never leaves a half-written leaderboard, nor a new ``.json`` beside an old ``.md``:
 
-* ``<out>/RedundantPuma-v0[-<task>].md`` — the table, ranked by the primary score;
+* ``<out>/RedundantPuma-v0[-<task>].md`` — the ranked table (reproducible on any machine) and,
+  apart, the policy time per call (this machine's wall clock);
 * ``<out>/RedundantPuma-v0[-<task>].json`` — every episode's raw metrics, the settings, versions;
 * ``<out>/figures/<task>/<policy>.png`` — the paper's figure set for the first episode, and
   ``<out>/figures/<task>/comparison.png`` — all policies' h(t) and |τ|(t).
@@ -16,9 +21,12 @@ then rename), so a crash never leaves a half-written leaderboard:
 **Primary score**: the episode return of the env's documented reward (default weights),
 ``Σ_t [min(h_min / h_safe, 1) − RMS |e|/1 mm − mean Σ_j (τ_j/τmax_j)²/3] − 50 · terminated``
 with ``h_safe = 0.25 h_max`` — it rewards keeping a safe distance from the singularity and
-penalises tracking error, torque effort and an episode that ends early, together. A policy
-that raises or returns a non-finite action is reported as a failed row with the reason; the
-others still run.
+penalises tracking error, torque effort and an episode that ends early, together.
+
+**Faults stay in their row**: rows are listed without reading any artefact, and a row's nets or
+agents are loaded only when it runs; a policy that raises, returns a non-finite action, or whose
+artefact is missing or corrupt is reported as a failed row with the reason, and the others still
+run. Shipped agents are read in the safe format of :mod:`baselines.agents` only (no pickle).
 """
 
 from __future__ import annotations

@@ -120,7 +120,7 @@ def atomic_write_group(root: str | os.PathLike, name: str, files: Mapping[str, b
     through :func:`read_consistent` (or run after any later group write) see the whole old group
     or the whole new one, whatever point a crash or a kill interrupted this at.
     """
-    root = Path(root)
+    root = Path(os.path.abspath(root))
     root.mkdir(parents=True, exist_ok=True)
     recover(root)
     renames: list[tuple[Path, Path]] = []
@@ -180,7 +180,7 @@ def _alive(pid: int) -> bool:
 def recover(root: str | os.PathLike) -> list[str]:
     """Complete the group commits a crash interrupted under ``root``, and delete the temporary
     files of processes that are gone; returns what it did (one line each)."""
-    root = Path(root)
+    root = Path(os.path.abspath(root))
     done: list[str] = []
     if not root.is_dir():
         return done

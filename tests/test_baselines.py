@@ -225,7 +225,8 @@ def test_a_crash_between_the_md_and_json_renames_is_completed(tmp_path, monkeypa
     from redundant_env import _io
 
     old, new = _small_results(), _small_results(kp=300.0)
-    ev.write_leaderboard(old, tmp_path)
+    monkeypatch.chdir(tmp_path.parent)
+    ev.write_leaderboard(old, Path(tmp_path.name))  # a relative folder, as the CLI's default
 
     def crash(event, target):
         if event == "renamed":
