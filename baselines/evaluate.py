@@ -378,6 +378,15 @@ def render_figures(
     return out
 
 
+def _shown(path: Path) -> str:
+    """``path`` relative to the project when inside it (as the docs name it), else as given."""
+    root = AGENTS.parent.parent
+    try:
+        return str(path.resolve().relative_to(root))
+    except ValueError:
+        return str(path)
+
+
 def _anfis_models() -> Path:
     import anfis  # the package alone: its nets' folder, without importing torch
 
@@ -430,7 +439,7 @@ def available_entries(agents: Path = AGENTS, models: Path | None = None) -> dict
             algo,
             _agent_loader(algo, runs, Path(agents)),
             note=f"stable-baselines3 {algo.upper()}, {len(runs)} training seeds ({', '.join(seeds)}) as "
-            f"strata; {Path(agents).name}/{algo}-seed*/",
+            f"strata; {_shown(Path(agents))}/{algo}-seed*/",
             strata=seeds,
         )
     return entries

@@ -208,14 +208,14 @@ def test_a_crash_while_writing_keeps_the_old_leaderboard(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["RedundantPuma-v0.md"]  # no new .json beside it
 
 
-def _small_results(**kw):
+def _small_results(episodes=1):
     return ev.evaluate(
         [ev.Entry.single(NoAvoidancePolicy())],
-        episodes=1,
+        episodes=episodes,
         out=None,
         figures=False,
         progress=False,
-        env_kwargs={"max_episode_steps": 5, **kw},
+        env_kwargs={"max_episode_steps": 5},
     )
 
 
@@ -224,7 +224,7 @@ def test_a_crash_between_the_md_and_json_renames_is_completed(tmp_path, monkeypa
     next reader (or writer) completes the commit, so it is read as the new pair."""
     from redundant_env import _io
 
-    old, new = _small_results(), _small_results(kp=300.0)
+    old, new = _small_results(1), _small_results(2)  # the tables differ in their header
     monkeypatch.chdir(tmp_path.parent)
     ev.write_leaderboard(old, Path(tmp_path.name))  # a relative folder, as the CLI's default
 
@@ -237,10 +237,10 @@ def test_a_crash_between_the_md_and_json_renames_is_completed(tmp_path, monkeypa
         ev.write_leaderboard(new, tmp_path)
     monkeypatch.setattr(_io, "FAULT_HOOK", [])
     js, md = tmp_path / "RedundantPuma-v0.json", tmp_path / "RedundantPuma-v0.md"
-    assert json.loads(js.read_text())["env_kwargs"]["kp"] == 300.0  # the .json is new ...
+    assert json.loads(js.read_text())["episodes"] == 2  # the .json is new ...
     assert md.read_text() == ev.render_markdown(old) != ev.render_markdown(new)  # ... the .md old
     got = ev.read_leaderboard(js)
-    assert got["env_kwargs"]["kp"] == 300.0 and md.read_text() == ev.render_markdown(got)
+    assert got["episodes"] == 2 and md.read_text() == ev.render_markdown(got)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["RedundantPuma-v0.json", "RedundantPuma-v0.md"]
 
 
@@ -267,7 +267,7 @@ def test_readme_tables_match_the_leaderboards(tmp_path):
 
     copy = tmp_path / "README.md"
     copy.write_text((ROOT / "README.md").read_text())
-    assert update(copy, ROOT / "leaderboards") == 5
+    assert update(copy, ROOT / "leaderboards") == 6
     assert copy.read_text() == (ROOT / "README.md").read_text()
 
 
