@@ -23,7 +23,9 @@ one is incomplete. ``--resume`` continues from the newest checkpoint that loads,
 falls back to the previous one when the newest is unreadable (a truncated file). A checkpoint
 without its replay buffer is refused, since an off-policy agent would silently restart from an
 empty buffer; ``--allow-empty-buffer`` accepts that, with a warning. ``wall_time_s`` counts the
-whole run, across resumptions. The zips and buffers are pickles: training artefacts of your own
+whole run, across resumptions (each segment up to the checkpoint it resumed from); a best model
+found after that checkpoint belongs to a discarded timeline and is dropped (``best.json`` records
+where the best model comes from). The zips and buffers are pickles: training artefacts of your own
 run, never loaded by the evaluator.
 
 Seeds: the model's (``seed``: networks, exploration, replay sampling) and the training envs'
@@ -201,6 +203,22 @@ class Checkpoints:
         raise FileNotFoundError(f"--resume: no checkpoint in {self.folder} could be read (see above)")
 
 
+#: ``{"timesteps", "return"}`` of the best model of a run (beside ``best_policy.safetensors``).
+BEST_RECORD = "best.json"
+
+
+def _forget_best_after(run_dir: Path, steps: int) -> bool:
+    """Delete the best model if it was found after ``steps`` (a timeline that a resume from an
+    older checkpoint discards), so the best model always belongs to the history; returns
+    whether it did (the next evaluation then sets a new best)."""
+    rec = run_dir / BEST_RECORD
+    if rec.is_file() and json.loads(rec.read_text())["timesteps"] > steps:
+        for name in (BEST_RECORD, f"best_{POLICY_FILE}", "best_model.zip"):
+            (run_dir / name).unlink(missing_ok=True)
+        return True
+    return False
+
+
 def _make_callbacks(
     run_dir: Path,
     eval_freq: int,
@@ -208,6 +226,7 @@ def _make_callbacks(
     history: list,
     clock: _Clock,
     checkpoints: Checkpoints,
+    no_best: bool = False,
 ):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
@@ -218,7 +237,7 @@ def _make_callbacks(
         def __init__(self) -> None:
             super().__init__()
             self.env = gym.make(ENV_ID)
-            self.best = max((h["return"] for h in history), default=-np.inf)
+            self.best = -np.inf if no_best else max((h["return"] for h in history), default=-np.inf)
             self.next_eval = (history[-1]["timesteps"] if history else 0) + eval_freq
 
         def _on_step(self) -> bool:
@@ -244,6 +263,8 @@ def _make_callbacks(
                     save_policy(self.model.policy, run_dir / f"best_{POLICY_FILE}")
                     with atomic_path(run_dir / "best_model.zip") as tmp:
                         self.model.save(tmp)
+                    best = {"timesteps": int(self.num_timesteps), "return": m["return"]}
+                    atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
                 atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
             return True
 
@@ -308,8 +329,9 @@ def train(
         done = int(model.num_timesteps)
         if (run_dir / HISTORY_FILE).exists():
             history = [h for h in json.loads((run_dir / HISTORY_FILE).read_text()) if h["timesteps"] <= done]
+        forgot_best = _forget_best_after(run_dir, done)
     else:
-        done = 0
+        done, forgot_best = 0, False
         model = cls(
             "MlpPolicy",
             env,
@@ -319,7 +341,7 @@ def train(
             tensorboard_log=str(run_dir / "tb"),
             **HYPERPARAMS[algo],
         )
-    callbacks = _make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints)
+    callbacks = _make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best)
     remaining = max(timesteps - done, 0)
     try:
         if remaining:
@@ -342,9 +364,11 @@ def train(
     if int(model.num_timesteps) not in checkpoints.newest_first()[:1]:
         checkpoints.save(model, clock())
     model.save(run_dir / "final_model.zip")
-    if not (run_dir / f"best_{POLICY_FILE}").exists():
+    if not (run_dir / f"best_{POLICY_FILE}").exists():  # no evaluation ran: the final model
         save_policy(model.policy, run_dir / f"best_{POLICY_FILE}")
         model.save(run_dir / "best_model.zip")
+        best = {"timesteps": int(model.num_timesteps), "return": None}
+        atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
     config = {
         "algo": algo,
         "env_id": ENV_ID,

@@ -82,7 +82,7 @@ from gymnasium.vector.utils import batch_space
 from . import _kernels as K
 from ._batch import OBS_SIZE, ArmBatch
 from .config import EnvConfig, arguments_markdown
-from .kinematics import max_manipulability
+from .kinematics import as_real_array, max_manipulability
 from .params import PumaParams
 from .task import TaskConfig, TaskSetup, make_task
 
@@ -267,39 +267,25 @@ class _Core:
         }
 
 
-def _real_array(x: Any, what: str, shape: str) -> np.ndarray:
-    """``x`` as a float64 array; ``ValueError`` unless it holds real numbers (int or float):
-    a complex action would lose its imaginary part, an object array is not a number."""
-    try:
-        arr = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{what} must be a float array of shape {shape}, got {x!r}") from exc
-    if arr.dtype.kind not in "iuf":
-        raise ValueError(f"{what} must be real numbers (int or float), got dtype {arr.dtype}: {x!r}")
-    return arr.astype(np.float64, copy=False)
-
-
 def _scalar_action(action: Any) -> float:
     """The single env's action as a float in [-1, 1]; ``ValueError`` if malformed."""
     if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
         a = float(action[0])
+        if not math.isfinite(a):
+            raise ValueError(f"action must be finite, got {action!r}")
     else:
-        arr = _real_array(action, "action", "(1,)")
+        arr = as_real_array(action, "action")  # real numbers (not complex or objects), finite
         if arr.shape != (1,):
             raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
         a = float(arr[0])
-    if not math.isfinite(a):
-        raise ValueError(f"action must be finite, got {action!r}")
     return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
 
 
 def _vector_actions(actions: Any, n: int) -> np.ndarray:
     """The vector env's actions as ``(n,)`` floats in [-1, 1]; ``ValueError`` if malformed."""
-    a = _real_array(actions, "actions", f"({n}, 1)")
+    a = as_real_array(actions, "actions", (n, 1))  # real numbers (not complex or objects), finite
     if a.shape != (n, 1):
         raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"actions must be finite, got {actions!r}")
     return np.clip(a[:, 0], -1.0, 1.0)
 
 

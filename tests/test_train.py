@@ -106,6 +106,9 @@ def test_resume_falls_back_from_a_truncated_checkpoint(run, tmp_path, capsys):
     assert _resume(d) == 0
     out = capsys.readouterr().out
     assert "ckpt_400_steps.zip is unreadable" in out and "resuming from ckpt_200_steps.zip" in out
+    best = json.loads((d / "best.json").read_text())  # the best model belongs to the kept timeline
+    hist = {h["timesteps"]: h["return"] for h in json.loads((d / "history.json").read_text())}
+    assert hist[best["timesteps"]] == best["return"]
     cfg = json.loads((d / "config.json").read_text())
     assert cfg["timesteps"] == 600
     assert [h["timesteps"] for h in json.loads((d / "history.json").read_text())] == [200, 400, 600]
