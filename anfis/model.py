@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from redundant_env._io import atomic_write_text
+from redundant_env._io import atomic_write_text, read_json
 
 from .membership import DTYPE, MF_TYPES, make_mf
 
@@ -214,17 +214,7 @@ class ANFIS(nn.Module):
     def load(cls, path: str | Path) -> ANFIS:
         """Read a file written by :meth:`save`; ``ValueError`` if it is not one (too large, not
         JSON, nested too deeply, wrong types, shapes or sizes, non-finite numbers)."""
-        path = Path(path)
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-        if len(raw) > MAX_FILE_BYTES:
-            raise ValueError(f"{path}: larger than {MAX_FILE_BYTES} bytes, not an ANFIS net")
-        try:
-            d = json.loads(raw.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
-        except (UnicodeDecodeError, json.JSONDecodeError, ValueError) as exc:
-            raise ValueError(f"{path}: not valid JSON of finite numbers ({exc})") from exc
-        except RecursionError as exc:
-            raise ValueError(f"{path}: JSON nested too deeply") from exc
+        d = read_json(path, MAX_FILE_BYTES)
         try:
             return cls.from_dict(d)
         except ValueError as exc:
@@ -244,17 +234,6 @@ def _is_json_int(v: Any) -> bool:
 def _short(v: Any) -> str:
     r = repr(v)
     return r if len(r) <= 80 else r[:77] + "..."
-
-
-def _finite_float(text: str) -> float:
-    v = float(text)
-    if not math.isfinite(v):
-        raise ValueError(f"number {text[:40]!r} is out of range")
-    return v
-
-
-def _no_constant(text: str) -> float:
-    raise ValueError(f"{text} is not a finite number")
 
 
 def _numbers(obj: Any, shape: tuple[int, int], name: str) -> np.ndarray:

@@ -34,6 +34,7 @@ from typing import Any
 import gymnasium as gym
 
 from redundant_env._io import atomic_path, atomic_write_text
+from redundant_env._io import read_json as _read_json
 
 __all__ = [
     "AGENTS",
@@ -129,32 +130,13 @@ def save_policy(policy: Any, path: str | Path) -> Path:
     return path
 
 
-def _finite_float(text: str) -> float:
-    v = float(text)
-    if not math.isfinite(v):
-        raise ValueError(f"number {text[:40]!r} is out of range")
-    return v
-
-
-def _no_constant(text: str) -> Any:
-    raise ValueError(f"{text} is not a JSON number")
-
-
 def read_json(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> Any:
-    """Parse a JSON file of bounded size; ``ValueError`` naming the file if it is not one."""
+    """Parse an agent's JSON file (bounded, finite numbers); ``ValueError`` naming the file if it
+    is not one, or if it is a symbolic link."""
     path = Path(path)
     if path.is_symlink():
         raise ValueError(f"{path}: a symbolic link; refusing to follow it")
-    with open(path, "rb") as f:
-        raw = f.read(max_bytes + 1)
-    if len(raw) > max_bytes:
-        raise ValueError(f"{path}: larger than {max_bytes} bytes")
-    try:
-        return json.loads(raw.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from exc
-    except RecursionError as exc:
-        raise ValueError(f"{path}: JSON nested too deeply") from exc
+    return _read_json(path, max_bytes)
 
 
 def _check_folder(folder: Path, agents: Path | None) -> Path:

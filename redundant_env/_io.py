@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import math
 import os
 import re
 import tempfile
@@ -36,6 +37,7 @@ __all__ = [
     "atomic_write_text",
     "figure_png",
     "read_consistent",
+    "read_json",
     "recover",
 ]
 
@@ -211,3 +213,31 @@ def read_consistent(path: str | os.PathLike, root: str | os.PathLike | None = No
     path = Path(path)
     recover(path.parent if root is None else root)
     return path.read_text(encoding="utf-8")
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError(f"number {text[:40]!r} is out of range")
+    return v
+
+
+def _no_constant(text: str) -> float:
+    raise ValueError(f"{text} is not a finite number")
+
+
+def read_json(path: str | os.PathLike, max_bytes: int) -> object:
+    """Parse an untrusted JSON file: at most ``max_bytes``, numbers finite (no ``NaN``,
+    ``Infinity`` or ``1e400``); :class:`ValueError` naming the file for anything else, deep
+    nesting included."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        raw = f.read(max_bytes + 1)
+    if len(raw) > max_bytes:
+        raise ValueError(f"{path}: larger than {max_bytes} bytes")
+    try:
+        return json.loads(raw.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{path}: not valid JSON of finite numbers ({exc})") from exc
+    except RecursionError as exc:
+        raise ValueError(f"{path}: JSON nested too deeply") from exc
