@@ -156,7 +156,9 @@ class ConstantPolicy(Policy):
 
 
 class SB3Policy(Policy):
-    """Adapter for a stable-baselines3 model: ``model.predict(obs, deterministic=True)``."""
+    """Adapter for a stable-baselines3 model or policy (anything with SB3's ``predict``):
+    ``model.predict(obs, deterministic=True)``. Shipped agents come as SB3 policies rebuilt by
+    :func:`baselines.agents.load_policy`."""
 
     def __init__(self, model: Any, name: str) -> None:
         self.model = model
