@@ -296,7 +296,9 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         f"range raises ``ValueError`` naming the argument):\n\n{arguments_markdown()}\n"
     )
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
+    #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),
+    #: set per instance so that a video of one frame per step plays in real time.
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -309,6 +311,7 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self.observation_space = _obs_space()
         self.dt = self.config.agent_dt
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.setup: TaskSetup | None = None
         self._active = np.ones(1, dtype=bool)
         self._renderer = None
@@ -398,7 +401,7 @@ class RedundantPumaVectorEnv(VectorEnv):
     (False where the sub-env was reset in this step).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 25, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self, num_envs: int = 1, max_episode_steps: int = 400, render_mode: str | None = None, **kwargs: Any
@@ -427,6 +430,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         self.single_observation_space = _obs_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.dt = self.config.agent_dt
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self._rngs: list[np.random.Generator] | None = None
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.prev_done = np.zeros(self.num_envs, dtype=bool)

@@ -1,0 +1,101 @@
+"""Rendering: frames drawn where the kinematics put the arm, real-time videos, headless human mode."""
+
+from __future__ import annotations
+
+import importlib.util
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import redundant_env
+from redundant_env.env import H_MAX
+from redundant_env.kinematics import joint_positions, manipulability
+from redundant_env.render import COLORS, ArmRenderer
+
+
+def _frame_and_renderer(q, t=0.5):
+    env = gym.make("RedundantPuma-v0", render_mode="rgb_array").unwrapped
+    env.reset(seed=0)
+    r = ArmRenderer()
+    frame = r.draw(q, t, env.setup.task, env.setup.x_singular, env.controller.model, H_MAX)
+    return frame, r, env
+
+
+@pytest.mark.parametrize(
+    "q", [np.array([0.59, 0.66, 3.20]), np.array([-0.4, 1.9, -1.0]), np.array([0.3, -0.5, 0.8])]
+)
+def test_joints_are_drawn_where_the_kinematics_put_them(q):
+    frame, r, env = _frame_and_renderer(q)
+    pts = joint_positions(q, env.controller.model)
+    px = np.rint(r.to_pixel(pts)).astype(int)
+    for k, (c, row) in enumerate(px):
+        want = COLORS["tool"] if k == len(px) - 1 else COLORS["joint"]
+        assert tuple(frame[row, c]) == want, (k, pts[k])
+    mid = np.rint(r.to_pixel((pts[1] + pts[2]) / 2)).astype(int)  # half-way along the upper arm
+    assert tuple(frame[mid[1], mid[0]]) == COLORS["link"]
+    # the same arm moved elsewhere leaves this spot
+    other, _, _ = _frame_and_renderer(q + np.array([0.8, 0.0, 0.0]))
+    assert tuple(other[px[1][1], px[1][0]]) != COLORS["joint"]
+
+
+def test_gauge_shows_the_manipulability():
+    q = np.array([0.59, 0.66, 3.20])
+    frame, r, env = _frame_and_renderer(q)
+    frac = float(manipulability(q, env.controller.model)) / H_MAX
+    gx0, gy0, gx1, gy1 = r._gauge
+    column = frame[int(gy0) + 1 : int(gy1), (int(gx0) + int(gx1)) // 2]
+    color = COLORS["gauge_low" if frac < 0.1 else "gauge"]
+    filled = np.all(column == color, axis=1).sum()
+    assert filled == pytest.approx(frac * (gy1 - gy0), abs=2.0)
+
+
+def test_render_fps_is_the_agent_rate():
+    assert gym.make("RedundantPuma-v0").metadata["render_fps"] == 100
+    assert gym.make("RedundantPuma-v0", frame_skip=5).metadata["render_fps"] == 200
+    assert gym.make_vec("RedundantPuma-v0", num_envs=2, control_dt=2e-3).metadata["render_fps"] == 50
+    assert redundant_env.env.RedundantPumaEnv.metadata["render_fps"] == 100  # the class is not mutated
+
+
+def test_human_mode_without_a_display_warns_once(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    env = gym.make("RedundantPuma-v0", render_mode="human")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.zeros(1, np.float32))
+    msgs = [str(w.message) for w in caught if "no display" in str(w.message)]
+    assert len(msgs) == 1 and "rgb_array" in msgs[0]
+    env.close()
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("moviepy") is None, reason="the video extra (moviepy) is not installed"
+)
+def test_recorded_video_plays_in_real_time(tmp_path):
+    """RecordVideo of one episode: the video lasts as long as the simulated episode."""
+    import imageio_ffmpeg
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(
+        gym.make("RedundantPuma-v0", render_mode="rgb_array", max_episode_steps=150),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda e: e == 0,
+        disable_logger=True,
+    )
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        a = np.clip([75.0 * H_MAX * obs[19] / 8.0], -1, 1).astype(np.float32)
+        obs, _, te, tr, info = env.step(a)
+        done = te or tr
+    env.close()
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert info["t"] == pytest.approx(1.5)
+    # one frame per 10 ms step, plus the reset frame: the duration is the episode's, to one frame
+    assert frames == 151 and seconds == pytest.approx(info["t"], abs=0.0101)
