@@ -93,7 +93,10 @@ def main() -> int:
     size = (args.size, args.size)
     new = _rate(ArmRenderer(size_px=size), states, task, x0, model, args.seconds)
     old = _rate(MatplotlibRenderer(size), states, task, x0, model, args.seconds)
-    print(f"frames of {args.size} x {args.size} px, {len(states)} states of one episode, {args.seconds:g} s each")
+    print(
+        f"frames of {args.size} x {args.size} px, {len(states)} states of one episode, "
+        f"{args.seconds:g} s each"
+    )
     print("| renderer | frames/s |")
     print("|---|---|")
     print(f"| Pillow (redundant_env.render.ArmRenderer) | {new:,.0f} |")
