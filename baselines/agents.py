@@ -40,6 +40,7 @@ __all__ = [
     "AGENTS",
     "CONFIG_FILE",
     "HISTORY_FILE",
+    "LEADERBOARDS",
     "POLICY_FILE",
     "discover",
     "import_sb3_zip",
@@ -49,9 +50,20 @@ __all__ = [
     "save_policy",
 ]
 
-ROOT = Path(__file__).resolve().parent.parent
+
+def _leaderboards() -> Path:
+    here = Path(__file__).resolve().parent
+    repo = here.parent
+    if (repo / "pyproject.toml").is_file() and (repo / "leaderboards").is_dir():
+        return repo / "leaderboards"  # a checkout (or an editable install of one)
+    return here / "leaderboards"  # a wheel install: the copy shipped as package data
+
+
+#: The committed leaderboards and shipped agents: the repository's ``leaderboards/`` in a
+#: checkout, the copy shipped inside the wheel (``baselines/leaderboards``) in an install.
+LEADERBOARDS = _leaderboards()
 #: Where the evaluator finds shipped agents by default.
-AGENTS = ROOT / "leaderboards" / "agents"
+AGENTS = LEADERBOARDS / "agents"
 POLICY_FILE = "policy.safetensors"
 CONFIG_FILE = "config.json"
 HISTORY_FILE = "history.json"

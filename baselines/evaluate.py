@@ -379,7 +379,7 @@ def render_figures(
 
 
 def _shown(path: Path) -> str:
-    """``path`` relative to the project when inside it (as the docs name it), else as given."""
+    """``path`` relative to the leaderboards' parent when inside it (as the docs name it)."""
     root = AGENTS.parent.parent
     try:
         return str(path.resolve().relative_to(root))
@@ -482,6 +482,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     known = available_entries(args.agents, args.anfis_models)
+    classical = {p.name for p in classical_policies()} | {"anfis", "anfis-miso"}
+    if not set(known) - classical:
+        print(
+            f"warning: no shipped SB3 agents in {args.agents} (folders <algo>-seed<S>/ with "
+            "policy.safetensors and config.json): the leaderboard has no SB3 rows",
+            file=sys.stderr,
+        )
     names = args.policies or list(known)
     unknown = [n for n in names if n not in known]
     if unknown:

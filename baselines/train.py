@@ -52,13 +52,22 @@ import numpy as np
 import redundant_env  # noqa: F401
 from redundant_env._io import atomic_path, atomic_savefig, atomic_write_text, read_consistent
 
-from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE, policy_settings, save_policy
+from .agents import (
+    AGENTS,
+    CONFIG_FILE,
+    HISTORY_FILE,
+    LEADERBOARDS,
+    POLICY_FILE,
+    policy_settings,
+    save_policy,
+)
 from .evaluate import ENV_ID, _git_commit, _versions, run_episode
 from .policies import SB3Policy
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 
-ROOT = Path(__file__).resolve().parent.parent
+#: Default folder of the training runs (relative to the working directory).
+RUNS = Path("runs")
 
 #: Settings of each algorithm (SB3 keyword arguments); the networks are small on purpose (CPU).
 _OFF_POLICY: dict[str, Any] = {
@@ -317,7 +326,7 @@ def train(
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise ValueError(f"{name} must be an int >= 1, got {v!r}")
     torch.set_num_threads(1)
-    run_dir = Path(run_dir or ROOT / "runs" / f"{algo}-seed{seed}")
+    run_dir = Path(run_dir or RUNS / f"{algo}-seed{seed}")
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = Checkpoints(run_dir / "checkpoints")
     env = make_vec_env(ENV_ID, n_envs=num_envs, seed=seed)
@@ -408,8 +417,8 @@ def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
 
 def plot_learning_curves(
     folder: Path = AGENTS,
-    out: Path = ROOT / "leaderboards" / "figures" / "learning_curve.png",
-    leaderboard: Path = ROOT / "leaderboards" / "RedundantPuma-v0.json",
+    out: Path = Path("leaderboards") / "figures" / "learning_curve.png",
+    leaderboard: Path = LEADERBOARDS / "RedundantPuma-v0.json",
 ) -> Path:
     """The primary score of each shipped agent over training, with the analytic-gradient and
     ANFIS rows of the leaderboard as horizontal lines."""
@@ -516,7 +525,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"best return {cfg['best_return']}"
     )
     if args.ship is not None:
-        run_dir = Path(args.run_dir or ROOT / "runs" / f"{args.algo}-seed{args.seed}")
+        run_dir = Path(args.run_dir or RUNS / f"{args.algo}-seed{args.seed}")
         print(f"shipped to {ship(run_dir, args.ship)}")
     return 0
 

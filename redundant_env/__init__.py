@@ -13,7 +13,7 @@ from .params import PumaParams
 from .simulate import SimulationRecord, simulate, summarize
 from .task import CircleTask, TaskConfig, make_task
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 register(
     id="RedundantPuma-v0",

@@ -61,6 +61,7 @@ class ArmBatch:
         self.plants: list[PumaParams | None] = [None] * n
         self.controllers: list[ComputedTorqueController | None] = [None] * n
         self.tasks: list[CircleTask | None] = [None] * n
+        self._cold = {"advance", "observe"} if self.backend == "numba" else set()  # first calls
         self._packed: dict[int, np.ndarray] = {}  # id(PumaParams) -> row, kept alive below
         self._keep: dict[int, object] = {}
 
@@ -112,7 +113,7 @@ class ArmBatch:
         """Advance the active arms by ``n_sub`` control steps; fills ``metrics`` and ``status``."""
         if self.backend == "numba":
             fn = K.advance_parallel if self.n >= self.parallel_threshold else K.advance
-            fn(
+            args = (
                 self.q,
                 self.qd,
                 self.t,
@@ -127,6 +128,12 @@ class ArmBatch:
                 self.metrics,
                 self.status,
             )
+            if "advance" in self._cold:
+                with K.first_call(fn.__name__):
+                    fn(*args)
+                self._cold.discard("advance")
+            else:
+                fn(*args)
         else:
             self._advance_numpy(n_sub, dt, active)
 
@@ -208,7 +215,12 @@ class ArmBatch:
         qd = self.qd if qd is None else qd
         out = np.empty((self.n, OBS_SIZE))
         if self.backend == "numba":
-            K.observe(q, qd, self.t, self.task, self.model_rows, out)
+            if "observe" in self._cold:
+                with K.first_call("observe"):
+                    K.observe(q, qd, self.t, self.task, self.model_rows, out)
+                self._cold.discard("observe")
+            else:
+                K.observe(q, qd, self.t, self.task, self.model_rows, out)
             return out
         groups: dict[int, list[int]] = {}
         for i in range(self.n):

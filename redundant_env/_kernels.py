@@ -22,8 +22,13 @@ environment uses the numpy implementation in :mod:`redundant_env._batch` instead
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import sys
+import threading
+import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -42,6 +47,7 @@ __all__ = [
     "STATUS_TRACKING",
     "advance",
     "advance_parallel",
+    "first_call",
     "observe",
     "pack_controller",
     "pack_params",
@@ -76,6 +82,51 @@ except ImportError:  # pragma: no cover
 
     _pjit = _vjit = _ijit = _jit
     _prange = range
+
+
+#: Seconds a kernel's first call may take before :func:`first_call` says it is compiling.
+ANNOUNCE_AFTER_S = 2.0
+_WARM: set[str] = set()
+
+
+@contextlib.contextmanager
+def first_call(name: str) -> Iterator[None]:
+    """Around a call of the kernel ``name``: the first call in a process compiles it (numba: 25 s
+    for all kernels on an idle 2-core machine, up to 2 min on a loaded one) or loads it from
+    numba's cache (about a second).
+    If it is still running after :data:`ANNOUNCE_AFTER_S`, one line on stderr says what is
+    happening, and one more when it is done. Later calls pass straight through."""
+    if name in _WARM or not HAVE_NUMBA:
+        yield
+        return
+    done = threading.Event()
+    shown: list[float] = []
+    t0 = time.perf_counter()
+
+    def announce() -> None:
+        if not done.wait(ANNOUNCE_AFTER_S):
+            shown.append(t0)
+            print(
+                f"redundant_env: compiling the numba kernels ({name}) on first use; this takes 20 s to "
+                "2 min, once: numba caches them for later runs ...",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    watcher = threading.Thread(target=announce, daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+        _WARM.add(name)
+        if shown:
+            print(
+                f"redundant_env: {name} ready after {time.perf_counter() - t0:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 # ---------------------------------------------------------------- packed layouts

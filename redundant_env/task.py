@@ -219,9 +219,10 @@ def make_task(config: TaskConfig | None = None, params: PumaParams | None = None
     n_steps = round(cfg.t_tangent / cfg.dt)
     h = -cfg.t_tangent / n_steps if n_steps else 0.0
     if _kernels.HAVE_NUMBA:
-        q = _kernels.resolved_rate_rk4(
-            q_tan, cfg.t_tangent, h, n_steps, _kernels.task_row(task), _kernels.pack_params(p)
-        )
+        with _kernels.first_call("resolved_rate_rk4"):
+            q = _kernels.resolved_rate_rk4(
+                q_tan, cfg.t_tangent, h, n_steps, _kernels.task_row(task), _kernels.pack_params(p)
+            )
     else:
         q = q_tan.copy()
         t = cfg.t_tangent

@@ -176,3 +176,21 @@ def test_an_arm_computes_the_same_bits_in_any_lane_and_block(parallel):
     np.testing.assert_array_equal(big.metrics[active == 0], frozen[1])
     ended = set(big.status[active].tolist())
     assert {K.STATUS_OK, K.STATUS_TORQUE, K.STATUS_NONFINITE} <= ended
+
+
+def test_a_slow_first_call_is_announced_once(monkeypatch, capsys):
+    import time
+
+    monkeypatch.setattr(K, "ANNOUNCE_AFTER_S", 0.01)
+    monkeypatch.setattr(K, "HAVE_NUMBA", True)
+    monkeypatch.setattr(K, "_WARM", set())
+    with K.first_call("test kernel"):
+        time.sleep(0.2)  # as a compilation would
+    err = capsys.readouterr().err
+    assert "compiling the numba kernels (test kernel) on first use" in err and "ready after" in err
+    with K.first_call("test kernel"):
+        time.sleep(0.05)
+    assert capsys.readouterr().err == ""  # once per process
+    with K.first_call("fast kernel"):
+        pass  # a cache hit: nothing to say
+    assert capsys.readouterr().err == ""
