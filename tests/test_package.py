@@ -1,0 +1,62 @@
+"""The package around the code: metadata, entry points, citation, the files a release needs."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+from pathlib import Path
+
+import pytest
+
+import redundant_env
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPTS = {
+    "redundant-puma-evaluate": "baselines.evaluate:main",
+    "redundant-puma-train": "baselines.train:main",
+    "redundant-puma-sweep": "baselines.sweep:main",
+    "redundant-puma-agents": "baselines.agents:main",
+    "redundant-puma-demo": "redundant_env.demo:main",
+    "redundant-puma-anfis-train": "anfis.train:main",
+}
+
+
+def _entry_points() -> dict[str, md.EntryPoint]:
+    return {
+        ep.name: ep for ep in md.distribution("redundant-puma").entry_points if ep.group == "console_scripts"
+    }
+
+
+def test_the_installed_version_is_the_code_s():
+    assert md.version("redundant-puma") == redundant_env.__version__
+
+
+def test_every_main_command_has_an_entry_point():
+    assert {n: ep.value for n, ep in _entry_points().items()} == SCRIPTS
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_entry_points_run(name, capsys):
+    main = _entry_points()[name].load()
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0 and "usage:" in capsys.readouterr().out
+
+
+def test_release_files_exist():
+    for name in ("LICENSE", "CITATION.cff", "CHANGELOG.md", "README.md"):
+        assert (ROOT / name).stat().st_size > 100, name
+    for pkg in ("redundant_env", "baselines", "anfis"):
+        assert (ROOT / pkg / "py.typed").exists()
+    assert "MIT License" in (ROOT / "LICENSE").read_text()
+    assert f"## [{redundant_env.__version__}]" in (ROOT / "CHANGELOG.md").read_text()
+
+
+def test_citation_file():
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software"
+    assert str(cff["version"]) == redundant_env.__version__ and cff["license"] == "MIT"
+    assert cff["authors"] and cff["title"] and cff["message"]
+    titles = [r["title"] for r in cff["references"]]
+    assert "Control of redundant robot and singularities avoidance based anfis network" in titles
+    assert all(r["authors"] and r["type"] for r in cff["references"])
