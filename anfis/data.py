@@ -79,7 +79,7 @@ def save_dataset(data: dict[str, np.ndarray], path: str | Path) -> None:
     """Write ``data`` as ``.npz`` atomically."""
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
-            np.savez(f, **data)
+            np.savez(f, **data)  # type: ignore[arg-type]  # numpy's stub types the kwargs too narrowly
 
 
 def load_dataset(path: str | Path) -> dict[str, np.ndarray]:

@@ -30,7 +30,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -38,7 +38,7 @@ from torch import nn
 
 from redundant_env._io import atomic_write_text, read_json
 
-from .membership import DTYPE, MF_TYPES, make_mf
+from .membership import DTYPE, MF_TYPES, MembershipFunction, make_mf
 
 __all__ = ["ANFIS", "FORMAT", "MAX_FILE_BYTES", "MAX_INPUTS", "MAX_RULES", "MAX_SETS"]
 
@@ -62,6 +62,10 @@ class ANFIS(nn.Module):
         input_ranges: ``(lo, hi)`` per input for the [0, 1] scaling (default [0, 1]).
     """
 
+    lo: torch.Tensor  # buffers (register_buffer), declared for the type checker
+    hi: torch.Tensor
+    rules: torch.Tensor
+
     def __init__(
         self,
         n_inputs: int,
@@ -72,11 +76,12 @@ class ANFIS(nn.Module):
         super().__init__()
         if not _is_int(n_inputs) or not 1 <= n_inputs <= MAX_INPUTS:
             raise ValueError(f"n_inputs must be an int in [1, {MAX_INPUTS}], got {n_inputs!r}")
-        m = [mfs_per_input] * n_inputs if _is_int(mfs_per_input) else list(mfs_per_input)  # type: ignore[arg-type]
-        if len(m) != n_inputs or any(not _is_int(k) or not 2 <= k <= MAX_SETS for k in m):
+        given = [mfs_per_input] * n_inputs if _is_int(mfs_per_input) else list(mfs_per_input)  # type: ignore[arg-type]
+        if len(given) != n_inputs or any(not _is_int(k) or not 2 <= k <= MAX_SETS for k in given):  # type: ignore[operator]
             raise ValueError(
                 f"mfs_per_input must be ints in [2, {MAX_SETS}], one per input, got {mfs_per_input!r}"
             )
+        m = [int(k) for k in given]  # type: ignore[arg-type]
         if math.prod(m) > MAX_RULES:
             raise ValueError(f"mfs_per_input {m} give {math.prod(m)} rules, more than {MAX_RULES}")
         if mf_type not in MF_TYPES:
@@ -100,6 +105,11 @@ class ANFIS(nn.Module):
         self.consequents = nn.Parameter(torch.zeros(self.n_rules, n_inputs + 1, dtype=DTYPE))
 
     @property
+    def memberships(self) -> list[MembershipFunction]:
+        """The membership functions of each input, in input order."""
+        return [cast(MembershipFunction, mf) for mf in self.mfs]
+
+    @property
     def n_rules(self) -> int:
         return int(np.prod(self.mfs_per_input))
 
@@ -115,7 +125,7 @@ class ANFIS(nn.Module):
     def normalized_strengths(self, z: torch.Tensor) -> torch.Tensor:
         """``w̄`` of the scaled inputs ``z`` ``(B, n_inputs)``, shape ``(B, R)``."""
         w = torch.ones(z.shape[0], self.n_rules, dtype=DTYPE)
-        for j, mf in enumerate(self.mfs):
+        for j, mf in enumerate(self.memberships):
             w = w * mf(z[:, j])[:, self.rules[:, j]]
         total = w.sum(dim=1, keepdim=True)
         return w / torch.clamp(total, min=1e-300)
@@ -147,7 +157,7 @@ class ANFIS(nn.Module):
             "input_ranges": [
                 [float(a), float(b)] for a, b in zip(self.lo.tolist(), self.hi.tolist(), strict=True)
             ],
-            "premises": [mf.params.detach().tolist() for mf in self.mfs],
+            "premises": [mf.params.detach().tolist() for mf in self.memberships],
             "consequents": self.consequents.detach().tolist(),
         }
 
@@ -205,7 +215,7 @@ class ANFIS(nn.Module):
         except ValueError as exc:
             raise ValueError(f"corrupt ANFIS file: {exc}") from exc
         with torch.no_grad():
-            for p, mf in zip(prem, net.mfs, strict=True):
+            for p, mf in zip(prem, net.memberships, strict=True):
                 mf.params.copy_(torch.from_numpy(p))
             net.consequents.copy_(torch.from_numpy(cons))
         return net

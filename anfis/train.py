@@ -85,9 +85,15 @@ def fit_consequents(net: ANFIS, x: Any, y: Any) -> float:
         return float(torch.sqrt(torch.mean((phi @ theta - yt) ** 2)))
 
 
+def _grad(p: torch.Tensor) -> torch.Tensor:
+    """``p.grad``, which the backward pass has just filled."""
+    assert p.grad is not None
+    return p.grad
+
+
 def _constrain(net: ANFIS) -> None:
     with torch.no_grad():
-        for mf in net.mfs:
+        for mf in net.memberships:
             p = mf.params
             if isinstance(mf, GBellMF):
                 p[:, 0].clamp_(min=1e-3)
@@ -125,7 +131,7 @@ def hybrid_train(
     check = None
     if x_check is not None:
         check = _as_xy(net, x_check, y_check)
-    premises = [mf.params for mf in net.mfs]
+    premises = [mf.params for mf in net.memberships]
     result = TrainResult()
     best, best_state = np.inf, copy.deepcopy(net.state_dict())
     errors: list[float] = []
@@ -158,13 +164,13 @@ def hybrid_train(
         theta = net.consequents.detach().reshape(-1)
         err = ((net.design_matrix(xt) @ theta - yt) ** 2).sum()
         err.backward()
-        g = torch.cat([p.grad.reshape(-1) for p in premises])
+        g = torch.cat([_grad(p).reshape(-1) for p in premises])
         norm = torch.linalg.vector_norm(g)
         if not torch.isfinite(norm) or norm == 0:
             break
         with torch.no_grad():
             for p in premises:
-                p -= step * p.grad / norm
+                p.sub_(step * _grad(p) / norm)
         _constrain(net)
     net.load_state_dict(best_state)
     result.seconds = time.perf_counter() - t0

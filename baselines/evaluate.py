@@ -48,7 +48,7 @@ import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env)
 from redundant_env._io import atomic_write_group, figure_png, read_consistent
-from redundant_env.env import H_MAX
+from redundant_env.env import H_MAX, RedundantPumaEnv
 from redundant_env.kinematics import forward_kinematics
 from redundant_env.simulate import SimulationRecord
 
@@ -88,15 +88,24 @@ class Entry:
         return cls(policy.name, lambda: [policy], note, ["0"])
 
 
+def _puma(env: gym.Env) -> RedundantPumaEnv:
+    """The ``RedundantPumaEnv`` under the wrappers of ``env`` (``TypeError`` for another env)."""
+    u = env.unwrapped
+    if not isinstance(u, RedundantPumaEnv):
+        raise TypeError(f"expected a RedundantPuma env, got {type(u).__name__}")
+    return u
+
+
 def run_episode(
     env: gym.Env, policy: Policy, seed: int, trace: bool = False
 ) -> tuple[dict[str, Any], SimulationRecord | None]:
     """One episode; returns its metrics and (optionally) an agent-rate trace for the figures."""
     obs, _ = env.reset(seed=seed)
     policy.reset(seed)
-    infos, rewards = [], []
+    infos: list[dict[str, Any]] = []
+    rewards: list[float] = []
     seconds = 0.0
-    u = env.unwrapped
+    u = _puma(env)
     rows: list[tuple] = []
     terminated = truncated = False
     while not (terminated or truncated):
@@ -105,7 +114,7 @@ def run_episode(
         seconds += time.perf_counter() - t0
         obs, r, terminated, truncated, info = env.step(action)
         infos.append(info)
-        rewards.append(r)
+        rewards.append(float(r))
         if trace:
             q, qd = u.state
             rows.append(
@@ -124,6 +133,7 @@ def run_episode(
     if trace and rows:
         t = np.array([r[0] for r in rows])
         q = np.array([r[1] for r in rows])
+        assert u.setup is not None  # reset() placed the episode
         task = u.setup.task
         rec = SimulationRecord(
             t=t,
@@ -221,7 +231,7 @@ def evaluate(
                     row["episodes"].append(m)
                     if rec is not None:
                         traces[entry.name] = rec
-                        setups[entry.name] = env.unwrapped.setup
+                        setups[entry.name] = _puma(env).setup
                     bar.update(1)
                 env.close()
             row["aggregate"] = {k: list(v) for k, v in aggregate(row["episodes"]).items()}

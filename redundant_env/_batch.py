@@ -129,7 +129,7 @@ class ArmBatch:
                 self.status,
             )
             if "advance" in self._cold:
-                with K.first_call(fn.__name__):
+                with K.first_call("advance_parallel" if fn is K.advance_parallel else "advance"):
                     fn(*args)
                 self._cold.discard("advance")
             else:
@@ -227,7 +227,9 @@ class ArmBatch:
             groups.setdefault(id(self.controllers[i].model), []).append(i)  # type: ignore[union-attr]
         for idx_list in groups.values():
             idx = np.array(idx_list)
-            model = self.controllers[idx[0]].model  # type: ignore[union-attr]
+            ctrl = self.controllers[idx[0]]
+            assert ctrl is not None  # every arm is placed before it is observed
+            model = ctrl.model
             st = kinematic_state(q[idx], qd[idx], model)
             tk = self.task[idx]
             th = tk[:, 4] + tk[:, 3] * self.t[idx]

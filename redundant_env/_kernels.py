@@ -29,6 +29,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -55,6 +56,7 @@ __all__ = [
     "task_row",
 ]
 
+_prange: Any  # numba.prange, or range without numba
 try:  # pragma: no cover - exercised through HAVE_NUMBA
     if os.environ.get("REDUNDANT_PUMA_NO_NUMBA", "") == "1":
         raise ImportError("disabled by REDUNDANT_PUMA_NO_NUMBA=1")

@@ -225,7 +225,7 @@ class EnvConfig:
         if isinstance(jl, (bool, np.bool_)):
             return bool(jl)
         try:
-            pairs = tuple((float(lo), float(hi)) for lo, hi in jl)  # type: ignore[union-attr]
+            pairs = tuple((float(lo), float(hi)) for lo, hi in jl)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"joint_limits must be a bool or 3 (lo, hi) pairs in rad, got {jl!r}") from exc
         if len(pairs) != 3 or any(not (math.isfinite(a) and math.isfinite(b) and a < b) for a, b in pairs):
@@ -246,8 +246,12 @@ class EnvConfig:
     def plant(self, model: PumaParams | None = None) -> PumaParams:
         """The simulated robot: ``plant_params`` (or the model) with the payload and limits."""
         base = (self.model() if model is None else model) if self.plant_params is None else self.plant_params
-        limits = self.joint_limits
-        jl = PUMA560_JOINT_LIMITS if limits is True else (None if limits is False else limits)
+        limits = self.joint_limits  # a bool or the validated pairs (__post_init__)
+        jl = (
+            PUMA560_JOINT_LIMITS
+            if limits is True
+            else (None if limits is False else tuple((float(lo), float(hi)) for lo, hi in limits))
+        )
         return replace(
             base,
             include_motor_inertia=bool(self.motor_inertia),

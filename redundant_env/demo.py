@@ -15,6 +15,7 @@ commanded joint torques, the tracking errors and h over time. ``--sweep`` adds a
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ import numpy as np
 
 from ._io import atomic_savefig
 from .control import ComputedTorqueController, gradient_self_motion
-from .kinematics import joint_positions, max_manipulability
+from .kinematics import KinematicState, joint_positions, max_manipulability
 from .simulate import SimulationRecord, simulate, summarize
 from .task import TaskSetup, make_task
 
@@ -40,7 +41,7 @@ def run_modes(setup: TaskSetup, alpha: float, duration: float | None = None) -> 
         "eq. 6a (no self-motion)": simulate(*args),
         "servo, s = 0": simulate(*args, self_motion=lambda t, q, qd, st: 0.0),
         f"gradient, α = {alpha:g}": simulate(
-            *args, self_motion=lambda t, q, qd, st: float(gradient_self_motion(st, alpha))
+            *args, self_motion=functools.partial(_gradient_speed, alpha=alpha)
         ),
     }
 
@@ -63,6 +64,11 @@ def format_table(summaries: dict[str, dict], h_max: float) -> str:
             f"{100 * s['min_h'] / h_max:.2f} % |"
         )
     return "\n".join(rows)
+
+
+def _gradient_speed(t: float, q: np.ndarray, qd: np.ndarray, st: KinematicState, alpha: float) -> float:
+    """The analytic self-motion speed ``α n·∇h`` (rad/s) as a :func:`simulate` callback."""
+    return float(gradient_self_motion(st, alpha))
 
 
 def save_figure(records: dict[str, SimulationRecord], setup: TaskSetup, h_max: float, path: Path) -> None:
@@ -183,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 setup.q_start,
                 setup.qd_start,
                 T,
-                self_motion=lambda t, q, qd, st, a=a: float(gradient_self_motion(st, a)),
+                self_motion=functools.partial(_gradient_speed, alpha=a),
             )
             s = summarize(rec, h_max)
             print(

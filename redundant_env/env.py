@@ -467,7 +467,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         b = core.batch
         b.s[:] = _vector_actions(actions, self.num_envs) * core.s_max
         done_before = self.prev_done.copy()
-        for i in np.flatnonzero(done_before):
+        for i in np.flatnonzero(done_before).tolist():
             self._setups[i] = core.place(i, self._rngs[i])
         run = ~done_before
         b.status[done_before] = K.STATUS_OK

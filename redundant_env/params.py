@@ -41,6 +41,7 @@ this reduction; the tests check it against a 3-D recursive Newton-Euler on the l
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import NamedTuple
@@ -170,8 +171,13 @@ def _check_finite(name: str, values: tuple[float, ...]) -> None:
 
 
 def _floats(name: str, value: object, n: int) -> tuple[float, ...]:
+    if not isinstance(value, Iterable) or isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be a sequence of {n} numbers, got {value!r}")
+    items = list(value)
+    if any(isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) for v in items):
+        raise ValueError(f"{name} must be a sequence of {n} real numbers, got {value!r}")
     try:
-        out = tuple(float(v) for v in value)  # type: ignore[union-attr]
+        out = tuple(float(v) for v in items)
     except TypeError as exc:
         raise ValueError(f"{name} must be a sequence of {n} numbers, got {value!r}") from exc
     if len(out) != n:

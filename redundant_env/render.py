@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import sys
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,7 +83,7 @@ class ArmRenderer:
         self._gauge = (gx, margin + 14, gx + max(16, w // 24), margin + 14 + side)
         self._background: Image.Image | None = None
         self._background_key: tuple | None = None
-        self._window = None
+        self._window: tuple[Any, Any] | None = None  # (figure, image) of the human-mode window
         self._warned = False
         # Pillow's bitmap font: no FreeType rendering per frame
         load = getattr(ImageFont, "load_default_imagefont", ImageFont.load_default)

@@ -113,7 +113,7 @@ def simulate(
     if q.shape != (3,) or qd.shape != (3,):
         raise ValueError("q0 and qd0 must have shape (3,)")
     n = round(duration / dt)
-    t = np.arange(n) * dt
+    t = np.arange(n, dtype=np.float64) * dt
     xd_all = task.desired(t)
     rec = {k: np.zeros((n, 3)) for k in ("q", "qd", "tau", "tau_cmd")}
     rec_x = np.zeros((n, 2))
