@@ -53,14 +53,26 @@ def _score(policy) -> dict[str, Any]:
     return {k: m[k] for k in _KEYS} | {"termination": m["termination"]}
 
 
-def run_sweeps() -> dict[str, Any]:
-    alpha = [{"alpha": a, **_score(AnalyticGradientPolicy(a))} for a in ALPHAS]
+def run_sweeps(progress: bool = False) -> dict[str, Any]:
+    """Every setting of the three sweeps, one episode each (a progress bar on stderr if asked)."""
+    from tqdm.auto import tqdm
+
+    total = len(ALPHAS) + len(LAMBDAS) * len(THRESHOLDS) + len(CONSTANTS)
+    bar = tqdm(total=total, desc="sweep settings", disable=not progress, leave=False)
+
+    def score(policy) -> dict[str, Any]:
+        out = _score(policy)
+        bar.update(1)
+        return out
+
+    alpha = [{"alpha": a, **score(AnalyticGradientPolicy(a))} for a in ALPHAS]
     dls = [
-        {"lambda_max": lam, "threshold": ht, **_score(DampedLeastSquaresPolicy(lam, ht))}
+        {"lambda_max": lam, "threshold": ht, **score(DampedLeastSquaresPolicy(lam, ht))}
         for lam in LAMBDAS
         for ht in THRESHOLDS
     ]
-    const = [{"value": c, **_score(ConstantPolicy(c))} for c in CONSTANTS]
+    const = [{"value": c, **score(ConstantPolicy(c))} for c in CONSTANTS]
+    bar.close()
     best_a = max(alpha, key=lambda r: r["return"])
     best_d = max(dls, key=lambda r: r["return"])
     best_c = max(const, key=lambda r: r["return"])
@@ -126,9 +138,10 @@ def render(res: dict[str, Any]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m baselines.sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    res = run_sweeps()
+    res = run_sweeps(progress=not args.no_progress)
     atomic_write_text(args.out / "sweeps.json", json.dumps(res, indent=1) + "\n")
     text = render(res)
     atomic_write_text(args.out / "sweeps.md", text)

@@ -267,6 +267,7 @@ def _make_callbacks(
                 history.append(row)
                 for k, v in row.items():
                     self.logger.record(f"leaderboard/{k}", v)
+                self.logger.dump(self.num_timesteps)  # written now, not at the next episode's log
                 if m["return"] > self.best:
                     self.best = m["return"]
                     save_policy(self.model.policy, run_dir / f"best_{POLICY_FILE}")
@@ -349,6 +350,16 @@ def train(
             verbose=0,
             tensorboard_log=str(run_dir / "tb"),
             **HYPERPARAMS[algo],
+        )
+    if eval_freq > timesteps:
+        print(f"eval_freq {eval_freq} > timesteps {timesteps}: evaluating once, at the end", file=sys.stderr)
+        eval_freq = timesteps
+    starts = HYPERPARAMS[algo].get("learning_starts", 0)
+    if timesteps <= starts:
+        print(
+            f"warning: timesteps {timesteps} <= learning_starts {starts} of {algo}: no gradient step will "
+            "run, the agent stays at its initialisation (a smoke run)",
+            file=sys.stderr,
         )
     callbacks = _make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best)
     remaining = max(timesteps - done, 0)

@@ -25,25 +25,33 @@ import numpy as np
 from ._io import atomic_savefig
 from .control import ComputedTorqueController, gradient_self_motion
 from .kinematics import KinematicState, joint_positions, max_manipulability
-from .simulate import SimulationRecord, simulate, summarize
+from .simulate import SelfMotion, SimulationRecord, simulate, summarize
 from .task import TaskSetup, make_task
 
 DEFAULT_ALPHA = 75.0  # the analytic baseline's α: python -m baselines.sweep
 DEFAULT_FIGURE = Path("leaderboards/figures/core_demo.png")
 
 
-def run_modes(setup: TaskSetup, alpha: float, duration: float | None = None) -> dict[str, SimulationRecord]:
-    """The three runs of the demo, keyed by label."""
+def _no_self_motion(t: float, q: np.ndarray, qd: np.ndarray, st: KinematicState) -> float:
+    return 0.0
+
+
+def run_modes(
+    setup: TaskSetup, alpha: float, duration: float | None = None, progress: bool = False
+) -> dict[str, SimulationRecord]:
+    """The three runs of the demo, keyed by label (a progress bar on stderr if asked)."""
+    from tqdm.auto import tqdm
+
     T = setup.duration if duration is None else duration
     ctrl = ComputedTorqueController()
     args = (setup.task, setup.q_start, setup.qd_start, T, ctrl)
-    return {
-        "eq. 6a (no self-motion)": simulate(*args),
-        "servo, s = 0": simulate(*args, self_motion=lambda t, q, qd, st: 0.0),
-        f"gradient, α = {alpha:g}": simulate(
-            *args, self_motion=functools.partial(_gradient_speed, alpha=alpha)
-        ),
+    modes: dict[str, SelfMotion | None] = {
+        "eq. 6a (no self-motion)": None,
+        "servo, s = 0": _no_self_motion,
+        f"gradient, α = {alpha:g}": functools.partial(_gradient_speed, alpha=alpha),
     }
+    bar = tqdm(modes.items(), desc="runs", disable=not progress, leave=False)
+    return {name: simulate(*args, self_motion=fn) for name, fn in bar}
 
 
 def format_table(summaries: dict[str, dict], h_max: float) -> str:
@@ -140,6 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--figure", type=Path, default=DEFAULT_FIGURE, help="figure path (default %(default)s)"
     )
     parser.add_argument("--no-figure", action="store_true", help="skip the figure")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument(
         "--sweep",
         type=float,
@@ -153,10 +162,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--alpha must be finite and >= 0, got {args.alpha}")
     if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
         parser.error(f"--duration must be > 0 s, got {args.duration}")
+    from tqdm.auto import tqdm
+
     t0 = time.perf_counter()
     setup = make_task()
     h_max, _ = max_manipulability()
-    records = run_modes(setup, args.alpha, args.duration)
+    records = run_modes(setup, args.alpha, args.duration, progress=not args.no_progress)
     summaries = {k: summarize(r, h_max) for k, r in records.items()}
     cfg = setup.config
     c = np.round(setup.task.center, 4) + 0.0  # + 0.0 turns -0.0 into 0.0
@@ -179,11 +190,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"note: {name} stopped early: {s['status']}")
     if args.sweep is not None:
         alphas = args.sweep or [10.0, 25.0, 50.0, 75.0, 100.0, 200.0]
-        print("\nα sweep (gradient self-motion):\n")
-        print("| α | min h / h_max | RMS error (mm) | mean abs τ1, τ2, τ3 (N·m) | peak abs τ (N·m) |")
-        print("|---|---|---|---|---|")
         T = setup.duration if args.duration is None else args.duration
-        for a in alphas:
+        rows = []
+        for a in tqdm(alphas, desc="α sweep", disable=args.no_progress, leave=False):
             rec = simulate(
                 setup.task,
                 setup.q_start,
@@ -192,11 +201,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 self_motion=functools.partial(_gradient_speed, alpha=a),
             )
             s = summarize(rec, h_max)
-            print(
+            rows.append(
                 f"| {a:g} | {100 * s['min_h_frac']:.1f} % | {s['rms_error_mm']:.4f} | "
                 f"{s['mean_abs_tau_1']:.2f}, {s['mean_abs_tau_2']:.2f}, {s['mean_abs_tau_3']:.3f} | "
                 f"{max(s[f'peak_abs_tau_cmd_{j}'] for j in (1, 2, 3)):.1f} |"
             )
+        print("\nα sweep (gradient self-motion):\n")
+        print("| α | min h / h_max | RMS error (mm) | mean abs τ1, τ2, τ3 (N·m) | peak abs τ (N·m) |")
+        print("|---|---|---|---|---|")
+        print("\n".join(rows))
     if not args.no_figure:
         save_figure(records, setup, h_max, args.figure)
         print(f"\nfigure: {args.figure}")

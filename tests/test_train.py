@@ -149,3 +149,16 @@ def test_bad_arguments():
         tr.train("dqn", 10, progress=False)
     with pytest.raises(SystemExit):
         tr.main(["--timesteps", "0"])
+
+
+def test_a_run_shorter_than_the_evaluation_period_is_still_evaluated(tmp_path, capsys):
+    """``--timesteps`` below the default ``eval_freq`` (2000): one evaluation at the end, a best
+    model that was evaluated, and TensorBoard scalars written (not an empty event file)."""
+    d = tmp_path / "short"
+    tr.main(["--algo", "sac", "--seed", "3", "--timesteps", "300", "--run-dir", str(d), "--no-progress"])
+    err = capsys.readouterr().err
+    assert "evaluating once, at the end" in err and "no gradient step will run" in err
+    assert [h["timesteps"] for h in json.loads((d / "history.json").read_text())] == [300]
+    assert json.loads((d / "best.json").read_text())["return"] is not None
+    (events,) = (d / "tb").rglob("events.out.tfevents.*")
+    assert events.stat().st_size > 200
