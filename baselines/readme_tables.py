@@ -6,8 +6,9 @@ between the markers with the table of that file (from its ``| rank |`` header on
 README shows exactly what the evaluator wrote. Two more generated blocks reproduce the paper's
 tables: ``paper-table1.md`` (the ANFIS nets, from the metadata that ``python -m anfis.train``
 stores in ``anfis/models/*.json``) and ``paper-table2.md`` (analytic vs ANFIS, from
-``leaderboards/RedundantPuma-v0.json``); ``env-arguments`` is the env's argument table, generated
-from its validation (:func:`redundant_env.config.arguments_markdown`).
+``leaderboards/RedundantPuma-v0.json``); ``env-docstring`` is the env's docstring (its spec:
+description, spaces, rewards, episode end, arguments — generated from the validation —,
+rendering and version history), the one source of the README's env section.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ import sys
 from pathlib import Path
 
 from redundant_env._io import atomic_write_text, read_consistent
-from redundant_env.config import arguments_markdown
 
 _BLOCK = re.compile(r"(<!-- table:(?P<file>[\w.\-/]+) -->\n)(?P<body>.*?)(<!-- /table -->)", re.S)
 
@@ -74,6 +74,16 @@ def paper_table2(leaderboard_json: Path) -> str:
     return "\n".join(rows)
 
 
+def env_docs() -> str:
+    """The env's docstring from its first section on (the spec, as Gymnasium's envs keep it), with
+    its headings one level down to sit under the README's env heading."""
+    from redundant_env.env import RedundantPumaEnv
+
+    doc = RedundantPumaEnv.__doc__ or ""
+    body = doc[doc.index("## Description") :].rstrip()
+    return re.sub(r"^## ", "### ", body, flags=re.M)
+
+
 def update(readme: Path, leaderboards: Path) -> int:
     """Rewrite the marked tables of ``readme``; returns how many were replaced."""
     text = readme.read_text(encoding="utf-8")
@@ -87,9 +97,9 @@ def update(readme: Path, leaderboards: Path) -> int:
         if m.group("file") == "paper-table2.md":
             count += 1
             return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group(4)}"
-        if m.group("file") == "env-arguments":
+        if m.group("file") == "env-docstring":
             count += 1
-            return f"{m.group(1)}{arguments_markdown()}\n{m.group(4)}"
+            return f"{m.group(1)}{env_docs()}\n{m.group(4)}"
         source = read_consistent(leaderboards / m.group("file"))
         i = source.find("| rank |")
         if i < 0:

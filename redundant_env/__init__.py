@@ -15,11 +15,16 @@ from .task import CircleTask, TaskConfig, make_task
 
 __version__ = "0.2.0"
 
+#: The spec's ``reward_threshold`` of ``RedundantPuma-v0`` (see the env's Rewards section).
+REWARD_THRESHOLD = 390.0
+
 register(
     id="RedundantPuma-v0",
     entry_point="redundant_env.env:RedundantPumaEnv",
     vector_entry_point="redundant_env.env:RedundantPumaVectorEnv",
     max_episode_steps=400,
+    # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
+    reward_threshold=REWARD_THRESHOLD,
 )
 
 __all__ = [

@@ -1,69 +1,114 @@
-"""``RedundantPuma-v0``: singularity avoidance with a redundant planar PUMA 560 arm.
+"""`RedundantPuma-v0`: singularity avoidance with a redundant planar PUMA 560 arm.
 
 ## Description
 The planar 3-DOF arm derived from the PUMA 560 (joints θ2, θ3, θ5; AKB 1986 parameters, motor
 inertia on) tracks a circle in its vertical plane under computed-torque control with the
-Jacobian pseudo-inverse (paper eqs. 6a-6c). The circle touches, from the inside, the image of an
-interior singular configuration (tool folded back on a straight arm) and the arm starts on the
-resolved-rate path that leads into it. The one degree of redundancy is the agent's: it commands
-the self-motion speed along the Jacobian's null space. Doing nothing drives the arm into the
-singular configuration, where the commanded torques blow up; a good policy keeps away from it
-without disturbing the tracking.
+Jacobian pseudo-inverse (paper eqs. 6a–6c). The circle touches, from the inside, the image of an
+interior singular configuration (the tool folded back on a straight arm), and the arm starts on
+the resolved-rate path that leads into it. The agent owns the one degree of redundancy: it
+commands the self-motion speed along the Jacobian's null space. Doing nothing (action 0) drives
+the arm into the singular configuration, where the commanded torques blow up and the episode
+terminates at `t ≈ 1 s`; a good policy keeps `h` away from 0 at little torque and without
+disturbing the tracking. The analytic gradient policy `a = α h_max obs[19] / 8` with `α = 75`
+runs the whole lap with min h at 29 % of `h_max`.
 
-## Action space
-``Box(-1, 1, (1,), float32)``: the self-motion speed ``s = a · max_self_motion_speed`` (rad/s,
-default 8 rad/s) along the unit null-space direction ``n(q)``, held for one agent step. Actions
-outside [-1, 1] are clipped; a non-finite or wrongly shaped action raises ``ValueError``. The
-controller realises it with a null-space velocity servo that leaves the task acceleration
-untouched (``docs``: README, "Control").
+## Action Space
+`Box(-1, 1, (1,), float32)`: the self-motion speed `s = a · max_self_motion_speed` (default
+8 rad/s; the analytic policy with α = 75 peaks at 5.7 rad/s) along the unit null-space
+direction `n(q)`. It is held for one agent step of `frame_skip · control_dt` = 10 ms (100 Hz);
+the controller and the RK4 integrator run at 1 kHz inside the step. A null-space velocity servo
+realises it without touching the commanded task acceleration. Actions outside [−1, 1] are
+clipped; a non-finite or wrongly shaped action, or one that is not real numbers (complex,
+object, boolean or string arrays), raises `ValueError`. `step()` or `render()` before `reset()`
+raise Gymnasium's `ResetNeeded`.
 
-## Observation space
-``Box(low, high, (21,), float32)`` (bounds ±1 for sines, cosines and ``n``, [0, 1] for
-``h / h_max``, infinite elsewhere), all computable on a real robot from the joint encoders, the
-robot's kinematic model and the desired path:
+## Observation Space
+`Box(low, high, (21,), float32)` — bounds ±1 for sines, cosines and `n`, [0, 1] for
+`h / h_max`, infinite elsewhere. Everything is computable on a real robot from joint encoders,
+the robot's kinematic model and the desired path:
 
 | index | observation | unit |
 |---|---|---|
-| 0-2 | sin θ2, sin θ3, sin θ5 | |
-| 3-5 | cos θ2, cos θ3, cos θ5 | |
-| 6-8 | joint velocities q̇ | rad/s |
-| 9-10 | tracking error x_d − x (x, z) | mm |
-| 11-12 | tracking-error rate ẋ_d − ẋ | mm/s |
-| 13-14 | sin, cos of the path angle θ(t) | |
-| 15 | manipulability h / h_max | |
-| 16-18 | unit null-space direction n | |
-| 19 | (n · ∇h) / h_max | 1/rad |
-| 20 | null-space speed nᵀ q̇ | rad/s |
+| 0–2 | sin θ2, sin θ3, sin θ5 | |
+| 3–5 | cos θ2, cos θ3, cos θ5 | |
+| 6–8 | joint velocities `q̇` | rad/s |
+| 9–10 | tracking error `x_d − x` (x, z) | mm |
+| 11–12 | tracking-error rate `ẋ_d − ẋ` | mm/s |
+| 13–14 | sin, cos of the path angle `θ(t)` (the task phase) | |
+| 15 | manipulability `h / h_max` (`h_max = 0.2131 m²`) | |
+| 16–18 | unit null-space direction `n = (r1 × r2) / h` | |
+| 19 | `(n · ∇h) / h_max` | 1/rad |
+| 20 | null-space speed `nᵀ q̇` | rad/s |
 
-``h_max = 0.2131 m²`` is the workspace maximum. With ``obs_noise_q`` / ``obs_noise_qd`` the
-joint measurements are corrupted by Gaussian noise before the features are computed (the
-controller still uses the true state).
+With `obs_noise_q`, `obs_noise_qd` the joint measurements are corrupted by Gaussian noise before
+the features are computed; the controller uses the true state.
 
 ## Rewards
-Per agent step, from the control steps inside it:
-``r = w_h · min(min h / h_safe, 1) − w_e · RMS |e| / 1 mm − w_τ · mean Σ_j (τ_j / τmax_j)² / 3``,
-minus ``termination_penalty`` on a terminating step; ``w_h, w_e, w_τ`` are
-``reward_manipulability``, ``reward_error``, ``reward_torque`` (all 1 by default) and
-``h_safe = h_safe_fraction · h_max`` (0.25 by default): above a safe manipulability there is
-nothing more to gain from it, and torque and tracking decide.
+Per agent step, from the 10 control steps inside it:
 
-## Starting state
-The task's start configuration and velocity ``q̇ = J⁺ ẋ_d(0)`` (on the path, zero error);
-``task="default"`` is deterministic; ``task="random"`` samples a held-out circle per reset,
-``task="random-mismatch"`` also a perturbed plant (unknown payload, mass errors).
+`r = w_h · min(min h / h_safe, 1) − w_e · RMS |e| / (1 mm) − w_τ · mean Σ_j (τ_j / τmax_j)² / 3`
 
-## Episode end
-* **terminated**: a commanded torque beyond ``torque_limit_factor`` (5) times its actuator
-  limit, a tracking error beyond ``max_tracking_error`` (0.02 m), a non-finite state, or a joint
-  outside its limits (when ``joint_limits`` is on);
-* **truncated**: after ``max_episode_steps`` = 400 steps (4 s: one lap of the default circle),
-  by Gymnasium's ``TimeLimit`` wrapper (the vector env counts itself).
+minus `termination_penalty` (50) on a terminating step; `w_h`, `w_e`, `w_τ` are
+`reward_manipulability`, `reward_error`, `reward_torque` (1 each) and `h_safe` is
+`h_safe_fraction · h_max` (0.25 · h_max): manipulability counts up to a safe level, beyond which
+torque effort and tracking error decide. The leaderboard's primary score is this return.
+
+The spec's `reward_threshold` is **390** (of at most 400 for the 400-step lap): a lap completed
+(a termination costs 50 and ends the sum) with min h above `h_safe` on nearly every step; the
+gravity load alone costs about 6 through the torque term. The analytic gradient (392.6) and the
+ANFIS (393.2) pass it on the default task, damped least squares (360.0) and no avoidance (30.4)
+do not — and so does a constant drift (393.3), which is why v0 cannot rank good policies.
+
+## Starting State
+The task's start configuration `q_start` with `q̇ = J⁺ ẋ_d(0)`: on the path with zero error.
+`task="default"` is deterministic. Two held-out suites draw a variant at each reset from the
+env's seeded `np_random`: `task="random"` — a tangent point at polar angle U(−0.6, 0.6) rad,
+radius U(0.06, 0.12) m, period U(3, 4) s, start phase U(π/3, 2π/3), either direction, offset
+±U(0.005, 0.02) rad, gap U(0, 0.5) mm (every variant passes within 6 % of `h_max` of the
+singular family; tested); `task="random-mismatch"` — the same circles and a perturbed plant
+(each body's mass and inertia × U(0.9, 1.1), an unknown payload U(0, 1) kg) under the nominal
+controller model.
+
+## Episode End
+* **Terminated** when the state is no longer physically meaningful: a commanded torque beyond
+  `torque_limit_factor` (5) times its actuator limit, a tracking error beyond
+  `max_tracking_error` (0.02 m), a non-finite state, or a joint outside its limits (with
+  `joint_limits` on). `info["termination"]` names the reason.
+* **Truncated** after `max_episode_steps = 400` steps (4 s, one lap of the default circle) by
+  Gymnasium's `TimeLimit` (the vector env counts itself). With a longer `period`, pass a larger
+  `max_episode_steps` to `gym.make`.
 
 ## Info
-``tau_mean_abs`` (3, N·m), ``tau_cmd_peak`` (3, N·m, before saturation), ``tau_norm_sq``,
-``saturated_steps``, ``e_mean_abs`` (2, m), ``e_sq_mean`` (m²), ``e_max`` (m), ``h_min`` (m²),
-``control_steps``, ``self_motion`` (rad/s), ``t`` (s), ``termination`` ("" or the reason).
-Means are over the step's control steps; the leaderboard aggregates them.
+Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, N·m, applied),
+`tau_cmd_peak` (3, N·m, commanded before saturation), `tau_norm_sq`, `saturated_steps`,
+`e_mean_abs` (2, m), `e_sq_mean` (m²), `e_max` (m), `h_min` (m²), `control_steps`,
+`self_motion` (rad/s), `t` (s), `termination` ("" or the reason). Means are over the step's
+control steps; aggregated over an episode they equal what `simulate.summarize` reports for the
+same run (tested). `env.unwrapped` also exposes `state` (true `q, q̇`), `controller`, `plant`
+and `setup` (the episode's task: circle, `q0`, `x0`, start).
+
+## Rendering
+`render_mode="rgb_array"` returns `uint8` frames of 480 × 480 px drawn with Pillow (about 1,000
+frames/s: `python benchmarks/render_speed.py`): the arm, the desired circle, the current target,
+the singular point `x0` and a gauge of `h / h_max` (red below 10 %). `metadata["render_fps"]` is
+the agent rate, `round(1 / (frame_skip · control_dt))` = 100, so a video of one frame per step
+plays in real time. `render_mode="human"` shows the frames in a matplotlib window; without a
+display it warns once and draws nowhere. To record a video (`pip install "redundant-puma[video]"`
+for moviepy):
+
+```python
+import gymnasium as gym
+import redundant_env
+from gymnasium.wrappers import RecordVideo
+
+env = RecordVideo(gym.make("RedundantPuma-v0", render_mode="rgb_array"), "videos")
+obs, _ = env.reset(seed=0)
+done = False
+while not done:
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    done = terminated or truncated
+env.close()  # videos/rl-video-episode-0.mp4: 4 s, one frame per 10 ms step
+```
 """
 
 from __future__ import annotations
@@ -291,9 +336,14 @@ def _vector_actions(actions: Any, n: int) -> np.ndarray:
 
 class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
     __doc__ = (
-        f"{__doc__}\n## Arguments\nKeyword arguments of ``gym.make`` / ``gym.make_vec`` and the "
-        "constructors (generated from the validation in :mod:`redundant_env.config`; a value out of "
-        f"range raises ``ValueError`` naming the argument):\n\n{arguments_markdown()}\n"
+        f"{__doc__}\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
+        "constructors (generated from the validation in `redundant_env.config`; a value out of "
+        f"range raises `ValueError` naming the argument):\n\n{arguments_markdown()}\n\n"
+        "## Version History\n"
+        "* v0: the paper's task (a circle touching the image of an interior singular configuration).\n"
+        "  Dynamics, reward, spaces and tasks unchanged since redundant-puma 0.1.0. In 0.2.0: frames\n"
+        "  drawn with Pillow and `render_fps` equal to the agent rate (was 25); actions of complex or\n"
+        "  object dtype raise `ValueError` (were a `TypeError` or silently truncated).\n"
     )
 
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import redundant_env  # noqa: F401  (registration)
+import redundant_env
 from redundant_env.config import EnvConfig
 from redundant_env.env import H_MAX, RedundantPumaEnv, RedundantPumaVectorEnv
 from redundant_env.simulate import simulate, summarize
@@ -466,3 +466,21 @@ def test_numpy_backend_runs():
         obs2, r2, *_ = fast.step(a)
     np.testing.assert_allclose(obs, obs2, rtol=1e-5, atol=1e-6)
     assert r == pytest.approx(r2, rel=1e-9)
+
+
+def test_reward_threshold_and_the_numbers_the_docstring_quotes():
+    """The spec's ``reward_threshold`` separates as the docstring says, on the committed
+    leaderboard, and the returns it quotes are the leaderboard's."""
+    import json
+    from pathlib import Path
+
+    spec = gym.spec("RedundantPuma-v0")
+    assert spec.reward_threshold == redundant_env.REWARD_THRESHOLD == 390.0
+    board = Path(__file__).resolve().parent.parent / "leaderboards" / "RedundantPuma-v0.json"
+    ret = {n: r["aggregate"]["return"][0] for n, r in json.loads(board.read_text())["policies"].items()}
+    solved = {n for n, v in ret.items() if v >= spec.reward_threshold}
+    assert {"analytic-gradient", "anfis", "constant-drift"} <= solved
+    assert not {"damped-least-squares", "no-avoidance", "random"} & solved
+    doc = RedundantPumaEnv.__doc__
+    for name in ("analytic-gradient", "anfis", "damped-least-squares", "no-avoidance", "constant-drift"):
+        assert f"({ret[name]:.1f})" in doc, name
