@@ -97,5 +97,30 @@ def test_recorded_video_plays_in_real_time(tmp_path):
     (video,) = (tmp_path / "videos").glob("*.mp4")
     frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(video))
     assert info["t"] == pytest.approx(1.5)
-    # one frame per 10 ms step, plus the reset frame: the duration is the episode's, to one frame
-    assert frames == 151 and seconds == pytest.approx(info["t"], abs=0.0101)
+    # one frame per 10 ms step, plus the reset frame (moviepy may drop the last one when n / fps
+    # rounds down): the duration is the episode's, to one frame
+    assert frames in (150, 151) and seconds == pytest.approx(info["t"], abs=0.0101)
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("moviepy") is None, reason="the video extra (moviepy) is not installed"
+)
+def test_the_documented_video_recipe(tmp_path, monkeypatch):
+    """The env docstring's recipe (also the README's), run as written: the video it writes lasts
+    as long as the simulated episode."""
+    import re
+
+    import imageio_ffmpeg
+
+    doc = redundant_env.env.RedundantPumaEnv.__doc__
+    section = doc[doc.index("## Rendering") :]
+    (code,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)[:1]
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(code, "<docstring recipe>", "exec"), scope)
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(
+        str(tmp_path / "videos" / "rl-video-episode-0.mp4")
+    )
+    t = scope["info"]["t"]
+    steps = round(t / 0.01)
+    assert frames in (steps, steps + 1) and seconds == pytest.approx(t, abs=0.0101)
