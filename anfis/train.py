@@ -205,7 +205,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .data import DEFAULT_DATA, make_dataset, save_dataset
 
     ap = argparse.ArgumentParser(prog="python -m anfis.train", description=__doc__.split("\n")[0])
-    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "models", help="model folder")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path("anfis") / "models",
+        help="model folder, relative to the working directory (default %(default)s: the package's own "
+        "in a checkout; evaluate nets written elsewhere with `baselines.evaluate --anfis-models DIR`)",
+    )
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
