@@ -2,10 +2,10 @@
 
 The simulator core: :mod:`~redundant_env.params` (AKB 1986 parameters), :mod:`~.kinematics`,
 :mod:`~.dynamics`, :mod:`~.control` (computed torque with null-space self-motion),
-:mod:`~.task` (the circle near the singularity) and :mod:`~.simulate` (RK4 at 1 kHz).
+:mod:`~.paths` (desired paths), :mod:`~.task` (the circle near the singularity), :mod:`~.engine`
+(the per-arm step, compiled and numpy backends), :mod:`~.simulate` (a recorder over the engine)
+and :mod:`~.layout` (constants and named data layouts). The envs: :mod:`~.env`, :mod:`~.vector_env`.
 """
-
-from gymnasium.envs.registration import register
 
 from .control import ComputedTorqueController, gradient_self_motion
 from .kinematics import kinematic_state, manipulability, manipulability_gradient
@@ -18,14 +18,25 @@ __version__ = "0.2.0"
 #: The spec's ``reward_threshold`` of ``RedundantPuma-v0`` (see the env's Rewards section).
 REWARD_THRESHOLD = 390.0
 
-register(
-    id="RedundantPuma-v0",
-    entry_point="redundant_env.env:RedundantPumaEnv",
-    vector_entry_point="redundant_env.env:RedundantPumaVectorEnv",
-    max_episode_steps=400,
-    # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
-    reward_threshold=REWARD_THRESHOLD,
-)
+
+def _register() -> None:
+    """Register the env ids with Gymnasium (skipped where Gymnasium is absent: the core and
+    :mod:`redundant_env.layout` work without it)."""
+    try:
+        from gymnasium.envs.registration import register
+    except ImportError:  # pragma: no cover - gymnasium is a dependency of the env only
+        return
+    register(
+        id="RedundantPuma-v0",
+        entry_point="redundant_env.env:RedundantPumaEnv",
+        vector_entry_point="redundant_env.vector_env:RedundantPumaVectorEnv",
+        max_episode_steps=400,
+        # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
+        reward_threshold=REWARD_THRESHOLD,
+    )
+
+
+_register()
 
 __all__ = [
     "CircleTask",

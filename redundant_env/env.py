@@ -113,225 +113,24 @@ env.close()  # videos/rl-video-episode-0.mp4: 4 s, one frame per 10 ms step
 
 from __future__ import annotations
 
-import math
-from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
-from . import _kernels as K
-from ._batch import OBS_SIZE, ArmBatch
 from .config import EnvConfig, arguments_markdown
-from .kinematics import as_real_array, max_manipulability
+from .episode import EpisodeCore, info, obs_space, scalar_action
+from .layout import H_MAX, REASONS, STEP
 from .params import PumaParams
-from .task import TaskConfig, TaskSetup, make_task
+from .task import TaskSetup
+from .vector_env import RedundantPumaVectorEnv
 
 __all__ = ["H_MAX", "TERMINATION_REASONS", "RedundantPumaEnv", "RedundantPumaVectorEnv"]
 
-#: Workspace maximum of h for the PUMA geometry, m² (observation scale).
-H_MAX: float = max_manipulability()[0]
-
-TERMINATION_REASONS = {
-    K.STATUS_OK: "",
-    K.STATUS_TORQUE: "torque",
-    K.STATUS_TRACKING: "tracking",
-    K.STATUS_NONFINITE: "non-finite",
-    K.STATUS_JOINT_LIMIT: "joint limit",
-}
-
-_REASON_TABLE = np.array([TERMINATION_REASONS[k] for k in range(5)], dtype=object)
-
-# observation scaling: SI features -> the documented units
-_OBS_SCALE = np.ones(OBS_SIZE)
-_OBS_SCALE[9:13] = 1e3
-_OBS_SCALE[15] = 1.0 / H_MAX
-_OBS_SCALE[19] = 1.0 / H_MAX
-
-# observation bounds: exact where the feature is bounded (sin, cos, n, h / h_max), else infinite
-_OBS_HIGH = np.full(OBS_SIZE, np.inf, dtype=np.float32)
-_OBS_HIGH[[0, 1, 2, 3, 4, 5, 13, 14, 15, 16, 17, 18]] = 1.0
-_OBS_LOW = -_OBS_HIGH
-_OBS_LOW[15] = 0.0
-
-
-def _obs_space() -> spaces.Box:
-    return spaces.Box(_OBS_LOW, _OBS_HIGH, dtype=np.float32)
-
-
-def _sample_random(
-    rng: np.random.Generator, cfg: EnvConfig, model: PumaParams, mismatch: bool
-) -> tuple[TaskConfig, PumaParams]:
-    """A held-out variant: another circle near the singular family (and a perturbed plant).
-
-    Tangent point at polar angle U(-0.6, 0.6) rad; radius U(0.06, 0.12) m; period U(3, 4) s
-    (one lap fits the 400-step episode); start phase U(π/3, 2π/3); either direction; offset
-    ±U(0.005, 0.02) rad; gap U(0, 0.5) mm (h at the tangent point below 6 % of h_max). With
-    ``mismatch``, the plant's body masses and inertias are scaled by U(0.9, 1.1) and it carries
-    an unknown payload U(0, 1) kg; the controller keeps the nominal model either way.
-    """
-    u = rng.uniform
-    period = u(3.0, 4.0)
-    omega = 2 * math.pi / period
-    tc = TaskConfig(
-        radius=u(0.06, 0.12),
-        period=period,
-        t_tangent=u(math.pi / 3, 2 * math.pi / 3) / omega,
-        direction=1 if rng.random() < 0.5 else -1,
-        offset=(1 if rng.random() < 0.5 else -1) * u(0.005, 0.02),
-        q1_singular=-u(-0.6, 0.6),
-        gap=u(0.0, 0.0005),
-        dt=cfg.control_dt,
-        duration=period,
-    )
-    if not mismatch:
-        return tc, cfg.plant(model)
-    f = u(0.9, 1.1, size=3)
-    plant = cfg.plant(
-        replace(
-            model,
-            masses=tuple(np.array(model.masses) * f),
-            inertias=tuple(np.array(model.inertias) * f),
-            payload=model.payload + u(0.0, 1.0),
-        )
-    )
-    return tc, plant
-
-
-class _Core:
-    """What the single and the vector env share: options, model, controller, episode set-up."""
-
-    def __init__(self, cfg: EnvConfig, n: int) -> None:
-        self.cfg = cfg
-        self.model = cfg.model()
-        self.plant = cfg.plant(self.model)
-        self.controller = cfg.make_controller(self.model)
-        self.batch = ArmBatch(n, cfg.backend)
-        self.s_max = cfg.max_self_motion_speed
-        self.default_setup: TaskSetup | None = None
-        if cfg.task == "default":
-            self.default_setup = make_task(cfg.task_config(), self.model)
-            self._check_limits(self.default_setup, self.plant)
-
-    @staticmethod
-    def _check_limits(setup: TaskSetup, plant: PumaParams) -> None:
-        if plant.joint_limits is None:
-            return
-        lims = np.array(plant.joint_limits)
-        q = setup.q_start
-        if np.any((q < lims[:, 0]) | (q > lims[:, 1])):
-            raise ValueError(
-                f"joint_limits: the task's start q = {np.round(q, 3).tolist()} rad lies outside "
-                f"{np.round(lims, 3).tolist()}; the interior singular family needs |θ5| ≈ 177°, "
-                "beyond the real PUMA's ±100° (the paper ignores joint limits)"
-            )
-
-    def place(self, i: int, rng: np.random.Generator) -> TaskSetup:
-        """Start episode of arm ``i`` (samples the task in random mode)."""
-        if self.default_setup is not None:
-            setup, plant = self.default_setup, self.plant
-        else:
-            tc, plant = _sample_random(rng, self.cfg, self.model, self.cfg.task == "random-mismatch")
-            setup = make_task(tc, self.model)
-            self._check_limits(setup, plant)
-        self.batch.set_arm(
-            i,
-            setup.q_start,
-            setup.qd_start,
-            setup.task,
-            plant,
-            self.controller,
-            self.cfg.torque_limit_factor,
-            self.cfg.max_tracking_error,
-        )
-        return setup
-
-    def observations(self, rngs: list[np.random.Generator] | None) -> np.ndarray:
-        b = self.batch
-        nq, nqd = self.cfg.obs_noise_q, self.cfg.obs_noise_qd
-        if rngs is not None and (nq > 0.0 or nqd > 0.0):
-            noise = np.stack(
-                [
-                    np.concatenate(
-                        [
-                            r.normal(0.0, nq, 3) if nq > 0 else np.zeros(3),
-                            r.normal(0.0, nqd, 3) if nqd > 0 else np.zeros(3),
-                        ]
-                    )
-                    for r in rngs
-                ]
-            )
-            feats = b.observe(b.q + noise[:, :3], b.qd + noise[:, 3:])
-        else:
-            feats = b.observe()
-        return (feats * _OBS_SCALE).astype(np.float32)
-
-    def reward(self, m: Any, terminated: Any) -> Any:
-        """The documented reward from metric values ``m`` (a row or the ``(K, 14)`` array
-        transposed: ``m[k]`` is metric ``k``); plain arithmetic, so floats and arrays both work."""
-        c = self.cfg
-        n = m[13] + (m[13] == 0)  # control steps run (1 if none, to keep the means finite)
-        rms_mm = (m[10] / n) ** 0.5 * 1e3
-        return (
-            c.reward_manipulability * np.minimum(m[12] / (c.h_safe_fraction * H_MAX), 1.0)
-            - c.reward_error * rms_mm
-            - c.reward_torque * m[3] / n
-            - c.termination_penalty * terminated
-        )
-
-    def render(self, renderer, human: bool, fps: int, x_singular: np.ndarray):
-        """Draw arm 0 (creating the renderer on first use); returns ``(renderer, frame)``."""
-        from .render import ArmRenderer
-
-        if renderer is None:
-            renderer = ArmRenderer(human=human, fps=fps)
-        b = self.batch
-        return renderer, renderer.draw(b.q[0], b.t[0], b.tasks[0], x_singular, self.model, H_MAX)
-
-    def infos(self) -> dict[str, np.ndarray]:
-        b = self.batch
-        m = b.metrics
-        n = np.maximum(m[:, 13], 1.0)
-        return {
-            "tau_mean_abs": m[:, 0:3] / n[:, None],
-            "tau_cmd_peak": m[:, 4:7].copy(),
-            "tau_norm_sq": m[:, 3] / n,
-            "saturated_steps": m[:, 7].astype(np.int64),
-            "e_mean_abs": m[:, 8:10] / n[:, None],
-            "e_sq_mean": m[:, 10] / n,
-            "e_max": m[:, 11].copy(),
-            "h_min": m[:, 12].copy(),
-            "control_steps": m[:, 13].astype(np.int64),
-            "self_motion": b.s.copy(),
-            "t": b.t.copy(),
-            "termination": _REASON_TABLE[b.status],
-        }
-
-
-def _scalar_action(action: Any) -> float:
-    """The single env's action as a float in [-1, 1]; ``ValueError`` if malformed."""
-    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
-        a = float(action[0])
-        if not math.isfinite(a):
-            raise ValueError(f"action must be finite, got {action!r}")
-    else:
-        arr = as_real_array(action, "action")  # real numbers (not complex or objects), finite
-        if arr.shape != (1,):
-            raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
-        a = float(arr[0])
-    return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
-
-
-def _vector_actions(actions: Any, n: int) -> np.ndarray:
-    """The vector env's actions as ``(n,)`` floats in [-1, 1]; ``ValueError`` if malformed."""
-    a = as_real_array(actions, "actions", (n, 1))  # real numbers (not complex or objects), finite
-    if a.shape != (n, 1):
-        raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
-    return np.clip(a[:, 0], -1.0, 1.0)
+#: ``info["termination"]`` of each engine status (:class:`redundant_env.layout.Status`).
+TERMINATION_REASONS = REASONS
 
 
 class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -357,20 +156,20 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         self.render_mode = render_mode
         self.config = EnvConfig.from_kwargs(**kwargs)
-        self._core = _Core(self.config, 1)
+        self._core = EpisodeCore(self.config, 1)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
-        self.observation_space = _obs_space()
+        self.observation_space = obs_space()
         self.dt = self.config.agent_dt
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.setup: TaskSetup | None = None
-        self._active = np.ones(1, dtype=bool)
+        self._speed = np.zeros(1)
         self._renderer = None
 
     # --------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self.setup = self._core.place(0, self.np_random)
-        obs = self._core.observations([self.np_random])[0]
+        obs = self._core.engine.observe(self._core.noise([self.np_random]))[0].astype(np.float32)
         if self.render_mode == "human":
             self.render()
         return obs, {"t": 0.0, "termination": ""}
@@ -379,32 +178,15 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.setup is None:
             raise ResetNeeded("call reset() before step()")
         core = self._core
-        b = core.batch
-        b.s[0] = _scalar_action(action) * core.s_max
-        b.advance(self.config.frame_skip, self.config.control_dt, self._active)
-        code = int(b.status[0])
-        terminated = code != K.STATUS_OK
-        obs = core.observations([self.np_random])[0]
-        m = b.metrics[0].tolist()
-        reward = float(core.reward(m, terminated))
-        n = m[13] + (m[13] == 0)
-        info = {
-            "tau_mean_abs": np.array(m[0:3]) / n,
-            "tau_cmd_peak": np.array(m[4:7]),
-            "tau_norm_sq": m[3] / n,
-            "saturated_steps": int(m[7]),
-            "e_mean_abs": np.array(m[8:10]) / n,
-            "e_sq_mean": m[10] / n,
-            "e_max": m[11],
-            "h_min": m[12],
-            "control_steps": int(m[13]),
-            "self_motion": float(b.s[0]),
-            "t": float(b.t[0]),
-            "termination": TERMINATION_REASONS[code],
-        }
+        self._speed[0] = scalar_action(action) * core.s_max
+        row = core.engine.step(self._speed, None, core.noise([self.np_random]))[0].tolist()
+        terminated = row[STEP.status] != 0.0
+        obs = core.engine.obs[0].astype(np.float32)
+        reward = row[STEP.reward]
+        info_ = info(row)
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+        return obs, reward, terminated, False, info_
 
     def render(self):
         if self.render_mode is None:
@@ -426,8 +208,8 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the true joint state ``(q, q̇)`` (rad, rad/s)."""
-        b = self._core.batch
-        return b.q[0].copy(), b.qd[0].copy()
+        e = self._core.engine
+        return e.q[0].copy(), e.qd[0].copy()
 
     @property
     def controller(self):
@@ -437,122 +219,5 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
     @property
     def plant(self) -> PumaParams:
         """The simulated robot of the current episode."""
-        p = self._core.batch.plants[0]
+        p = self._core.engine.plants[0]
         return self._core.plant if p is None else p
-
-
-class RedundantPumaVectorEnv(VectorEnv):
-    """``num_envs`` copies of :class:`RedundantPumaEnv` stepped together in one kernel call.
-
-    Autoreset follows Gymnasium's ``NEXT_STEP`` mode (as ``CartPoleVectorEnv``): the step after a
-    sub-env ends returns its reset observation with reward 0 and both flags False. Sub-env ``i``
-    draws from its own generator (seeded ``seed + i``), so it reproduces a single env seeded the
-    same way step for step. Info values are arrays over the sub-envs, each with a ``_key`` mask
-    (False where the sub-env was reset in this step).
-    """
-
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
-
-    def __init__(
-        self, num_envs: int = 1, max_episode_steps: int = 400, render_mode: str | None = None, **kwargs: Any
-    ) -> None:
-        if (
-            isinstance(num_envs, bool)
-            or not isinstance(num_envs, (int, np.integer))
-            or not 1 <= num_envs <= 1_000_000
-        ):
-            raise ValueError(f"num_envs must be an int in [1, 1e6], got {num_envs!r}")
-        if (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, (int, np.integer))
-            or max_episode_steps < 1
-        ):
-            raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
-        self.num_envs = int(num_envs)
-        self.max_episode_steps = int(max_episode_steps)
-        self.render_mode = render_mode
-        self.config = EnvConfig.from_kwargs(**kwargs)
-        self._core = _Core(self.config, self.num_envs)
-        self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.single_observation_space = _obs_space()
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.dt = self.config.agent_dt
-        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
-        self._rngs: list[np.random.Generator] | None = None
-        self.steps = np.zeros(self.num_envs, dtype=np.int64)
-        self.prev_done = np.zeros(self.num_envs, dtype=bool)
-        self._setups: list[TaskSetup | None] = [None] * self.num_envs
-        self._renderer = None
-
-    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
-        from gymnasium.utils import seeding
-
-        if seed is None:
-            if self._rngs is None:
-                self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
-        else:
-            seeds = (
-                [seed + i for i in range(self.num_envs)]
-                if isinstance(seed, (int, np.integer))
-                else list(seed)
-            )
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed must be an int or {self.num_envs} ints, got {len(seeds)}")
-            self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
-        self._np_random = self._rngs[0]
-        for i in range(self.num_envs):
-            self._setups[i] = self._core.place(i, self._rngs[i])
-        self.steps[:] = 0
-        self.prev_done[:] = False
-        obs = self._core.observations(self._rngs)
-        return obs, {"t": np.zeros(self.num_envs), "_t": np.ones(self.num_envs, dtype=bool)}
-
-    def step(self, actions: Any):
-        if self._rngs is None:
-            raise ResetNeeded("call reset() before step()")
-        core = self._core
-        b = core.batch
-        b.s[:] = _vector_actions(actions, self.num_envs) * core.s_max
-        done_before = self.prev_done.copy()
-        for i in np.flatnonzero(done_before).tolist():
-            self._setups[i] = core.place(i, self._rngs[i])
-        run = ~done_before
-        b.status[done_before] = K.STATUS_OK
-        b.metrics[done_before] = 0.0
-        b.advance(self.config.frame_skip, self.config.control_dt, run)
-        status = b.status.copy()
-        obs = core.observations(self._rngs)
-        terminated = status != K.STATUS_OK
-        rewards = core.reward(b.metrics.T, terminated)
-        self.steps[run] += 1
-        self.steps[done_before] = 0
-        truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
-        rewards[done_before] = 0.0
-        terminated[done_before] = False
-        truncated[done_before] = False
-        self.prev_done = terminated | truncated
-        info: dict[str, Any] = {}
-        for k, v in core.infos().items():
-            info[k] = v
-            info[f"_{k}"] = run.copy()
-        return obs, rewards, terminated, truncated, info
-
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        s = self._setups[0]
-        if s is None:
-            raise ResetNeeded("call reset() before render(): there is no episode to draw yet")
-        self._renderer, frame = self._core.render(
-            self._renderer, False, self.metadata["render_fps"], s.x_singular
-        )
-        return frame
-
-    def close(self, **kwargs: Any) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

@@ -24,7 +24,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .kinematics import joint_positions, manipulability
 from .params import PumaParams
-from .task import CircleTask
+from .paths import Path
 
 __all__ = ["COLORS", "ArmRenderer", "has_display"]
 
@@ -95,7 +95,7 @@ class ArmRenderer:
         ox, oz = self._origin
         return np.stack([ox + self._scale * x[..., 0], oz - self._scale * x[..., 1]], axis=-1)
 
-    def _static(self, task: CircleTask, x0: NDArray[np.float64]) -> Image.Image:
+    def _static(self, task: Path, x0: NDArray[np.float64]) -> Image.Image:
         key = (task, tuple(np.round(np.asarray(x0, dtype=float), 12)))
         if self._background is not None and self._background_key == key:
             return self._background
@@ -126,7 +126,7 @@ class ArmRenderer:
         self,
         q: NDArray[np.float64],
         t: float,
-        task: CircleTask,
+        task: Path,
         x0: NDArray[np.float64],
         params: PumaParams,
         h_max: float,

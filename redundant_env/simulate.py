@@ -15,9 +15,13 @@ point depends on ``dt`` (it is an ill-conditioned event), its occurrence does no
 The plant (``plant``) and the controller's model (``controller.model``) are separate
 :class:`~redundant_env.params.PumaParams`, so model mismatch is one argument away.
 
-A run stops early, with the reason in :attr:`SimulationRecord.status`, when the state becomes
-non-finite (``"non-finite state"``) or leaves the joint limits of the plant
-(``"joint limit"``); the record then holds only the samples before that step, never a NaN.
+The loop is the engine's (:class:`~redundant_env.engine.Engine`, one arm, one control step per
+call): :func:`simulate` records its state before each step and its results. A run stops early,
+with the reason in :attr:`SimulationRecord.status`, by the engine's rules: a non-finite command
+or state (``"non-finite"``), a joint outside the plant's limits (``"joint limit"``) and, when
+given, a commanded torque beyond ``torque_limit_factor`` times its limit (``"torque"``) or a
+tracking error beyond ``max_tracking_error`` (``"tracking"``); the record then holds only the
+samples that ran, never a NaN.
 """
 
 from __future__ import annotations
@@ -30,36 +34,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .control import ComputedTorqueController
-from .dynamics import forward_dynamics
+from .engine import Engine
 from .kinematics import KinematicState, as_joint_array, kinematic_state
+from .layout import STEP, Status
 from .params import PumaParams
-from .task import CircleTask
+from .paths import Path
 
-__all__ = ["SelfMotion", "SimulationRecord", "rk4_step", "simulate", "summarize"]
+__all__ = ["SelfMotion", "SimulationRecord", "simulate", "summarize"]
 
 Array = NDArray[np.float64]
 
 #: ``self_motion(t, q, qd, state) -> s``: the null-space speed (rad/s) at time t (s), given the
 #: measured state and the controller's kinematic state for it; ``None`` for the pure law 6a.
 SelfMotion = Callable[[float, Array, Array, KinematicState], float]
-
-
-def rk4_step(q: Array, qd: Array, tau: Array, dt: float, params: PumaParams) -> tuple[Array, Array]:
-    """One classical RK4 step of ``q̈ = FD(q, q̇, tau)`` with ``tau`` held (batched)."""
-
-    def f(qq: Array, vv: Array) -> Array:
-        return forward_dynamics(qq, vv, tau, params)
-
-    a1 = f(q, qd)
-    q2, v2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
-    a2 = f(q2, v2)
-    q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * a2
-    a3 = f(q3, v3)
-    q4, v4 = q + dt * v3, qd + dt * a3
-    a4 = f(q4, v4)
-    q_next = q + dt / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4)
-    qd_next = qd + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return q_next, qd_next
 
 
 @dataclass
@@ -77,8 +64,9 @@ class SimulationRecord:
     x_d: Array  #: (N, 2) desired position
     h: Array  #: (N,) manipulability
     self_motion: Array  #: (N,) null-space speed s (0 where the pure law 6a ran)
-    status: str  #: "completed", "non-finite state" or "joint limit"
+    status: str  #: "completed" or the termination reason (:data:`redundant_env.layout.REASONS`)
     dt: float
+    totals: Array | None = None  #: the engine's episode totals (:data:`~redundant_env.layout.METRICS`)
 
     @property
     def error(self) -> Array:
@@ -92,7 +80,7 @@ class SimulationRecord:
 
 
 def simulate(
-    task: CircleTask,
+    task: Path,
     q0: Array,
     qd0: Array,
     duration: float,
@@ -100,8 +88,14 @@ def simulate(
     self_motion: SelfMotion | None = None,
     plant: PumaParams | None = None,
     dt: float = 1e-3,
+    backend: str = "auto",
+    torque_limit_factor: float = math.inf,
+    max_tracking_error: float = math.inf,
 ) -> SimulationRecord:
-    """Run the controller on the plant along ``task`` for ``duration`` s from ``(q0, qd0)``."""
+    """Run the controller on the plant along ``task`` for ``duration`` s from ``(q0, qd0)``.
+
+    ``self_motion=None`` runs the pure law 6a (no null-space servo); ``backend`` is the engine's.
+    """
     ctrl = ComputedTorqueController() if controller is None else controller
     plant = ctrl.model if plant is None else plant
     if not (math.isfinite(dt) and 0.0 < dt <= 0.1):
@@ -112,59 +106,43 @@ def simulate(
     qd = as_joint_array(qd0, "qd0").astype(float).copy()
     if q.shape != (3,) or qd.shape != (3,):
         raise ValueError("q0 and qd0 must have shape (3,)")
-    n = round(duration / dt)
-    t = np.arange(n, dtype=np.float64) * dt
-    xd_all = task.desired(t)
-    rec = {k: np.zeros((n, 3)) for k in ("q", "qd", "tau", "tau_cmd")}
-    rec_x = np.zeros((n, 2))
-    rec_h = np.zeros(n)
-    rec_s = np.zeros(n)
     lims = None if plant.joint_limits is None else np.array(plant.joint_limits)
     if lims is not None and np.any((q < lims[:, 0]) | (q > lims[:, 1])):
         raise ValueError(f"q0 = {q} is outside the plant's joint limits {plant.joint_limits}")
-    status = "completed"
-    k = 0
-    for k in range(n):
-        x_d, xd_d, xdd_d = xd_all[0][k], xd_all[1][k], xd_all[2][k]
-        s = None
+    n = round(duration / dt)
+    eng = Engine(1, dt, 1, backend)
+    eng.place(
+        0, q, qd, task, plant, ctrl, torque_limit_factor, max_tracking_error, servo=self_motion is not None
+    )
+    rec = np.zeros((n, 3 + 3 + 1 + STEP.size))  # q, q̇, s, the step's results
+    speed = np.zeros(1)
+    status = Status.OK
+    m = 0
+    for _ in range(n):
+        q, qd, t = eng.q[0].copy(), eng.qd[0].copy(), float(eng.t[0])
         if self_motion is not None:
-            state = kinematic_state(q, qd, ctrl.model)
-            s = float(self_motion(float(t[k]), q, qd, state))
-            out = ctrl.command(q, qd, x_d, xd_d, xdd_d, s, state=state)
-        else:
-            out = ctrl.command(q, qd, x_d, xd_d, xdd_d)
-        if not np.all(np.isfinite(out.tau_cmd)):
-            status = "non-finite state"
+            speed[0] = float(self_motion(t, q, qd, kinematic_state(q, qd, ctrl.model)))
+        out = eng.step(speed)[0]
+        if out[STEP.control_steps] > 0:  # the step ran (a non-finite command does not)
+            rec[m, 0:3], rec[m, 3:6], rec[m, 6], rec[m, 7:] = q, qd, speed[0], out
+            m += 1
+        status = Status(int(out[STEP.status]))
+        if status != Status.OK:
             break
-        rec["q"][k], rec["qd"][k], rec["tau"][k], rec["tau_cmd"][k] = q, qd, out.tau, out.tau_cmd
-        rec_x[k] = out.state.x
-        rec_h[k] = out.state.h
-        rec_s[k] = 0.0 if s is None else s
-        q_new, qd_new = rk4_step(q, qd, out.tau, dt, plant)
-        if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(qd_new))):
-            status = "non-finite state"
-            k += 1
-            break
-        q, qd = q_new, qd_new
-        if lims is not None and np.any((q < lims[:, 0]) | (q > lims[:, 1])):
-            status = "joint limit"
-            k += 1
-            break
-    else:
-        k = n
-    m = k
+    r = rec[:m, 7:]
     return SimulationRecord(
-        t=t[:m],
-        q=rec["q"][:m],
-        qd=rec["qd"][:m],
-        tau=rec["tau"][:m],
-        tau_cmd=rec["tau_cmd"][:m],
-        x=rec_x[:m],
-        x_d=xd_all[0][:m],
-        h=rec_h[:m],
-        self_motion=rec_s[:m],
-        status=status,
+        t=np.arange(m, dtype=np.float64) * dt,
+        q=rec[:m, 0:3],
+        qd=rec[:m, 3:6],
+        tau=r[:, STEP.tau],
+        tau_cmd=r[:, STEP.tau_cmd],
+        x=r[:, STEP.x],
+        x_d=r[:, STEP.x_d],
+        h=r[:, STEP.h],
+        self_motion=rec[:m, 6],
+        status=status.reason or "completed",
         dt=dt,
+        totals=eng.totals[0].copy(),
     )
 
 

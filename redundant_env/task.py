@@ -23,10 +23,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from .engine import resolved_rate
 from .kinematics import (
-    as_real_array,
     find_singular_configuration,
     forward_kinematics,
     jacobian,
@@ -34,6 +34,7 @@ from .kinematics import (
     pseudo_inverse,
 )
 from .params import PumaParams
+from .paths import CircleTask
 
 __all__ = [
     "CircleTask",
@@ -44,56 +45,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class CircleTask:
-    """Desired tool path ``x_d(t) = center + radius (cos θ(t), sin θ(t))``, ``θ = phase0 + ω t``.
-
-    ``ω = direction · 2π / period``; ``direction`` is +1 (counter-clockwise in the ``x``-``z``
-    plane) or -1. Units: m, s, rad.
-    """
-
-    center: tuple[float, float]
-    radius: float
-    period: float
-    phase0: float = 0.0
-    direction: int = 1
-
-    def __post_init__(self) -> None:
-        c = tuple(as_real_array(self.center, "center (m)", (2,)).reshape(-1).tolist())
-        if len(c) != 2:
-            raise ValueError(f"center must be two finite numbers (m), got {self.center!r}")
-        object.__setattr__(self, "center", c)
-        for name in ("radius", "period", "phase0"):
-            v = as_real_array(getattr(self, name), name)
-            if v.ndim != 0:
-                raise ValueError(f"{name} must be a number, got {getattr(self, name)!r}")
-            object.__setattr__(self, name, float(v))
-        if not (math.isfinite(self.radius) and self.radius > 0.0):
-            raise ValueError(f"radius must be finite and > 0 m, got {self.radius!r}")
-        if not (math.isfinite(self.period) and self.period > 0.0):
-            raise ValueError(f"period must be finite and > 0 s, got {self.period!r}")
-        if not math.isfinite(self.phase0):
-            raise ValueError(f"phase0 must be finite (rad), got {self.phase0!r}")
-        if self.direction not in (1, -1):
-            raise ValueError(f"direction must be +1 or -1, got {self.direction!r}")
-
-    @property
-    def omega(self) -> float:
-        """Signed angular rate of the path parameter, rad/s."""
-        return self.direction * 2.0 * math.pi / self.period
-
-    def desired(self, t: ArrayLike) -> tuple[Array, Array, Array]:
-        """``(x_d, ẋ_d, ẍ_d)`` at time(s) ``t`` (s), each of shape ``t.shape + (2,)``."""
-        t = as_real_array(t, "t")
-        w = self.omega
-        th = self.phase0 + w * t
-        cs = np.stack([np.cos(th), np.sin(th)], axis=-1)
-        sn = np.stack([-np.sin(th), np.cos(th)], axis=-1)
-        r = self.radius
-        x = np.asarray(self.center) + r * cs
-        return x, r * w * sn, -r * w * w * cs
 
 
 def folded_tool_singularity(params: PumaParams | None = None, q1: float = 0.0) -> Array:
@@ -193,10 +144,14 @@ def _project_onto(q: Array, target: Array, params: PumaParams, iters: int = 200)
 
 
 @functools.lru_cache(maxsize=256)
-def make_task(config: TaskConfig | None = None, params: PumaParams | None = None) -> TaskSetup:
+def make_task(
+    config: TaskConfig | None = None, params: PumaParams | None = None, backend: str = "auto"
+) -> TaskSetup:
     """Build the circular task and its start state (see the module docstring).
 
-    Results are cached per ``(config, params)``; the arrays of a returned setup are read-only.
+    ``backend`` is the engine backend of the backward integration (``"numpy"`` runs without
+    numba). Results are cached per ``(config, params, backend)``; the arrays of a returned setup
+    are read-only.
     """
     cfg = TaskConfig() if config is None else config
     p = PumaParams() if params is None else params
@@ -210,32 +165,12 @@ def make_task(config: TaskConfig | None = None, params: PumaParams | None = None
 
     q_tan = _project_onto(q0 + np.array([0.0, 0.0, cfg.offset]), x0 - cfg.gap * radial, p)
 
-    def qdot(t: float, q: Array) -> Array:
-        _, xd, _ = task.desired(t)
-        return pseudo_inverse(jacobian(q, p)) @ xd
-
-    from . import _kernels  # numba is imported only when a task is built
-
     n_steps = round(cfg.t_tangent / cfg.dt)
     h = -cfg.t_tangent / n_steps if n_steps else 0.0
-    if _kernels.HAVE_NUMBA:
-        with _kernels.first_call("resolved_rate_rk4"):
-            q = _kernels.resolved_rate_rk4(
-                q_tan, cfg.t_tangent, h, n_steps, _kernels.task_row(task), _kernels.pack_params(p)
-            )
-    else:
-        q = q_tan.copy()
-        t = cfg.t_tangent
-        for _ in range(n_steps):  # RK4 backwards in time
-            k1 = qdot(t, q)
-            k2 = qdot(t + h / 2, q + h / 2 * k1)
-            k3 = qdot(t + h / 2, q + h / 2 * k2)
-            k4 = qdot(t + h, q + h * k3)
-            q = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            t += h
+    q = resolved_rate(q_tan, cfg.t_tangent, h, n_steps, task, p, backend)  # RK4 backwards in time
     # remove the O(dt^4) drift off the path so the run starts with zero tracking error
     q_start = _project_onto(q, task.desired(0.0)[0], p)
-    qd_start = qdot(0.0, q_start)
+    qd_start = pseudo_inverse(jacobian(q_start, p)) @ task.desired(0.0)[1]
     if not float(manipulability(q_start, p)) > 0.0:
         raise RuntimeError("start configuration is singular")
     for arr in (q0, x0, q_tan, q_start, qd_start):

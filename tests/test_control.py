@@ -51,7 +51,7 @@ def test_self_motion_leaves_task_acceleration_untouched(q, qd, s):
 
 def test_servo_drives_null_space_speed():
     """With the plant equal to the model, the null-space speed obeys σ̇ = K_n (s − σ) + ṅᵀq̇."""
-    from redundant_env.simulate import rk4_step
+    from redundant_env.engine import rk4_step
 
     q, qd = np.array([0.3, 1.2, -0.8]), np.zeros(3)
     ctrl = ComputedTorqueController(saturate=False)

@@ -7,9 +7,10 @@ import pytest
 
 from redundant_env.control import ComputedTorqueController, gradient_self_motion
 from redundant_env.dynamics import total_energy
+from redundant_env.engine import rk4_step
 from redundant_env.kinematics import forward_kinematics, max_manipulability
 from redundant_env.params import PumaParams
-from redundant_env.simulate import rk4_step, simulate
+from redundant_env.simulate import simulate
 from redundant_env.task import CircleTask, make_task
 
 
@@ -77,7 +78,7 @@ def test_non_finite_state_stops_with_reason(setup):
         return 1e308 if t > 0.05 else 0.0
 
     rec = simulate(setup.task, setup.q_start, setup.qd_start, 0.2, self_motion=explode)
-    assert rec.status == "non-finite state"
+    assert rec.status == "non-finite"
     assert 0 < len(rec.t) < 200
     for arr in (rec.q, rec.qd, rec.tau, rec.tau_cmd, rec.x, rec.h):
         assert np.all(np.isfinite(arr))

@@ -1,0 +1,297 @@
+"""The simulation engine: ``K`` arms advanced together, one step per backend.
+
+:class:`Engine` owns the per-arm step — controller, RK4 integrator, metrics, termination, reward
+and observation — behind one call, :meth:`Engine.step`, whose inputs are arguments. Two
+backends compute it: ``"numba"`` (:mod:`._compiled`, a SIMD kernel over blocks of arms) and
+``"numpy"`` (:mod:`._numpy`, the reference written with the core's batched functions; it runs
+with numba absent). ``"auto"`` picks numba when it is installed. Every row that crosses into a
+backend is a named layout of :mod:`redundant_env.layout`.
+
+Users: the environments (one engine of ``K`` arms), :func:`redundant_env.simulate.simulate` (a
+recorder over a one-arm engine at the control rate) and the task construction
+(:func:`resolved_rate`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import math
+import os
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..control import ComputedTorqueController
+from ..layout import H_MAX, METRICS, OBS, PARAMS, PATH, STEP, Status
+from ..params import PumaParams
+from ..paths import Path
+from . import _numpy
+from ._numpy import rk4_step
+from .rows import pack_controller, pack_params, pack_reward
+
+__all__ = [
+    "ANNOUNCE_AFTER_S",
+    "BACKENDS",
+    "HAVE_NUMBA",
+    "Engine",
+    "episode_scores",
+    "first_call",
+    "pack_controller",
+    "pack_params",
+    "pack_reward",
+    "resolve_backend",
+    "resolved_rate",
+    "rk4_step",
+]
+
+Array = NDArray[np.float64]
+
+BACKENDS = ("auto", "numba", "numpy")
+#: numba is installed and not disabled (``REDUNDANT_PUMA_NO_NUMBA=1``); checked without importing it.
+HAVE_NUMBA: bool = (
+    os.environ.get("REDUNDANT_PUMA_NO_NUMBA", "") != "1" and importlib.util.find_spec("numba") is not None
+)
+
+#: SI features -> the observation's documented units (mm, fractions of h_max).
+OBS_SCALE = np.ones(OBS.size)
+OBS_SCALE[OBS.e] = 1e3
+OBS_SCALE[OBS.e_dot] = 1e3
+OBS_SCALE[OBS.h] = 1.0 / H_MAX
+OBS_SCALE[OBS.n_grad_h] = 1.0 / H_MAX
+
+#: Seconds a kernel's first call may take before :func:`first_call` says it is compiling.
+ANNOUNCE_AFTER_S = 2.0
+_WARM: set[str] = set()
+
+
+def resolve_backend(backend: str) -> str:
+    """``"auto"`` -> ``"numba"`` when available, else ``"numpy"``; validates the name."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {backend!r}")
+    if backend == "auto":
+        return "numba" if HAVE_NUMBA else "numpy"
+    if backend == "numba" and not HAVE_NUMBA:
+        raise ValueError("backend='numba' requested but numba is not available")
+    return backend
+
+
+def _load_kernels() -> ModuleType:
+    """The compiled backend's module (importing it imports numba)."""
+    return importlib.import_module("redundant_env.engine._compiled")
+
+
+@contextlib.contextmanager
+def first_call(name: str) -> Iterator[None]:
+    """Around a call of the compiled kernel ``name``: the first call in a process compiles it
+    (numba: about 25 s for all kernels on an idle 2-core machine, up to 2 min on a loaded one)
+    or loads it from numba's cache (about a second). If it is still running after
+    :data:`ANNOUNCE_AFTER_S`, one line on stderr says what is happening, and one more when it is
+    done. Later calls pass straight through."""
+    if name in _WARM:
+        yield
+        return
+    done = threading.Event()
+    shown: list[float] = []
+    t0 = time.perf_counter()
+
+    def announce() -> None:
+        if not done.wait(ANNOUNCE_AFTER_S):
+            shown.append(t0)
+            print(
+                f"redundant_env: compiling the numba kernels ({name}) on first use; this takes 20 s to "
+                "2 min, once: numba caches them for later runs ...",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    watcher = threading.Thread(target=announce, daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+        _WARM.add(name)
+        if shown:
+            print(
+                f"redundant_env: {name} ready after {time.perf_counter() - t0:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
+def resolved_rate(
+    q: ArrayLike, t0: float, h: float, n_steps: int, path: Path, params: PumaParams, backend: str = "auto"
+) -> Array:
+    """Integrate the resolved-rate motion ``q̇ = J⁺ ẋ_d(t)`` along ``path`` from ``(t0, q)`` by
+    ``n_steps`` RK4 steps of ``h`` s (``h < 0``: backwards in time); returns ``q`` (rad)."""
+    q = np.asarray(q, dtype=np.float64)
+    if resolve_backend(backend) == "numba":
+        c = _load_kernels()
+        with first_call("resolved_rate"):
+            return c.resolved_rate(q, float(t0), float(h), int(n_steps), path.row, pack_params(params))
+    return _numpy.resolved_rate(q, t0, h, n_steps, path.row, params)
+
+
+def episode_scores(totals: ArrayLike) -> dict[str, Any]:
+    """Per-episode scores from an arm's :data:`~redundant_env.layout.METRICS` totals (SI units,
+    errors in mm): the one place where sums become means."""
+    m = np.asarray(totals, dtype=np.float64)
+    n = float(m[METRICS.steps])
+    if n <= 0:
+        raise ValueError("no control step ran in this episode")
+    tau = m[METRICS.abs_tau] / n
+    e = m[METRICS.abs_e] / n
+    peak = m[METRICS.tau_cmd_peak]
+    return {
+        **{f"mean_abs_tau_{j + 1}": float(tau[j]) for j in range(3)},
+        **{f"peak_abs_tau_cmd_{j + 1}": float(peak[j]) for j in range(3)},
+        "peak_abs_tau_cmd": float(np.max(peak)),
+        "saturated_steps": int(m[METRICS.saturated_steps]),
+        "mean_abs_ex_mm": float(e[0] * 1e3),
+        "mean_abs_ez_mm": float(e[1] * 1e3),
+        "rms_error_mm": float(math.sqrt(m[METRICS.e_sq] / n) * 1e3),
+        "max_error_mm": float(m[METRICS.e_max] * 1e3),
+        "min_h": float(m[METRICS.h_min]),
+        "control_steps": int(n),
+    }
+
+
+class Engine:
+    """``n`` arms: state, per-arm plant, controller model, controller row, path and reward, and
+    the two backends.
+
+    Args:
+        n: number of arms.
+        dt: control and RK4 step, s.
+        n_sub: control steps per :meth:`step`.
+        backend: ``"auto"``, ``"numba"`` or ``"numpy"``.
+        parallel_threshold: from this many arms the compiled step runs its blocks on threads.
+
+    State (read freely, written by :meth:`place` and :meth:`step`): ``q``, ``qd`` (rad, rad/s),
+    ``t`` (s), ``s`` (the last commanded null-space speed, rad/s), ``status`` (the last call's
+    :class:`~redundant_env.layout.Status`), ``totals`` (episode sums, :data:`METRICS`), ``out``
+    (the last call's :data:`STEP` rows) and ``obs`` (the last observation, :data:`OBS`).
+    """
+
+    def __init__(
+        self, n: int, dt: float = 1e-3, n_sub: int = 1, backend: str = "auto", parallel_threshold: int = 64
+    ) -> None:
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f"n must be an int >= 1, got {n!r}")
+        if not (math.isfinite(dt) and 0.0 < dt <= 0.1):
+            raise ValueError(f"dt must be in (0, 0.1] s, got {dt!r}")
+        if not (isinstance(n_sub, (int, np.integer)) and n_sub >= 1):
+            raise ValueError(f"n_sub must be an int >= 1, got {n_sub!r}")
+        self.n, self.dt, self.n_sub = int(n), float(dt), int(n_sub)
+        self.backend = resolve_backend(backend)
+        self.parallel_threshold = parallel_threshold
+        self.q = np.zeros((n, 3))
+        self.qd = np.zeros((n, 3))
+        self.t = np.zeros(n)
+        self.s = np.zeros(n)
+        self.status = np.zeros(n, dtype=np.int64)
+        self.path = np.zeros((n, PATH.size))
+        self.plant_rows = np.zeros((n, PARAMS.size))
+        self.model_rows = np.zeros((n, PARAMS.size))
+        self.ctrl = np.zeros((n, len(pack_controller(ComputedTorqueController()))))
+        self.reward = np.tile(pack_reward(), (n, 1))
+        self.totals = np.zeros((n, METRICS.size))
+        self.out = np.zeros((n, STEP.size))
+        self.obs = np.zeros((n, OBS.size))
+        self.obs_scale = OBS_SCALE
+        self._zero_noise = np.zeros((n, 6))
+        self.plants: list[PumaParams | None] = [None] * n
+        self.models: list[PumaParams | None] = [None] * n
+        self.controllers: list[ComputedTorqueController | None] = [None] * n
+        self.paths: list[Path | None] = [None] * n
+        self._packed: dict[int, tuple[PumaParams, Array]] = {}  # id -> (params kept alive, row)
+        self._kernels = _load_kernels() if self.backend == "numba" else None
+
+    def _pack(self, p: PumaParams) -> Array:
+        hit = self._packed.get(id(p))
+        if hit is None:
+            hit = (p, pack_params(p))
+            self._packed[id(p)] = hit
+        return hit[1]
+
+    def place(
+        self,
+        i: int,
+        q: ArrayLike,
+        qd: ArrayLike,
+        path: Path,
+        plant: PumaParams,
+        controller: ComputedTorqueController,
+        torque_factor: float = math.inf,
+        max_error: float = math.inf,
+        reward: Array | None = None,
+        servo: bool = True,
+    ) -> None:
+        """Start an episode of arm ``i`` at ``(q, q̇)`` and ``t = 0`` on ``path`` (totals cleared).
+
+        ``torque_factor``, ``max_error`` (m): the termination bounds (``inf``: none); ``reward``:
+        a :func:`pack_reward` row (``None``: reward 0); ``servo=False``: the pure law 6a.
+        """
+        self.q[i] = q
+        self.qd[i] = qd
+        self.t[i] = 0.0
+        self.s[i] = 0.0
+        self.status[i] = Status.OK
+        self.path[i] = path.row
+        self.paths[i] = path
+        self.plants[i] = plant
+        self.models[i] = controller.model
+        self.controllers[i] = controller
+        self.plant_rows[i] = self._pack(plant)
+        self.model_rows[i] = self._pack(controller.model)
+        self.ctrl[i] = pack_controller(controller, torque_factor, max_error, plant.joint_limits, servo)
+        self.reward[i] = pack_reward() if reward is None else reward
+        self.totals[i] = 0.0
+        self.totals[i, METRICS.h_min] = np.inf
+
+    def step(
+        self, speed: ArrayLike, active: NDArray[np.bool_] | None = None, noise: Array | None = None
+    ) -> Array:
+        """Advance the ``active`` arms (default all) by ``n_sub`` control steps with the null-space
+        speeds ``speed`` (rad/s, one per arm); returns :attr:`out` (:data:`STEP` rows) and fills
+        :attr:`obs` for every arm, at the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)``
+        rad, rad/s; default none)."""
+        self.s[:] = speed
+        act = np.ones(self.n, dtype=bool) if active is None else active
+        nz = self._zero_noise if noise is None else noise
+        if self._kernels is not None:
+            c = self._kernels
+            fn = c.step_parallel if self.n >= self.parallel_threshold else c.step
+            args = (
+                self.q, self.qd, self.t, self.s, self.path, self.plant_rows, self.model_rows, self.ctrl,
+                self.reward, self.n_sub, self.dt, act, nz, self.obs_scale, self.totals, self.out, self.obs,
+            )  # fmt: skip
+            name = "step_parallel" if fn is c.step_parallel else "step"
+            if name in _WARM:
+                fn(*args)
+            else:
+                with first_call(name):
+                    fn(*args)
+            self.status[act] = self.out[act, STEP.status].astype(np.int64)
+        else:
+            _numpy.step(self, act, nz)
+        return self.out
+
+    def observe(self, noise: Array | None = None) -> Array:
+        """The observation of every arm at its state (plus ``noise``), :data:`OBS` rows (fills
+        and returns :attr:`obs`)."""
+        q, qd = (self.q, self.qd) if noise is None else (self.q + noise[:, :3], self.qd + noise[:, 3:])
+        if self._kernels is not None:
+            with first_call("observe"):
+                self._kernels.observe(q, qd, self.t, self.path, self.model_rows, self.obs_scale, self.obs)
+        else:
+            self.obs[:] = _numpy.features(self, q, qd)
+        return self.obs

@@ -1,0 +1,372 @@
+"""The compiled backend of the engine (numba): the per-arm step, the observation, the rollout
+of the resolved-rate start construction.
+
+One call of :func:`step` advances ``K`` independent arms by ``n_sub`` control steps of ``dt``;
+per control step, in this order (the order of :mod:`._numpy`, the reference):
+
+1. the controller (:func:`._scalar.control`) at the state; a non-finite command ends the arm's
+   call (status ``NONFINITE``) before any metric counts;
+2. the step's metrics are accumulated (state before the step, torque during it);
+3. a commanded torque beyond ``torque_factor`` times a limit (``TORQUE``) or a tracking error
+   beyond ``max_error`` (``TRACKING``) ends it without integrating;
+4. RK4 with the torque held; a non-finite result keeps the previous state (``NONFINITE``); a
+   joint outside the plant's limits ends it after the update (``JOINT_LIMIT``).
+
+Then each arm's results (:data:`~redundant_env.layout.STEP`: means, reward, status, the last
+control step's torques and points) and its observation (:data:`~redundant_env.layout.OBS`) are
+written, and the call's sums are added to the arm's episode totals.
+
+The arms are advanced in blocks of :data:`BLOCK` by a loop that LLVM vectorises across arms
+(SIMD: 4 arms per instruction with AVX2): the block's state and parameters sit in one scratch
+array with a compile-time row stride, and the loop body has no branches and no libm calls. An
+arm computes the same bits in a SIMD lane as in the scalar remainder loop, so a vector env
+reproduces single envs exactly (tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..layout import CTRL, METRIC_MAXES, METRIC_SUMS, METRICS, OBS, PARAMS, PATH, REWARD, STEP, indices
+from ._jit import ijit, pjit, prange, vjit
+from ._scalar import control, features, finite, forward_dynamics, kin, path, solve_rows, trig
+
+BLOCK = 32
+NP, NC, NT, NR, NM = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size
+# scratch rows of a block (stride BLOCK)
+_RQ = 0  # q (3)
+_RV = 3  # q̇ (3)
+_RT = 6  # t
+_RS = 7  # self-motion speed s
+_RST = 8  # status: 0 running, > 0 ended in this call, -1 inactive arm
+_RP = 9  # plant row
+_RMD = _RP + NP  # controller's model row
+_RC = _RMD + NP  # controller row
+_RTK = _RC + NC  # path row
+_RM = _RTK + NT  # metric sums of this call
+_RPR = _RM + NM  # the last control step: τ (3), τ_cmd (3), x (2), x_d (2), h
+_NROWS = _RPR + 11
+
+# named indices (compile-time constants)
+_SAT, _TF, _ME = CTRL.saturate, CTRL.torque_factor, CTRL.max_error
+_QLO, _QHI = CTRL.start("q_lo"), CTRL.start("q_hi")
+_TLIM = PARAMS.start("torque_limit")
+_M_TAU, _M_TN, _M_PK, _M_SAT = (
+    METRICS.start("abs_tau"),
+    METRICS.tau_norm_sq,
+    METRICS.start("tau_cmd_peak"),
+    METRICS.saturated_steps,
+)
+_M_E, _M_E2, _M_EMAX, _M_H, _M_N = (
+    METRICS.start("abs_e"),
+    METRICS.e_sq,
+    METRICS.e_max,
+    METRICS.h_min,
+    METRICS.steps,
+)
+#: metric fields that add up over calls, and those that are maxima (h_min is the minimum)
+_SUMS = indices(METRICS, METRIC_SUMS)
+_MAXES = indices(METRICS, METRIC_MAXES)
+_W_H, _W_HS, _W_E, _W_T, _W_P = REWARD.w_h, REWARD.h_safe, REWARD.w_e, REWARD.w_tau, REWARD.penalty
+
+
+@ijit
+def _ld_path(W, o):
+    """A path row from block scratch column ``o``, as a tuple."""
+    b = BLOCK
+    return (
+        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
+        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
+        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b],
+    )  # fmt: skip
+
+
+@ijit
+def _ld_params(W, o):
+    """A robot row from block scratch column ``o``, as a tuple."""
+    b = BLOCK
+    return (
+        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
+        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
+        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b], W[o + 16 * b], W[o + 17 * b], W[o + 18 * b],
+        W[o + 19 * b], W[o + 20 * b], W[o + 21 * b], W[o + 22 * b], W[o + 23 * b], W[o + 24 * b],
+        W[o + 25 * b], W[o + 26 * b], W[o + 27 * b], W[o + 28 * b],
+    )  # fmt: skip
+
+
+@ijit
+def _ld_ctrl(W, o):
+    """A controller row from block scratch column ``o``, as a tuple."""
+    b = BLOCK
+    return (
+        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
+        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
+        W[o + 13 * b],
+    )  # fmt: skip
+
+
+@vjit
+def _block_step(W, nb, dt):
+    """One control step of the arms ``0 .. nb-1`` of a block scratch, masked per arm by its
+    status; branch-free so that it vectorises."""
+    B = BLOCK
+    hd = 0.5 * dt
+    s6 = dt / 6.0
+    for j in range(nb):
+        st = W[_RST * B + j]
+        alive = st == 0.0
+        q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
+        v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
+        ti = W[_RT * B + j]
+        P = _ld_params(W, _RP * B + j)
+        M = _ld_params(W, _RMD * B + j)
+        C = _ld_ctrl(W, _RC * B + j)
+        T = _ld_path(W, _RTK * B + j)
+        L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
+        C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
+        tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz = control(
+            C1, S1, C2, S2, C3, S3, v1, v2, v3, ti, T, M, C, W[_RS * B + j]
+        )
+        fin_tc = finite(tc1) & finite(tc2) & finite(tc3)
+        sat = C[_SAT] > 0.5
+        ta1 = min(max(tc1, -L1), L1) if sat else tc1
+        ta2 = min(max(tc2, -L2), L2) if sat else tc2
+        ta3 = min(max(tc3, -L3), L3) if sat else tc3
+        e2 = ex * ex + ez * ez
+        acc = alive & fin_tc  # this control step runs: its metrics count
+        f = C[_TF]
+        over_tau = (abs(tc1) > f * L1) | (abs(tc2) > f * L2) | (abs(tc3) > f * L3)
+        over_e = e2 > C[_ME] * C[_ME]
+        integ = acc & (not over_tau) & (not over_e)
+        # RK4 with the torque held (computed in every lane, kept where ``integ``)
+        k1a, k1b, k1c = forward_dynamics(C1, S1, C2, S2, C3, S3, v1, v2, v3, ta1, ta2, ta3, P)
+        va1, va2, va3 = v1 + hd * k1a, v2 + hd * k1b, v3 + hd * k1c
+        r = trig(q1 + hd * v1, q2 + hd * v2, q3 + hd * v3)
+        k2a, k2b, k2c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], va1, va2, va3, ta1, ta2, ta3, P)
+        vb1, vb2, vb3 = v1 + hd * k2a, v2 + hd * k2b, v3 + hd * k2c
+        r = trig(q1 + hd * va1, q2 + hd * va2, q3 + hd * va3)
+        k3a, k3b, k3c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], vb1, vb2, vb3, ta1, ta2, ta3, P)
+        vc1, vc2, vc3 = v1 + dt * k3a, v2 + dt * k3b, v3 + dt * k3c
+        r = trig(q1 + dt * vb1, q2 + dt * vb2, q3 + dt * vb3)
+        k4a, k4b, k4c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], vc1, vc2, vc3, ta1, ta2, ta3, P)
+        n1 = q1 + s6 * (v1 + 2.0 * va1 + 2.0 * vb1 + vc1)
+        n2 = q2 + s6 * (v2 + 2.0 * va2 + 2.0 * vb2 + vc2)
+        n3 = q3 + s6 * (v3 + 2.0 * va3 + 2.0 * vb3 + vc3)
+        u1 = v1 + s6 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+        u2 = v2 + s6 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+        u3 = v3 + s6 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
+        fin_n = finite(n1) & finite(n2) & finite(n3) & finite(u1) & finite(u2) & finite(u3)
+        upd = integ & fin_n
+        out_lim = (n1 < C[_QLO]) | (n2 < C[_QLO + 1]) | (n3 < C[_QLO + 2])
+        out_lim = out_lim | (n1 > C[_QHI]) | (n2 > C[_QHI + 1]) | (n3 > C[_QHI + 2])
+        # status of this step (the first failing check wins; codes of layout.Status)
+        new = 0.0
+        new = 4.0 if out_lim else new
+        new = 3.0 if not fin_n else new
+        new = 2.0 if over_e else new
+        new = 1.0 if over_tau else new
+        new = 3.0 if not fin_tc else new
+        W[_RST * B + j] = new if alive else st
+        W[_RQ * B + j] = n1 if upd else q1
+        W[(_RQ + 1) * B + j] = n2 if upd else q2
+        W[(_RQ + 2) * B + j] = n3 if upd else q3
+        W[_RV * B + j] = u1 if upd else v1
+        W[(_RV + 1) * B + j] = u2 if upd else v2
+        W[(_RV + 2) * B + j] = u3 if upd else v3
+        W[_RT * B + j] = ti + dt if upd else ti
+        # metrics of this control step (state before the step, torque during it)
+        o = _RM * B + j
+        one = 1.0 if acc else 0.0
+        W[o + _M_TAU * B] += one * abs(ta1)
+        W[o + (_M_TAU + 1) * B] += one * abs(ta2)
+        W[o + (_M_TAU + 2) * B] += one * abs(ta3)
+        w1, w2, w3 = ta1 / L1, ta2 / L2, ta3 / L3
+        W[o + _M_TN * B] += one * ((w1 * w1 + w2 * w2 + w3 * w3) / 3.0)
+        W[o + _M_PK * B] = max(W[o + _M_PK * B], abs(tc1)) if acc else W[o + _M_PK * B]
+        W[o + (_M_PK + 1) * B] = max(W[o + (_M_PK + 1) * B], abs(tc2)) if acc else W[o + (_M_PK + 1) * B]
+        W[o + (_M_PK + 2) * B] = max(W[o + (_M_PK + 2) * B], abs(tc3)) if acc else W[o + (_M_PK + 2) * B]
+        W[o + _M_SAT * B] += one if (ta1 != tc1) | (ta2 != tc2) | (ta3 != tc3) else 0.0
+        W[o + _M_E * B] += one * abs(ex)
+        W[o + (_M_E + 1) * B] += one * abs(ez)
+        W[o + _M_E2 * B] += one * e2
+        W[o + _M_EMAX * B] = max(W[o + _M_EMAX * B], math.sqrt(e2)) if acc else W[o + _M_EMAX * B]
+        W[o + _M_H * B] = min(W[o + _M_H * B], h) if acc else W[o + _M_H * B]
+        W[o + _M_N * B] += one
+        p = _RPR * B + j
+        vals = (ta1, ta2, ta3, tc1, tc2, tc3, x, z, xdx, xdz, h)
+        for k in range(11):
+            W[p + k * B] = vals[k] if acc else W[p + k * B]
+
+
+_S_TAU, _S_PK, _S_TN, _S_SAT = (
+    STEP.start("tau_mean_abs"),
+    STEP.start("tau_cmd_peak"),
+    STEP.tau_norm_sq,
+    STEP.saturated_steps,
+)
+_S_E, _S_E2, _S_EMAX, _S_H, _S_N = (
+    STEP.start("e_mean_abs"),
+    STEP.e_sq_mean,
+    STEP.e_max,
+    STEP.h_min,
+    STEP.control_steps,
+)
+_S_R, _S_ST, _S_T, _S_S, _S_PR = STEP.reward, STEP.status, STEP.t, STEP.self_motion, STEP.start("tau")
+_O_E, _O_ED, _O_H, _O_G = OBS.start("e"), OBS.start("e_dot"), OBS.h, OBS.n_grad_h
+
+
+@vjit
+def _advance_block(
+    i0, nb, q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active, noise, scale, totals, out, obs
+):
+    """Advance arms ``i0 .. i0+nb-1`` (``nb <= BLOCK``) through a block scratch, then write their
+    results, totals and observations."""
+    B = BLOCK
+    W = np.empty(_NROWS * B)
+    for j in range(nb):
+        i = i0 + j
+        for k in range(3):
+            W[(_RQ + k) * B + j] = q[i, k]
+            W[(_RV + k) * B + j] = qd[i, k]
+        W[_RT * B + j] = t[i]
+        W[_RS * B + j] = s[i]
+        for k in range(NM):
+            W[(_RM + k) * B + j] = 0.0
+        W[(_RM + _M_H) * B + j] = np.inf
+        for k in range(11):
+            W[(_RPR + k) * B + j] = 0.0
+        W[_RST * B + j] = 0.0 if active[i] else -1.0
+        for k in range(NP):
+            W[(_RP + k) * B + j] = plant[i, k]
+            W[(_RMD + k) * B + j] = model[i, k]
+        for k in range(NC):
+            W[(_RC + k) * B + j] = ctrl[i, k]
+        for k in range(NT):
+            W[(_RTK + k) * B + j] = task[i, k]
+    for _ in range(n_sub):
+        _block_step(W, nb, dt)
+    for j in range(nb):
+        i = i0 + j
+        o = out[i]
+        if active[i]:
+            for k in range(3):
+                q[i, k] = W[(_RQ + k) * B + j]
+                qd[i, k] = W[(_RV + k) * B + j]
+            t[i] = W[_RT * B + j]
+            m = W[(_RM + _M_N) * B + j]
+            nn = m + (m == 0.0)
+            for k in range(3):
+                o[_S_TAU + k] = W[(_RM + _M_TAU + k) * B + j] / nn
+                o[_S_PK + k] = W[(_RM + _M_PK + k) * B + j]
+            o[_S_TN] = W[(_RM + _M_TN) * B + j] / nn
+            o[_S_SAT] = W[(_RM + _M_SAT) * B + j]
+            o[_S_E] = W[(_RM + _M_E) * B + j] / nn
+            o[_S_E + 1] = W[(_RM + _M_E + 1) * B + j] / nn
+            o[_S_E2] = W[(_RM + _M_E2) * B + j] / nn
+            o[_S_EMAX] = W[(_RM + _M_EMAX) * B + j]
+            hmin = W[(_RM + _M_H) * B + j] if m > 0.0 else 0.0  # no control step: no h to report
+            o[_S_H] = hmin
+            o[_S_N] = m
+            st = W[_RST * B + j]
+            R = reward[i]
+            o[_S_R] = (
+                R[_W_H] * min(hmin / R[_W_HS], 1.0)
+                - R[_W_E] * (math.sqrt(o[_S_E2]) * 1e3)
+                - R[_W_T] * o[_S_TN]
+                - R[_W_P] * (1.0 if st != 0.0 else 0.0)
+            )
+            o[_S_ST] = st
+            o[_S_T] = t[i]
+            o[_S_S] = s[i]
+            for k in range(11):
+                o[_S_PR + k] = W[(_RPR + k) * B + j]
+            # episode totals: sums add, extrema combine
+            tt = totals[i]
+            for k in _SUMS:
+                tt[k] += W[(_RM + k) * B + j]
+            for k in _MAXES:
+                tt[k] = max(tt[k], W[(_RM + k) * B + j])
+            tt[_M_H] = min(tt[_M_H], W[(_RM + _M_H) * B + j])
+        else:
+            for k in range(o.shape[0]):
+                o[k] = 0.0
+            o[_S_T] = t[i]
+    for j in range(nb):
+        i = i0 + j
+        f = features(
+            q[i, 0] + noise[i, 0], q[i, 1] + noise[i, 1], q[i, 2] + noise[i, 2],
+            qd[i, 0] + noise[i, 3], qd[i, 1] + noise[i, 4], qd[i, 2] + noise[i, 5],
+            t[i], task[i], model[i],
+        )  # fmt: skip
+        ob = obs[i]
+        for k in range(21):
+            ob[k] = f[k] * scale[k]
+
+
+@vjit
+def step(q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active, noise, scale, totals, out, obs):
+    """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
+    ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows) and ``obs`` (every arm)."""
+    n = q.shape[0]
+    for b in range((n + BLOCK - 1) // BLOCK):
+        i0 = b * BLOCK
+        _advance_block(
+            i0, min(BLOCK, n - i0), q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active,
+            noise, scale, totals, out, obs,
+        )  # fmt: skip
+
+
+@pjit
+def step_parallel(
+    q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active, noise, scale, totals, out, obs
+):
+    """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
+    n = q.shape[0]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        i0 = b * BLOCK
+        _advance_block(
+            i0, min(BLOCK, n - i0), q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active,
+            noise, scale, totals, out, obs,
+        )  # fmt: skip
+
+
+@vjit
+def observe(q, qd, t, task, model, scale, obs):
+    """Write the observation of every arm at its state ``(q, q̇)`` into ``obs``."""
+    for i in range(q.shape[0]):
+        f = features(q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], t[i], task[i], model[i])
+        ob = obs[i]
+        for k in range(21):
+            ob[k] = f[k] * scale[k]
+
+
+@ijit
+def _rr_rate(q1, q2, q3, t, T, P):
+    """Resolved-rate joint velocity ``J⁺ ẋ_d(t)`` of one arm."""
+    C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
+    (_x, _z, _xd, _zd, j11, j12, j13, j21, j22, j23, _jdx, _jdz, _cx, _cy, _cz, _t2x, _t2z, _t3x, _t3z) = kin(
+        C1, S1, C2, S2, C3, S3, 0.0, 0.0, 0.0, P
+    )
+    _xx, _xz, vx, vz, _ax, _az, _c, _s = path(T, t)
+    return solve_rows(j11, j12, j13, j21, j22, j23, 0.0, vx, vz)
+
+
+@vjit
+def resolved_rate(q, t0, h, n_steps, T, P):
+    """Integrate ``q̇ = J⁺ ẋ_d(t)`` from ``t0`` by ``n_steps`` RK4 steps of ``h`` (may be < 0)."""
+    q1, q2, q3 = q[0], q[1], q[2]
+    t = t0
+    for _ in range(n_steps):
+        a1, a2, a3 = _rr_rate(q1, q2, q3, t, T, P)
+        b1, b2, b3 = _rr_rate(q1 + 0.5 * h * a1, q2 + 0.5 * h * a2, q3 + 0.5 * h * a3, t + 0.5 * h, T, P)
+        c1, c2, c3 = _rr_rate(q1 + 0.5 * h * b1, q2 + 0.5 * h * b2, q3 + 0.5 * h * b3, t + 0.5 * h, T, P)
+        d1, d2, d3 = _rr_rate(q1 + h * c1, q2 + h * c2, q3 + h * c3, t + h, T, P)
+        q1 += h / 6.0 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        q2 += h / 6.0 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        q3 += h / 6.0 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        t += h
+    out = np.empty(3)
+    out[0], out[1], out[2] = q1, q2, q3
+    return out

@@ -1,0 +1,202 @@
+"""The numpy reference backend of the engine: the same step as :mod:`._compiled`, written with
+the core's batched functions (:class:`~redundant_env.control.ComputedTorqueController`,
+:func:`~redundant_env.dynamics.forward_dynamics`, :func:`~redundant_env.paths.evaluate`). It runs
+without numba; ``tests/test_engine.py`` compares the two backends field by field.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..dynamics import forward_dynamics
+from ..kinematics import jacobian, kinematic_state, pseudo_inverse
+from ..layout import CTRL, METRIC_MAXES, METRICS, OBS, PATH, REWARD, STEP, Status, indices
+from ..params import PumaParams
+from ..paths import evaluate
+
+if TYPE_CHECKING:
+    from . import Engine
+
+__all__ = ["features", "resolved_rate", "rk4_step", "step"]
+
+Array = NDArray[np.float64]
+_SUMS_MAX = indices(METRICS, METRIC_MAXES)
+
+
+def rk4_step(q: Array, qd: Array, tau: Array, dt: float, params: PumaParams) -> tuple[Array, Array]:
+    """One classical RK4 step of ``q̈ = FD(q, q̇, tau)`` with ``tau`` held (batched)."""
+
+    def f(qq: Array, vv: Array) -> Array:
+        return forward_dynamics(qq, vv, tau, params)
+
+    a1 = f(q, qd)
+    q2, v2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
+    a2 = f(q2, v2)
+    q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * a2
+    a3 = f(q3, v3)
+    q4, v4 = q + dt * v3, qd + dt * a3
+    a4 = f(q4, v4)
+    q_next = q + dt / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4)
+    qd_next = qd + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q_next, qd_next
+
+
+def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
+    """Advance the active arms of ``eng`` by ``eng.n_sub`` control steps (see :mod:`._compiled`
+    for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status."""
+    groups: dict[tuple[int, int, bool], list[int]] = {}
+    for i in np.flatnonzero(active):
+        servo = bool(eng.ctrl[i, CTRL.kn] > 0.0)
+        groups.setdefault((id(eng.plants[i]), id(eng.controllers[i]), servo), []).append(int(i))
+    dt = eng.dt
+    eng.out[~active] = 0.0
+    eng.out[~active, STEP.t] = eng.t[~active]
+    for (_, _, servo), idx_list in groups.items():
+        idx = np.array(idx_list)
+        plant, ctrl = eng.plants[idx[0]], eng.controllers[idx[0]]
+        assert plant is not None and ctrl is not None
+        C = eng.ctrl[idx[0]]
+        factor, max_e = C[CTRL.torque_factor], C[CTRL.max_error]
+        lo, hi = C[CTRL.q_lo], C[CTRL.q_hi]
+        lim = np.array(ctrl.model.torque_limits)
+        q, qd, t = eng.q[idx].copy(), eng.qd[idx].copy(), eng.t[idx].copy()
+        s, rows = eng.s[idx], eng.path[idx]
+        m = np.zeros((len(idx), METRICS.size))
+        m[:, METRICS.h_min] = np.inf
+        probe = np.zeros((len(idx), 11))
+        st = np.zeros(len(idx), dtype=np.int64)
+        alive = np.ones(len(idx), dtype=bool)
+        for _ in range(eng.n_sub):
+            a = np.flatnonzero(alive)
+            if a.size == 0:
+                break
+            x_d, v_d, a_d = evaluate(rows[a], t[a])
+            out = ctrl.command(q[a], qd[a], x_d, v_d, a_d, s[a] if servo else None)
+            tc, ta = out.tau_cmd, out.tau
+            fin = np.all(np.isfinite(tc), axis=1)
+            st[a[~fin]] = Status.NONFINITE
+            alive[a[~fin]] = False
+            a, tc, ta = a[fin], tc[fin], ta[fin]
+            x, x_d = out.state.x[fin], x_d[fin]
+            e = x_d - x
+            h = out.state.h[fin]
+            m[a, METRICS.abs_tau] += np.abs(ta)
+            m[a, METRICS.tau_norm_sq] += np.sum((ta / lim) ** 2, axis=1) / 3.0
+            m[a, METRICS.tau_cmd_peak] = np.maximum(m[a, METRICS.tau_cmd_peak], np.abs(tc))
+            m[a, METRICS.saturated_steps] += np.any(ta != tc, axis=1)
+            m[a, METRICS.abs_e] += np.abs(e)
+            e2 = np.sum(e * e, axis=1)
+            m[a, METRICS.e_sq] += e2
+            m[a, METRICS.e_max] = np.maximum(m[a, METRICS.e_max], np.sqrt(e2))
+            m[a, METRICS.h_min] = np.minimum(m[a, METRICS.h_min], h)
+            m[a, METRICS.steps] += 1.0
+            probe[a] = np.concatenate([ta, tc, x, x_d, h[:, None]], axis=1)
+            over = np.any(np.abs(tc) > factor * lim, axis=1)
+            st[a[over]] = Status.TORQUE
+            far = ~over & (e2 > max_e * max_e)
+            st[a[far]] = Status.TRACKING
+            stop = over | far
+            alive[a[stop]] = False
+            a, ta = a[~stop], ta[~stop]
+            if a.size == 0:
+                continue
+            qn, qdn = rk4_step(q[a], qd[a], ta, dt, plant)
+            fin = np.all(np.isfinite(qn), axis=1) & np.all(np.isfinite(qdn), axis=1)
+            st[a[~fin]] = Status.NONFINITE
+            alive[a[~fin]] = False
+            a, qn, qdn = a[fin], qn[fin], qdn[fin]
+            q[a], qd[a] = qn, qdn
+            t[a] += dt
+            outside = np.any((qn < lo) | (qn > hi), axis=1)
+            st[a[outside]] = Status.JOINT_LIMIT
+            alive[a[outside]] = False
+        eng.q[idx], eng.qd[idx], eng.t[idx] = q, qd, t
+        eng.status[idx] = st
+        _results(eng, idx, m, st, probe)
+    eng.obs[:] = features(eng, eng.q + noise[:, :3], eng.qd + noise[:, 3:])
+
+
+def _results(eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64], probe: Array) -> None:
+    """The :data:`STEP` rows, rewards and episode totals of the arms ``idx`` from their sums."""
+    n = m[:, METRICS.steps]
+    nn = n + (n == 0.0)
+    h_min = np.where(n > 0.0, m[:, METRICS.h_min], 0.0)
+    o = np.zeros((len(idx), STEP.size))
+    o[:, STEP.tau_mean_abs] = m[:, METRICS.abs_tau] / nn[:, None]
+    o[:, STEP.tau_cmd_peak] = m[:, METRICS.tau_cmd_peak]
+    o[:, STEP.tau_norm_sq] = m[:, METRICS.tau_norm_sq] / nn
+    o[:, STEP.saturated_steps] = m[:, METRICS.saturated_steps]
+    o[:, STEP.e_mean_abs] = m[:, METRICS.abs_e] / nn[:, None]
+    o[:, STEP.e_sq_mean] = m[:, METRICS.e_sq] / nn
+    o[:, STEP.e_max] = m[:, METRICS.e_max]
+    o[:, STEP.h_min] = h_min
+    o[:, STEP.control_steps] = n
+    R = eng.reward[idx]
+    o[:, STEP.reward] = (
+        R[:, REWARD.w_h] * np.minimum(h_min / R[:, REWARD.h_safe], 1.0)
+        - R[:, REWARD.w_e] * (np.sqrt(o[:, STEP.e_sq_mean]) * 1e3)
+        - R[:, REWARD.w_tau] * o[:, STEP.tau_norm_sq]
+        - R[:, REWARD.penalty] * (st != 0)
+    )
+    o[:, STEP.status] = st
+    o[:, STEP.t] = eng.t[idx]
+    o[:, STEP.self_motion] = eng.s[idx]
+    o[:, STEP.start("tau") :] = probe
+    eng.out[idx] = o
+    tot = eng.totals[idx]
+    mx = list(_SUMS_MAX)
+    summed = tot + m
+    summed[:, mx] = np.maximum(tot[:, mx], m[:, mx])
+    summed[:, METRICS.h_min] = np.minimum(tot[:, METRICS.h_min], m[:, METRICS.h_min])
+    eng.totals[idx] = summed
+
+
+def features(eng: Engine, q: Array, qd: Array) -> Array:
+    """The observation (documented units, :data:`OBS`) of every arm of ``eng`` at ``(q, q̇)``."""
+    out = np.empty((eng.n, OBS.size))
+    groups: dict[int, list[int]] = {}
+    for i in range(eng.n):
+        groups.setdefault(id(eng.models[i]), []).append(i)
+    for idx_list in groups.values():
+        idx = np.array(idx_list)
+        model = eng.models[idx[0]]
+        assert model is not None  # every arm is placed before it is observed
+        st = kinematic_state(q[idx], qd[idx], model)
+        x_d, v_d, _ = evaluate(eng.path[idx], eng.t[idx])
+        th = eng.path[idx, PATH.phase0] + eng.path[idx, PATH.omega] * eng.t[idx]
+        o = out[idx]
+        o[:, OBS.sin_q] = np.sin(q[idx])
+        o[:, OBS.cos_q] = np.cos(q[idx])
+        o[:, OBS.qd] = qd[idx]
+        o[:, OBS.e] = x_d - st.x
+        o[:, OBS.e_dot] = v_d - st.xd
+        o[:, OBS.sin_phase] = np.sin(th)
+        o[:, OBS.cos_phase] = np.cos(th)
+        o[:, OBS.h] = st.h
+        o[:, OBS.n] = st.n
+        o[:, OBS.n_grad_h] = np.einsum("ki,ki->k", st.n, st.grad_h)
+        o[:, OBS.n_qd] = np.einsum("ki,ki->k", st.n, qd[idx])
+        out[idx] = o
+    return out * eng.obs_scale
+
+
+def resolved_rate(q: Array, t0: float, h: float, n_steps: int, path_row: Array, params: PumaParams) -> Array:
+    """Integrate ``q̇ = J⁺ ẋ_d(t)`` from ``t0`` by ``n_steps`` RK4 steps of ``h`` (may be < 0)."""
+
+    def qdot(t: float, qq: Array) -> Array:
+        _, xd, _ = evaluate(path_row, t)
+        return pseudo_inverse(jacobian(qq, params)) @ xd
+
+    q = np.array(q, dtype=float)
+    t = t0
+    for _ in range(n_steps):
+        k1 = qdot(t, q)
+        k2 = qdot(t + h / 2, q + h / 2 * k1)
+        k3 = qdot(t + h / 2, q + h / 2 * k2)
+        k4 = qdot(t + h, q + h * k3)
+        q = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t += h
+    return q

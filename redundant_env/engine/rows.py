@@ -1,0 +1,66 @@
+"""Packing of robots, controllers and rewards into the engine's rows (named layouts)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..control import ComputedTorqueController
+from ..layout import CTRL, PARAMS, REWARD
+from ..params import PumaParams
+
+__all__ = ["pack_controller", "pack_params", "pack_reward"]
+
+Array = NDArray[np.float64]
+
+
+def pack_params(p: PumaParams) -> Array:
+    """The :data:`~redundant_env.layout.PARAMS` row of a robot."""
+    k = p.constants
+    row = np.zeros(PARAMS.size)
+    row[PARAMS.a2], row[PARAMS.a3], row[PARAMS.d4], row[PARAMS.d6] = p.a2, p.a3, p.d4, p.d6
+    row[PARAMS.J] = k.J
+    row[PARAMS.p] = k.p
+    row[PARAMS.r] = k.r
+    row[PARAMS.w] = np.asarray(k.w).reshape(-1)
+    row[PARAMS.motor] = k.motor
+    row[PARAMS.friction] = p.viscous_friction
+    row[PARAMS.gravity] = p.gravity
+    row[PARAMS.torque_limit] = p.torque_limits
+    return row
+
+
+def pack_controller(
+    controller: ComputedTorqueController,
+    torque_factor: float = math.inf,
+    max_error: float = math.inf,
+    joint_limits: tuple[tuple[float, float], ...] | None = None,
+    servo: bool = True,
+) -> Array:
+    """The :data:`~redundant_env.layout.CTRL` row: the controller's gains, the termination
+    bounds (``inf``: none) and the plant's joint limits (rad; ``None``: none). ``servo=False``
+    switches the null-space servo off (``K_n = 0``): the pure law 6a."""
+    c = controller
+    row = np.zeros(CTRL.size)
+    row[CTRL.kp], row[CTRL.kv] = c.kp, c.kv
+    row[CTRL.kn] = c.null_space_gain if servo else 0.0
+    row[CTRL.dls_lambda_sq] = c.dls_lambda_max**2
+    row[CTRL.dls_threshold] = c.dls_threshold
+    row[CTRL.saturate] = 1.0 if c.saturate else 0.0
+    row[CTRL.torque_factor] = torque_factor
+    row[CTRL.max_error] = max_error
+    lims = np.array([(-math.inf, math.inf)] * 3 if joint_limits is None else joint_limits, dtype=float)
+    row[CTRL.q_lo], row[CTRL.q_hi] = lims[:, 0], lims[:, 1]
+    return row
+
+
+def pack_reward(
+    w_h: float = 0.0, h_safe: float = 1.0, w_e: float = 0.0, w_tau: float = 0.0, penalty: float = 0.0
+) -> Array:
+    """The :data:`~redundant_env.layout.REWARD` row (all zero weights: reward 0)."""
+    row = np.zeros(REWARD.size)
+    row[REWARD.w_h], row[REWARD.h_safe], row[REWARD.w_e] = w_h, h_safe, w_e
+    row[REWARD.w_tau], row[REWARD.penalty] = w_tau, penalty
+    return row

@@ -1,0 +1,211 @@
+"""What the single and the vector env share: the engine of their arms, the episode set-up, the
+action checks and the one construction of ``info`` from the engine's results."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from .config import EnvConfig
+from .engine import Engine, pack_reward
+from .kinematics import as_real_array
+from .layout import H_MAX, OBS, REASONS, STEP
+from .params import PumaParams
+from .task import TaskConfig, TaskSetup, make_task
+
+__all__ = [
+    "INFO_FIELDS",
+    "EpisodeCore",
+    "infos",
+    "obs_space",
+    "sample_variant",
+    "scalar_action",
+    "vector_actions",
+]
+
+#: ``info`` keys, the :data:`~redundant_env.layout.STEP` field each reads, and its type (plus
+#: ``termination``, the reason's text).
+INFO_FIELDS: dict[str, type] = {
+    "tau_mean_abs": float,
+    "tau_cmd_peak": float,
+    "tau_norm_sq": float,
+    "saturated_steps": int,
+    "e_mean_abs": float,
+    "e_sq_mean": float,
+    "e_max": float,
+    "h_min": float,
+    "control_steps": int,
+    "self_motion": float,
+    "t": float,
+}
+_REASON_TABLE = np.array([REASONS[k] for k in sorted(REASONS)], dtype=object)
+_INFO = [(k, getattr(STEP, k), typ) for k, typ in INFO_FIELDS.items()]
+
+
+def infos(out: np.ndarray) -> dict[str, Any]:
+    """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows."""
+    d: dict[str, Any] = {k: out[:, f].astype(np.int64 if typ is int else np.float64) for k, f, typ in _INFO}
+    d["termination"] = _REASON_TABLE[out[:, STEP.status].astype(np.int64)]
+    return d
+
+
+def info(row: list[float]) -> dict[str, Any]:
+    """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list."""
+    d: dict[str, Any] = {}
+    for k, f, typ in _INFO:
+        d[k] = np.array(row[f]) if isinstance(f, slice) else typ(row[f])
+    d["termination"] = REASONS[int(row[STEP.status])]
+    return d
+
+
+def obs_space() -> spaces.Box:
+    """The observation space: exact bounds where a feature is bounded, else infinite."""
+    high = np.full(OBS.size, np.inf, dtype=np.float32)
+    for f in (OBS.sin_q, OBS.cos_q, OBS.sin_phase, OBS.cos_phase, OBS.h, OBS.n):
+        high[f] = 1.0
+    low = -high
+    low[OBS.h] = 0.0
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def sample_variant(
+    rng: np.random.Generator, cfg: EnvConfig, model: PumaParams, mismatch: bool
+) -> tuple[TaskConfig, PumaParams]:
+    """A held-out variant: another circle near the singular family (and a perturbed plant).
+
+    Tangent point at polar angle U(-0.6, 0.6) rad; radius U(0.06, 0.12) m; period U(3, 4) s
+    (one lap fits the 400-step episode); start phase U(π/3, 2π/3); either direction; offset
+    ±U(0.005, 0.02) rad; gap U(0, 0.5) mm (h at the tangent point below 6 % of h_max). With
+    ``mismatch``, the plant's body masses and inertias are scaled by U(0.9, 1.1) and it carries
+    an unknown payload U(0, 1) kg; the controller keeps the nominal model either way.
+    """
+    u = rng.uniform
+    period = u(3.0, 4.0)
+    omega = 2 * math.pi / period
+    tc = TaskConfig(
+        radius=u(0.06, 0.12),
+        period=period,
+        t_tangent=u(math.pi / 3, 2 * math.pi / 3) / omega,
+        direction=1 if rng.random() < 0.5 else -1,
+        offset=(1 if rng.random() < 0.5 else -1) * u(0.005, 0.02),
+        q1_singular=-u(-0.6, 0.6),
+        gap=u(0.0, 0.0005),
+        dt=cfg.control_dt,
+        duration=period,
+    )
+    if not mismatch:
+        return tc, cfg.plant(model)
+    f = u(0.9, 1.1, size=3)
+    plant = cfg.plant(
+        replace(
+            model,
+            masses=tuple(np.array(model.masses) * f),
+            inertias=tuple(np.array(model.inertias) * f),
+            payload=model.payload + u(0.0, 1.0),
+        )
+    )
+    return tc, plant
+
+
+def scalar_action(action: Any) -> float:
+    """The single env's action as a float in [-1, 1]; ``ValueError`` if malformed."""
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+        a = float(action[0])
+        if not math.isfinite(a):
+            raise ValueError(f"action must be finite, got {action!r}")
+    else:
+        arr = as_real_array(action, "action")  # real numbers (not complex or objects), finite
+        if arr.shape != (1,):
+            raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
+        a = float(arr[0])
+    return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
+
+
+def vector_actions(actions: Any, n: int) -> np.ndarray:
+    """The vector env's actions as ``(n,)`` floats in [-1, 1]; ``ValueError`` if malformed."""
+    a = as_real_array(actions, "actions", (n, 1))  # real numbers (not complex or objects), finite
+    if a.shape != (n, 1):
+        raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
+    return np.clip(a[:, 0], -1.0, 1.0)
+
+
+class EpisodeCore:
+    """Options, model, controller and engine of ``n`` arms, and their episodes' set-up."""
+
+    def __init__(self, cfg: EnvConfig, n: int) -> None:
+        self.cfg = cfg
+        self.model = cfg.model()
+        self.plant = cfg.plant(self.model)
+        self.controller = cfg.make_controller(self.model)
+        self.engine = Engine(n, cfg.control_dt, cfg.frame_skip, cfg.backend)
+        self.s_max = cfg.max_self_motion_speed
+        self.reward = pack_reward(
+            cfg.reward_manipulability,
+            cfg.h_safe_fraction * H_MAX,
+            cfg.reward_error,
+            cfg.reward_torque,
+            cfg.termination_penalty,
+        )
+        self.noisy = cfg.obs_noise_q > 0.0 or cfg.obs_noise_qd > 0.0
+        self.default_setup: TaskSetup | None = None
+        if cfg.task == "default":
+            self.default_setup = make_task(cfg.task_config(), self.model, cfg.backend)
+            self._check_limits(self.default_setup, self.plant)
+
+    @staticmethod
+    def _check_limits(setup: TaskSetup, plant: PumaParams) -> None:
+        if plant.joint_limits is None:
+            return
+        lims = np.array(plant.joint_limits)
+        q = setup.q_start
+        if np.any((q < lims[:, 0]) | (q > lims[:, 1])):
+            raise ValueError(
+                f"joint_limits: the task's start q = {np.round(q, 3).tolist()} rad lies outside "
+                f"{np.round(lims, 3).tolist()}; the interior singular family needs |θ5| ≈ 177°, "
+                "beyond the real PUMA's ±100° (the paper ignores joint limits)"
+            )
+
+    def place(self, i: int, rng: np.random.Generator) -> TaskSetup:
+        """Start the episode of arm ``i`` (samples the task in the random suites)."""
+        if self.default_setup is not None:
+            setup, plant = self.default_setup, self.plant
+        else:
+            tc, plant = sample_variant(rng, self.cfg, self.model, self.cfg.task == "random-mismatch")
+            setup = make_task(tc, self.model, self.cfg.backend)
+            self._check_limits(setup, plant)
+        c = self.cfg
+        self.engine.place(
+            i, setup.q_start, setup.qd_start, setup.task, plant, self.controller,
+            c.torque_limit_factor, c.max_tracking_error, self.reward,
+        )  # fmt: skip
+        return setup
+
+    def noise(self, rngs: list[np.random.Generator]) -> np.ndarray | None:
+        """Measurement noise ``(n, 6)`` (rad, rad/s) drawn from each arm's generator, or ``None``."""
+        if not self.noisy:
+            return None
+        nq, nqd = self.cfg.obs_noise_q, self.cfg.obs_noise_qd
+        return np.stack(
+            [
+                np.concatenate(
+                    [
+                        r.normal(0.0, nq, 3) if nq > 0 else np.zeros(3),
+                        r.normal(0.0, nqd, 3) if nqd > 0 else np.zeros(3),
+                    ]
+                )
+                for r in rngs
+            ]
+        )
+
+    def render(self, renderer, human: bool, fps: int, x_singular: np.ndarray):
+        """Draw arm 0 (creating the renderer on first use); returns ``(renderer, frame)``."""
+        from .render import ArmRenderer
+
+        if renderer is None:
+            renderer = ArmRenderer(human=human, fps=fps)
+        e = self.engine
+        return renderer, renderer.draw(e.q[0], e.t[0], e.paths[0], x_singular, self.model, H_MAX)

@@ -1,0 +1,219 @@
+"""Constants and data layouts of the simulator, by name: light (numpy and the kinematics only).
+
+Policies and analysis code import this module, not the env: it needs neither Gymnasium nor
+numba. Every packed row the engine passes between Python and its compiled kernel, and the env's
+observation, is a :class:`Layout` defined once here; code reads fields by name::
+
+    from redundant_env.layout import H_MAX, OBS
+    h = obs[:, OBS.h] * H_MAX          # manipulability, m²
+    n = obs[:, OBS.n]                  # unit null-space direction (a slice of 3)
+
+A field of size 1 is an ``int`` index, a larger one a ``slice``; :meth:`Layout.start` gives the
+first index of any field (the compiled kernel uses those as compile-time constants).
+
+Defaults that must agree in several places (the env's options, the baselines' settings, the
+demo) are the constants at the end of this module.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from .kinematics import max_manipulability
+
+__all__ = [
+    "ANALYTIC_ALPHA",
+    "CTRL",
+    "DLS_LAMBDA_MAX",
+    "DLS_THRESHOLD",
+    "H_MAX",
+    "MAX_SELF_MOTION_SPEED",
+    "METRICS",
+    "METRIC_MAXES",
+    "METRIC_MINS",
+    "METRIC_SUMS",
+    "OBS",
+    "PARAMS",
+    "PATH",
+    "PATH_HARMONICS",
+    "REASONS",
+    "REWARD",
+    "STEP",
+    "Layout",
+    "Status",
+    "indices",
+]
+
+
+class Layout:
+    """Named fields of a flat float64 row: ``layout.name`` is an index (size 1) or a slice.
+
+    Args:
+        title: what the row is (for messages).
+        fields: ``(name, size)`` pairs in row order.
+        units: optional unit of each field (docs only).
+    """
+
+    def __init__(
+        self, title: str, fields: Sequence[tuple[str, int]], units: dict[str, str] | None = None
+    ) -> None:
+        self.title = title
+        self.fields: tuple[tuple[str, int], ...] = tuple(fields)
+        self.units = dict(units or {})
+        self._start: dict[str, int] = {}
+        pos = 0
+        for name, size in self.fields:
+            if size < 1 or name in self._start or name.startswith("_") or hasattr(Layout, name):
+                raise ValueError(f"{title}: bad field {name!r} of size {size}")
+            self._start[name] = pos
+            object.__setattr__(self, name, pos if size == 1 else slice(pos, pos + size))
+            pos += size
+        self.size = pos
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if "_start" in self.__dict__ and name in self._start:
+            raise AttributeError(f"{self.title}: field {name!r} is read-only")
+        object.__setattr__(self, name, value)
+
+    def __getattr__(self, name: str) -> Any:  # only for names that are not fields
+        if name.startswith("__") or "_start" not in self.__dict__:
+            raise AttributeError(name)
+        raise AttributeError(f"{self.title} has no field {name!r}; fields: {', '.join(self.names)}")
+
+    def start(self, name: str) -> int:
+        """The first index of field ``name``."""
+        return self._start[name]
+
+    def width(self, name: str) -> int:
+        """The number of slots of field ``name``."""
+        return dict(self.fields)[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.fields)
+
+    def __iter__(self) -> Iterator[tuple[str, int | slice]]:
+        for name, _ in self.fields:
+            yield name, getattr(self, name)
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __repr__(self) -> str:
+        return f"Layout({self.title!r}, size={self.size}, fields={list(self.names)})"
+
+
+# ------------------------------------------------------------------------------ status
+class Status(enum.IntEnum):
+    """Why an arm stopped; the engine checks in this order within a control step."""
+
+    OK = 0  #: running (or completed)
+    TORQUE = 1  #: a commanded torque beyond ``torque_factor`` times its limit
+    TRACKING = 2  #: a tracking error beyond ``max_error``
+    NONFINITE = 3  #: a non-finite command or state
+    JOINT_LIMIT = 4  #: a joint outside the plant's limits
+
+    @property
+    def reason(self) -> str:
+        """The name used in ``info["termination"]`` and in records ("" while running)."""
+        return REASONS[self]
+
+
+#: ``info["termination"]`` text of each status.
+REASONS: dict[int, str] = {0: "", 1: "torque", 2: "tracking", 3: "non-finite", 4: "joint limit"}
+
+
+# ------------------------------------------------------------------------------ engine rows
+#: The robot (plant or model) as the kernel reads it: geometry (m), the lumped inertia constants
+#: of ``docs/dynamics.md`` (``J``, ``p``, ``r``: kg·m²; ``w``: kg·m, 3 × 2), reflected motor
+#: inertia (kg·m²), viscous friction (N·m·s/rad), gravity (m/s²) and torque limits (N·m).
+PARAMS = Layout(
+    "robot parameters",
+    [
+        ("a2", 1), ("a3", 1), ("d4", 1), ("d6", 1), ("J", 3), ("p", 3), ("r", 3), ("w", 6),
+        ("motor", 3), ("friction", 3), ("gravity", 1), ("torque_limit", 3),
+    ],
+)  # fmt: skip
+
+#: The controller and the termination rules of one arm: gains ``kp`` (s⁻²), ``kv``, ``kn``
+#: (s⁻¹), damped least squares ``λ²_max`` (m²) below ``h_t`` (m²), saturation (1/0), the torque
+#: factor and tracking error (m) that end an episode, and the joint limits (rad; ±inf: none).
+CTRL = Layout(
+    "controller",
+    [
+        ("kp", 1), ("kv", 1), ("kn", 1), ("dls_lambda_sq", 1), ("dls_threshold", 1), ("saturate", 1),
+        ("torque_factor", 1), ("max_error", 1), ("q_lo", 3), ("q_hi", 3),
+    ],
+)  # fmt: skip
+
+#: Harmonics of the desired path's Fourier series (see :mod:`redundant_env.paths`).
+PATH_HARMONICS = 3
+#: A desired path ``x_d(t) = c + Σ_k (a_k cos kθ + b_k sin kθ)``, ``θ = phase0 + ω t``: the
+#: centre ``c`` (m), the rate ``ω`` (rad/s), ``phase0`` (rad) and per harmonic ``a_k``, ``b_k``
+#: (2 each, m).
+PATH = Layout(
+    "desired path",
+    [("center", 2), ("omega", 1), ("phase0", 1)]
+    + [(f"{ab}{k}", 2) for k in range(1, PATH_HARMONICS + 1) for ab in ("a", "b")],
+)
+
+#: Reward weights: ``w_h``, ``h_safe`` (m²), ``w_e`` (per mm RMS), ``w_tau``, termination penalty.
+REWARD = Layout("reward", [("w_h", 1), ("h_safe", 1), ("w_e", 1), ("w_tau", 1), ("penalty", 1)])
+
+#: Sums over the control steps of one engine call (the kernel's accumulators); an episode's
+#: totals are the same row summed over its calls (maxima and minima kept).
+METRICS = Layout(
+    "metric sums",
+    [
+        ("abs_tau", 3), ("tau_norm_sq", 1), ("tau_cmd_peak", 3), ("saturated_steps", 1),
+        ("abs_e", 2), ("e_sq", 1), ("e_max", 1), ("h_min", 1), ("steps", 1),
+    ],
+)  # fmt: skip
+
+#: How each metric combines over control steps, engine calls and an episode.
+METRIC_SUMS = ("abs_tau", "tau_norm_sq", "saturated_steps", "abs_e", "e_sq", "steps")
+METRIC_MAXES = ("tau_cmd_peak", "e_max")
+METRIC_MINS = ("h_min",)
+
+
+def indices(layout: Layout, names: Sequence[str]) -> tuple[int, ...]:
+    """Every slot index of the fields ``names`` of ``layout``."""
+    return tuple(layout.start(n) + k for n in names for k in range(layout.width(n)))
+
+
+#: What one engine call reports per arm: the means over its control steps (SI units), the
+#: reward, and the last control step's signed torques, tool point, target and h.
+STEP = Layout(
+    "step result",
+    [
+        ("tau_mean_abs", 3), ("tau_cmd_peak", 3), ("tau_norm_sq", 1), ("saturated_steps", 1),
+        ("e_mean_abs", 2), ("e_sq_mean", 1), ("e_max", 1), ("h_min", 1), ("control_steps", 1),
+        ("reward", 1), ("status", 1), ("t", 1), ("self_motion", 1),
+        ("tau", 3), ("tau_cmd", 3), ("x", 2), ("x_d", 2), ("h", 1),
+    ],
+)  # fmt: skip
+
+#: The observation of ``RedundantPuma-v0``, in its documented units (mm for errors, ``h`` and
+#: ``n·∇h`` over :data:`H_MAX`).
+OBS = Layout(
+    "observation",
+    [
+        ("sin_q", 3), ("cos_q", 3), ("qd", 3), ("e", 2), ("e_dot", 2), ("sin_phase", 1),
+        ("cos_phase", 1), ("h", 1), ("n", 3), ("n_grad_h", 1), ("n_qd", 1),
+    ],
+    units={"qd": "rad/s", "e": "mm", "e_dot": "mm/s", "n_grad_h": "1/rad", "n_qd": "rad/s"},
+)  # fmt: skip
+
+# ------------------------------------------------------------------------------ constants
+#: Workspace maximum of ``h`` for the PUMA geometry, m² (the observation's scale).
+H_MAX: float = float(max_manipulability()[0])
+#: Null-space speed of action 1 (rad/s), the env's default ``max_self_motion_speed``.
+MAX_SELF_MOTION_SPEED = 8.0
+#: α of the analytic gradient (rad/s per m²/rad of n·∇h), the best primary score of the sweep
+#: in ``leaderboards/sweeps.md`` (``python -m baselines.sweep``); the demo's default too.
+ANALYTIC_ALPHA = 75.0
+#: λ_max (m) and h_t (m²) of damped least squares, the best of the same sweep.
+DLS_LAMBDA_MAX = 0.002
+DLS_THRESHOLD = 0.002

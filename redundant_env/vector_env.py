@@ -1,0 +1,134 @@
+"""The vector env of ``RedundantPuma-v0``: ``num_envs`` arms stepped together in one engine call
+(see :mod:`redundant_env.env` for the spec)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .config import EnvConfig
+from .episode import EpisodeCore, infos, obs_space, vector_actions
+from .layout import STEP
+from .task import TaskSetup
+
+__all__ = ["RedundantPumaVectorEnv"]
+
+
+class RedundantPumaVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`RedundantPumaEnv` stepped together in one kernel call.
+
+    Autoreset follows Gymnasium's ``NEXT_STEP`` mode (as ``CartPoleVectorEnv``): the step after a
+    sub-env ends returns its reset observation with reward 0 and both flags False. Sub-env ``i``
+    draws from its own generator (seeded ``seed + i``), so it reproduces a single env seeded the
+    same way step for step. Info values are arrays over the sub-envs, each with a ``_key`` mask
+    (False where the sub-env was reset in this step).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self, num_envs: int = 1, max_episode_steps: int = 400, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, (int, np.integer))
+            or not 1 <= num_envs <= 1_000_000
+        ):
+            raise ValueError(f"num_envs must be an int in [1, 1e6], got {num_envs!r}")
+        if (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):
+            raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = int(max_episode_steps)
+        self.render_mode = render_mode
+        self.config = EnvConfig.from_kwargs(**kwargs)
+        self._core = EpisodeCore(self.config, self.num_envs)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.single_observation_space = obs_space()
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.dt = self.config.agent_dt
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
+        self._rngs: list[np.random.Generator] | None = None
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        self.prev_done = np.zeros(self.num_envs, dtype=bool)
+        self._setups: list[TaskSetup | None] = [None] * self.num_envs
+        self._renderer = None
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        from gymnasium.utils import seeding
+
+        if seed is None:
+            if self._rngs is None:
+                self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        else:
+            seeds = (
+                [seed + i for i in range(self.num_envs)]
+                if isinstance(seed, (int, np.integer))
+                else list(seed)
+            )
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be an int or {self.num_envs} ints, got {len(seeds)}")
+            self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
+        self._np_random = self._rngs[0]
+        for i in range(self.num_envs):
+            self._setups[i] = self._core.place(i, self._rngs[i])
+        self.steps[:] = 0
+        self.prev_done[:] = False
+        obs = self._core.engine.observe(self._core.noise(self._rngs)).astype(np.float32)
+        return obs, {"t": np.zeros(self.num_envs), "_t": np.ones(self.num_envs, dtype=bool)}
+
+    def step(self, actions: Any):
+        if self._rngs is None:
+            raise ResetNeeded("call reset() before step()")
+        core = self._core
+        speed = vector_actions(actions, self.num_envs) * core.s_max
+        done_before = self.prev_done
+        if done_before.any():
+            for i in np.flatnonzero(done_before).tolist():
+                self._setups[i] = core.place(i, self._rngs[i])
+        run = ~done_before
+        out = core.engine.step(speed, run, core.noise(self._rngs))
+        obs = core.engine.obs.astype(np.float32)
+        terminated = out[:, STEP.status] != 0.0
+        rewards = out[:, STEP.reward].copy()
+        self.steps += 1
+        self.steps[done_before] = 0
+        truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
+        rewards[done_before] = 0.0
+        terminated[done_before] = False
+        truncated[done_before] = False
+        self.prev_done = terminated | truncated
+        info_ = infos(out)
+        run.flags.writeable = False  # one mask, shared by every key
+        for k in list(info_):
+            info_[f"_{k}"] = run
+        return obs, rewards, terminated, truncated, info_
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        s = self._setups[0]
+        if s is None:
+            raise ResetNeeded("call reset() before render(): there is no episode to draw yet")
+        self._renderer, frame = self._core.render(
+            self._renderer, False, self.metadata["render_fps"], s.x_singular
+        )
+        return frame
+
+    def close(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
