@@ -1,12 +1,18 @@
 """Environment throughput, side by side with Gymnasium's MuJoCo ``Reacher-v5``.
 
-    python benchmarks/env_speed.py [--seconds 3] [--backend auto|numba|numpy]
+    python benchmarks/env_speed.py [--seconds 3] [--rounds 5] [--backend auto|numba|numpy]
 
 Measures, in one run: env steps per second of ``RedundantPuma-v0`` (``env.unwrapped``, random
 actions, resets included) and of ``Reacher-v5``; env-steps per second of the native vector env at
 K = 1, 16, 256 and of ``make_vec("Reacher-v5", 16, "sync")``; prints the ratios. MuJoCo is a
 benchmark-only dependency (``pip install -e ".[bench]"``); without it the Reacher rows are
-skipped. Timings are wall-clock on a shared machine: compare ratios within one run.
+skipped.
+
+Timings are wall-clock on a shared machine whose speed drifts by 2× within minutes, so the
+measurements are interleaved: ``--rounds`` rounds each measure every environment for
+``seconds / rounds``; a rate is the median over the rounds, and a ratio the median of the
+per-round ratios (both sides measured within the same second). The script uses only the public
+Gymnasium API, so it runs unchanged on older commits (``PYTHONPATH=<worktree>``).
 """
 
 from __future__ import annotations
@@ -14,11 +20,12 @@ from __future__ import annotations
 import argparse
 import platform
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-import redundant_env  # noqa: F401  (registers RedundantPuma-v0)
+import redundant_env  # registers RedundantPuma-v0
 
 
 def _rate_single(env: gym.Env, seconds: float, seed: int = 0) -> float:
@@ -60,41 +67,56 @@ def _rate_vector(env, seconds: float, seed: int = 0) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="time per measurement (s)")
+    ap.add_argument("--seconds", type=float, default=3.0, help="time per environment (s), over all rounds")
+    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
     ap.add_argument("--backend", default="auto", choices=["auto", "numba", "numpy"])
     args = ap.parse_args()
     print(
         f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
-        f"backend {args.backend}"
+        f"backend {args.backend}, redundant_env from {redundant_env.__file__}"
     )
-    rows: list[tuple[str, float]] = []
-    single = _rate_single(gym.make("RedundantPuma-v0", backend=args.backend).unwrapped, args.seconds)
-    rows.append(("RedundantPuma-v0 single env", single))
-    reacher = None
+    envs: dict[str, tuple[Any, Any]] = {
+        "RedundantPuma-v0 single env": (
+            gym.make("RedundantPuma-v0", backend=args.backend).unwrapped,
+            _rate_single,
+        )
+    }
     try:
-        reacher = _rate_single(gym.make("Reacher-v5").unwrapped, args.seconds)
-        rows.append(("Reacher-v5 single env", reacher))
+        envs["Reacher-v5 single env"] = (gym.make("Reacher-v5").unwrapped, _rate_single)
     except Exception as exc:  # mujoco missing
         print(f"Reacher-v5 skipped: {type(exc).__name__}: {exc}")
-    vec = {}
     for k in (1, 16, 256):
         env = gym.make_vec("RedundantPuma-v0", num_envs=k, backend=args.backend)
-        vec[k] = _rate_vector(env, args.seconds)
-        rows.append((f"RedundantPuma-v0 vector env, K = {k}", vec[k]))
-    reacher_vec = None
-    if reacher is not None:
-        env = gym.make_vec("Reacher-v5", num_envs=16, vectorization_mode="sync")
-        reacher_vec = _rate_vector(env, args.seconds)
-        rows.append(("Reacher-v5 sync vector env, K = 16", reacher_vec))
-    print("\n| environment | env-steps/s |\n|---|---|")
-    for name, r in rows:
+        envs[f"RedundantPuma-v0 vector env, K = {k}"] = (env, _rate_vector)
+    if "Reacher-v5 single env" in envs:
+        envs["Reacher-v5 sync vector env, K = 16"] = (
+            gym.make_vec("Reacher-v5", num_envs=16, vectorization_mode="sync"),
+            _rate_vector,
+        )
+    for env, rate in envs.values():  # warm-up: compilation, caches
+        rate(env, 0.2)
+    per_round: dict[str, list[float]] = {name: [] for name in envs}
+    share = args.seconds / max(1, args.rounds)
+    for _ in range(args.rounds):
+        for name, (env, rate) in envs.items():
+            per_round[name].append(rate(env, share))
+    rates = {name: float(np.median(v)) for name, v in per_round.items()}
+    print(f"\n| environment | env-steps/s (median of {args.rounds} rounds) |\n|---|---|")
+    for name, r in rates.items():
         print(f"| {name} | {r:,.0f} |")
-    print("\nratios:")
-    if reacher is not None:
-        print(f"  single env / Reacher-v5 single:        {single / reacher:.2f}")
-        print(f"  vector K=16 / Reacher-v5 sync K=16:    {vec[16] / reacher_vec:.2f}")
-    print(f"  vector K=256 / single env:             {vec[256] / single:.2f}")
-    print(f"  vector K=16 / single env:              {vec[16] / single:.2f}")
+
+    def ratio(a: str, b: str) -> str:
+        x = np.array(per_round[a]) / np.array(per_round[b])
+        return f"{np.median(x):.2f} (rounds: {', '.join(f'{v:.1f}' for v in x)})"
+
+    print("\nratios (median of the per-round ratios):")
+    single = "RedundantPuma-v0 single env"
+    if "Reacher-v5 single env" in envs:
+        print(f"  single env / Reacher-v5 single:        {ratio(single, 'Reacher-v5 single env')}")
+        vec16, reacher16 = "RedundantPuma-v0 vector env, K = 16", "Reacher-v5 sync vector env, K = 16"
+        print(f"  vector K=16 / Reacher-v5 sync K=16:    {ratio(vec16, reacher16)}")
+    print(f"  vector K=256 / single env:             {ratio('RedundantPuma-v0 vector env, K = 256', single)}")
+    print(f"  vector K=16 / single env:              {ratio('RedundantPuma-v0 vector env, K = 16', single)}")
 
 
 if __name__ == "__main__":

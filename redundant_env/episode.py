@@ -47,9 +47,11 @@ _INFO = [(k, getattr(STEP, k), typ) for k, typ in INFO_FIELDS.items()]
 
 
 def infos(out: np.ndarray) -> dict[str, Any]:
-    """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows."""
-    d: dict[str, Any] = {k: out[:, f].astype(np.int64 if typ is int else np.float64) for k, f, typ in _INFO}
-    d["termination"] = _REASON_TABLE[out[:, STEP.status].astype(np.int64)]
+    """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows:
+    views of one copy, counts as ints."""
+    o = out.copy()
+    d: dict[str, Any] = {k: o[:, f].astype(np.int64) if typ is int else o[:, f] for k, f, typ in _INFO}
+    d["termination"] = _REASON_TABLE[o[:, STEP.status].astype(np.int64)]
     return d
 
 
@@ -127,10 +129,16 @@ def scalar_action(action: Any) -> float:
 
 def vector_actions(actions: Any, n: int) -> np.ndarray:
     """The vector env's actions as ``(n,)`` floats in [-1, 1]; ``ValueError`` if malformed."""
-    a = as_real_array(actions, "actions", (n, 1))  # real numbers (not complex or objects), finite
-    if a.shape != (n, 1):
-        raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
-    return np.clip(a[:, 0], -1.0, 1.0)
+    if type(actions) is np.ndarray and actions.shape == (n, 1) and actions.dtype.kind == "f":
+        a = actions.reshape(n).astype(np.float64)
+        if not math.isfinite(a.sum()):  # a NaN or an infinity makes the sum non-finite
+            raise ValueError(f"actions must be finite, got {actions!r}")
+    else:
+        a = as_real_array(actions, "actions", (n, 1))  # real numbers (not complex or objects), finite
+        if a.shape != (n, 1):
+            raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
+        a = a[:, 0]
+    return np.minimum(np.maximum(a, -1.0), 1.0)
 
 
 class EpisodeCore:

@@ -95,7 +95,8 @@ class RedundantPumaVectorEnv(VectorEnv):
         core = self._core
         speed = vector_actions(actions, self.num_envs) * core.s_max
         done_before = self.prev_done
-        if done_before.any():
+        any_done = bool(done_before.any())
+        if any_done:
             for i in np.flatnonzero(done_before).tolist():
                 self._setups[i] = core.place(i, self._rngs[i])
         run = ~done_before
@@ -104,11 +105,11 @@ class RedundantPumaVectorEnv(VectorEnv):
         terminated = out[:, STEP.status] != 0.0
         rewards = out[:, STEP.reward].copy()
         self.steps += 1
-        self.steps[done_before] = 0
+        if any_done:  # the sub-envs reset in this step report their reset observation only
+            self.steps[done_before] = 0
+            rewards[done_before] = 0.0
+            terminated[done_before] = False
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
-        rewards[done_before] = 0.0
-        terminated[done_before] = False
-        truncated[done_before] = False
         self.prev_done = terminated | truncated
         info_ = infos(out)
         run.flags.writeable = False  # one mask, shared by every key

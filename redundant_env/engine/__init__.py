@@ -214,10 +214,20 @@ class Engine:
         self.paths: list[Path | None] = [None] * n
         self._packed: dict[int, tuple[PumaParams, Array]] = {}  # id -> (params kept alive, row)
         self._kernels = _load_kernels() if self.backend == "numba" else None
+        if self._kernels is not None:  # the compiled backend's block-major copy of the rows
+            blocks = (n + self._kernels.BLOCK - 1) // self._kernels.BLOCK
+            self._blk = np.zeros((blocks, self._kernels.PARAM_ROWS * self._kernels.BLOCK))
+            self._blk_view = self._blk.reshape(blocks, self._kernels.PARAM_ROWS, self._kernels.BLOCK)
+        self._ctrl_rows: dict[tuple, tuple[ComputedTorqueController, Array]] = {}
+        self._no_reward = pack_reward()
+        self._fresh_totals = np.zeros(METRICS.size)
+        self._fresh_totals[METRICS.h_min] = np.inf
 
     def _pack(self, p: PumaParams) -> Array:
         hit = self._packed.get(id(p))
-        if hit is None:
+        if hit is None or hit[0] is not p:
+            if len(self._packed) > 4 * self.n + 64:  # e.g. a new plant per episode: start afresh
+                self._packed.clear()
             hit = (p, pack_params(p))
             self._packed[id(p)] = hit
         return hit[1]
@@ -252,10 +262,23 @@ class Engine:
         self.controllers[i] = controller
         self.plant_rows[i] = self._pack(plant)
         self.model_rows[i] = self._pack(controller.model)
-        self.ctrl[i] = pack_controller(controller, torque_factor, max_error, plant.joint_limits, servo)
-        self.reward[i] = pack_reward() if reward is None else reward
-        self.totals[i] = 0.0
-        self.totals[i, METRICS.h_min] = np.inf
+        key = (id(controller), plant.joint_limits, torque_factor, max_error, servo)
+        hit = self._ctrl_rows.get(key)
+        if hit is None or hit[0] is not controller:
+            hit = (
+                controller,
+                pack_controller(controller, torque_factor, max_error, plant.joint_limits, servo),
+            )
+            self._ctrl_rows[key] = hit
+        ctrl = hit[1]
+        self.ctrl[i] = ctrl
+        self.reward[i] = self._no_reward if reward is None else reward
+        self.totals[i] = self._fresh_totals
+        if self._kernels is not None:
+            b, j = divmod(i, self._kernels.BLOCK)
+            self._blk_view[b, :, j] = np.concatenate(
+                (self.plant_rows[i], self.model_rows[i], ctrl, self.path[i], self.reward[i])
+            )
 
     def step(
         self, speed: ArrayLike, active: NDArray[np.bool_] | None = None, noise: Array | None = None
@@ -271,8 +294,8 @@ class Engine:
             c = self._kernels
             fn = c.step_parallel if self.n >= self.parallel_threshold else c.step
             args = (
-                self.q, self.qd, self.t, self.s, self.path, self.plant_rows, self.model_rows, self.ctrl,
-                self.reward, self.n_sub, self.dt, act, nz, self.obs_scale, self.totals, self.out, self.obs,
+                self.q, self.qd, self.t, self.s, self._blk, self.n_sub, self.dt, act, nz, self.obs_scale,
+                self.totals, self.out, self.obs, self.status,
             )  # fmt: skip
             name = "step_parallel" if fn is c.step_parallel else "step"
             if name in _WARM:
@@ -280,7 +303,6 @@ class Engine:
             else:
                 with first_call(name):
                     fn(*args)
-            self.status[act] = self.out[act, STEP.status].astype(np.int64)
         else:
             _numpy.step(self, act, nz)
         return self.out
@@ -291,7 +313,7 @@ class Engine:
         q, qd = (self.q, self.qd) if noise is None else (self.q + noise[:, :3], self.qd + noise[:, 3:])
         if self._kernels is not None:
             with first_call("observe"):
-                self._kernels.observe(q, qd, self.t, self.path, self.model_rows, self.obs_scale, self.obs)
+                self._kernels.observe(q, qd, self.t, self._blk, self.obs_scale, self.obs)
         else:
             self.obs[:] = _numpy.features(self, q, qd)
         return self.obs

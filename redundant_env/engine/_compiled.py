@@ -35,19 +35,25 @@ from ._scalar import control, features, finite, forward_dynamics, kin, path, sol
 
 BLOCK = 32
 NP, NC, NT, NR, NM = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size
-# scratch rows of a block (stride BLOCK)
+# parameter rows of a block (stride BLOCK), kept by the engine between calls (:data:`PARAM_ROWS`)
+_BP = 0  # plant row
+_BMD = _BP + NP  # controller's model row
+_BC = _BMD + NP  # controller row
+_BTK = _BC + NC  # path row
+_BRW = _BTK + NT  # reward row
+PARAM_ROWS = _BRW + NR
+# scratch rows of a block (stride BLOCK), per call
 _RQ = 0  # q (3)
 _RV = 3  # q̇ (3)
 _RT = 6  # t
 _RS = 7  # self-motion speed s
 _RST = 8  # status: 0 running, > 0 ended in this call, -1 inactive arm
-_RP = 9  # plant row
-_RMD = _RP + NP  # controller's model row
-_RC = _RMD + NP  # controller row
-_RTK = _RC + NC  # path row
-_RM = _RTK + NT  # metric sums of this call
+_RM = 9  # metric sums of this call
 _RPR = _RM + NM  # the last control step: τ (3), τ_cmd (3), x (2), x_d (2), h
-_NROWS = _RPR + 11
+_RNZ = _RPR + 11  # measurement noise of the observation: q (3), q̇ (3)
+_ROB = _RNZ + 6  # the observation's SI features (21)
+_NROWS = _ROB + 21
+
 
 # named indices (compile-time constants)
 _SAT, _TF, _ME = CTRL.saturate, CTRL.torque_factor, CTRL.max_error
@@ -108,9 +114,9 @@ def _ld_ctrl(W, o):
 
 
 @vjit
-def _block_step(W, nb, dt):
-    """One control step of the arms ``0 .. nb-1`` of a block scratch, masked per arm by its
-    status; branch-free so that it vectorises."""
+def _block_step(W, Pb, nb, dt):
+    """One control step of the arms ``0 .. nb-1`` of a block (scratch ``W``, parameters ``Pb``),
+    masked per arm by its status; branch-free so that it vectorises."""
     B = BLOCK
     hd = 0.5 * dt
     s6 = dt / 6.0
@@ -120,10 +126,10 @@ def _block_step(W, nb, dt):
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
         ti = W[_RT * B + j]
-        P = _ld_params(W, _RP * B + j)
-        M = _ld_params(W, _RMD * B + j)
-        C = _ld_ctrl(W, _RC * B + j)
-        T = _ld_path(W, _RTK * B + j)
+        P = _ld_params(Pb, _BP * B + j)
+        M = _ld_params(Pb, _BMD * B + j)
+        C = _ld_ctrl(Pb, _BC * B + j)
+        T = _ld_path(Pb, _BTK * B + j)
         L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
         C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
         tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz = control(
@@ -200,6 +206,22 @@ def _block_step(W, nb, dt):
             W[p + k * B] = vals[k] if acc else W[p + k * B]
 
 
+@vjit
+def _block_features(W, Pb, nb):
+    """The observation features of the arms ``0 .. nb-1`` of a block scratch at their measured
+    state (state plus noise rows); a branch-free loop that vectorises."""
+    B = BLOCK
+    for j in range(nb):
+        f = features(
+            W[_RQ * B + j] + W[_RNZ * B + j], W[(_RQ + 1) * B + j] + W[(_RNZ + 1) * B + j],
+            W[(_RQ + 2) * B + j] + W[(_RNZ + 2) * B + j], W[_RV * B + j] + W[(_RNZ + 3) * B + j],
+            W[(_RV + 1) * B + j] + W[(_RNZ + 4) * B + j], W[(_RV + 2) * B + j] + W[(_RNZ + 5) * B + j],
+            W[_RT * B + j], _ld_path(Pb, _BTK * B + j), _ld_params(Pb, _BMD * B + j),
+        )  # fmt: skip
+        for k in range(21):
+            W[(_ROB + k) * B + j] = f[k]
+
+
 _S_TAU, _S_PK, _S_TN, _S_SAT = (
     STEP.start("tau_mean_abs"),
     STEP.start("tau_cmd_peak"),
@@ -218,12 +240,12 @@ _O_E, _O_ED, _O_H, _O_G = OBS.start("e"), OBS.start("e_dot"), OBS.h, OBS.n_grad_
 
 
 @vjit
-def _advance_block(
-    i0, nb, q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active, noise, scale, totals, out, obs
-):
-    """Advance arms ``i0 .. i0+nb-1`` (``nb <= BLOCK``) through a block scratch, then write their
-    results, totals and observations."""
+def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
+    """Advance the arms of block ``b`` (``nb <= BLOCK`` of them) through a scratch, then write
+    their results, totals and observations."""
     B = BLOCK
+    i0 = b * B
+    Pb = blk[b]
     W = np.empty(_NROWS * B)
     for j in range(nb):
         i = i0 + j
@@ -238,15 +260,10 @@ def _advance_block(
         for k in range(11):
             W[(_RPR + k) * B + j] = 0.0
         W[_RST * B + j] = 0.0 if active[i] else -1.0
-        for k in range(NP):
-            W[(_RP + k) * B + j] = plant[i, k]
-            W[(_RMD + k) * B + j] = model[i, k]
-        for k in range(NC):
-            W[(_RC + k) * B + j] = ctrl[i, k]
-        for k in range(NT):
-            W[(_RTK + k) * B + j] = task[i, k]
+        for k in range(6):
+            W[(_RNZ + k) * B + j] = noise[i, k]
     for _ in range(n_sub):
-        _block_step(W, nb, dt)
+        _block_step(W, Pb, nb, dt)
     for j in range(nb):
         i = i0 + j
         o = out[i]
@@ -270,14 +287,15 @@ def _advance_block(
             o[_S_H] = hmin
             o[_S_N] = m
             st = W[_RST * B + j]
-            R = reward[i]
+            r = _BRW * B + j
             o[_S_R] = (
-                R[_W_H] * min(hmin / R[_W_HS], 1.0)
-                - R[_W_E] * (math.sqrt(o[_S_E2]) * 1e3)
-                - R[_W_T] * o[_S_TN]
-                - R[_W_P] * (1.0 if st != 0.0 else 0.0)
+                Pb[r + _W_H * B] * min(hmin / Pb[r + _W_HS * B], 1.0)
+                - Pb[r + _W_E * B] * (math.sqrt(o[_S_E2]) * 1e3)
+                - Pb[r + _W_T * B] * o[_S_TN]
+                - Pb[r + _W_P * B] * (1.0 if st != 0.0 else 0.0)
             )
             o[_S_ST] = st
+            status[i] = int(st)
             o[_S_T] = t[i]
             o[_S_S] = s[i]
             for k in range(11):
@@ -293,50 +311,75 @@ def _advance_block(
             for k in range(o.shape[0]):
                 o[k] = 0.0
             o[_S_T] = t[i]
+    _block_features(W, Pb, nb)
     for j in range(nb):
-        i = i0 + j
-        f = features(
-            q[i, 0] + noise[i, 0], q[i, 1] + noise[i, 1], q[i, 2] + noise[i, 2],
-            qd[i, 0] + noise[i, 3], qd[i, 1] + noise[i, 4], qd[i, 2] + noise[i, 5],
-            t[i], task[i], model[i],
-        )  # fmt: skip
-        ob = obs[i]
+        ob = obs[i0 + j]
         for k in range(21):
-            ob[k] = f[k] * scale[k]
+            ob[k] = W[(_ROB + k) * B + j] * scale[k]
 
 
 @vjit
-def step(q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active, noise, scale, totals, out, obs):
+def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
     """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
-    ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows) and ``obs`` (every arm)."""
+    ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows), ``status`` (active arms)
+    and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (:func:`set_params`)."""
     n = q.shape[0]
     for b in range((n + BLOCK - 1) // BLOCK):
-        i0 = b * BLOCK
         _advance_block(
-            i0, min(BLOCK, n - i0), q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active,
-            noise, scale, totals, out, obs,
-        )  # fmt: skip
+            b,
+            min(BLOCK, n - b * BLOCK),
+            q,
+            qd,
+            t,
+            s,
+            blk,
+            n_sub,
+            dt,
+            active,
+            noise,
+            scale,
+            totals,
+            out,
+            obs,
+            status,
+        )
 
 
 @pjit
-def step_parallel(
-    q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active, noise, scale, totals, out, obs
-):
+def step_parallel(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
     n = q.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
-        i0 = b * BLOCK
         _advance_block(
-            i0, min(BLOCK, n - i0), q, qd, t, s, task, plant, model, ctrl, reward, n_sub, dt, active,
-            noise, scale, totals, out, obs,
-        )  # fmt: skip
+            b,
+            min(BLOCK, n - b * BLOCK),
+            q,
+            qd,
+            t,
+            s,
+            blk,
+            n_sub,
+            dt,
+            active,
+            noise,
+            scale,
+            totals,
+            out,
+            obs,
+            status,
+        )
 
 
 @vjit
-def observe(q, qd, t, task, model, scale, obs):
+def observe(q, qd, t, blk, scale, obs):
     """Write the observation of every arm at its state ``(q, q̇)`` into ``obs``."""
+    B = BLOCK
     for i in range(q.shape[0]):
-        f = features(q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], t[i], task[i], model[i])
+        Pb, j = blk[i // B], i % B
+        f = features(
+            q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], t[i], _ld_path(Pb, _BTK * B + j),
+            _ld_params(Pb, _BMD * B + j),
+        )  # fmt: skip
         ob = obs[i]
         for k in range(21):
             ob[k] = f[k] * scale[k]
