@@ -1,7 +1,7 @@
 """Training data from the analytic self-motion, as the paper takes it (§4.1).
 
 :func:`make_dataset` simulates the default task with the analytic-gradient self-motion
-``q̇_n = α (I - J⁺J) ∇h`` (α of the analytic baseline, :data:`baselines.policies.ANALYTIC_ALPHA`)
+``q̇_n = α (I - J⁺J) ∇h`` (α of the analytic baseline, :data:`redundant_env.layout.ANALYTIC_ALPHA`)
 by the core simulator at 1 kHz, and samples ``N`` pairs (400 by default, the paper's ``N_j``)
 evenly over the run for training and ``N`` more half-way between them for checking.
 
@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from redundant_env._io import atomic_path
 from redundant_env.control import gradient_self_motion
+from redundant_env.files import atomic_path
 from redundant_env.kinematics import manipulability_and_gradient
 from redundant_env.simulate import simulate
 from redundant_env.task import make_task
@@ -40,7 +40,7 @@ _KEYS = ("t", "h", "qd_n", "n", "ndh", "s")
 def make_dataset(n_pairs: int = 400, alpha: float | None = None) -> dict[str, np.ndarray]:
     """Run the analytic self-motion on the default task and sample the pairs (module doc)."""
     if alpha is None:
-        from baselines.policies import ANALYTIC_ALPHA
+        from redundant_env.layout import ANALYTIC_ALPHA
 
         alpha = ANALYTIC_ALPHA
     if not isinstance(n_pairs, int) or n_pairs < 10:

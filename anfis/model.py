@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from redundant_env._io import atomic_write_text, read_json
+from redundant_env.files import atomic_write_text, read_json
 
 from .membership import DTYPE, MF_TYPES, MembershipFunction, make_mf
 

@@ -1,11 +1,11 @@
 """The trained ANFIS nets as leaderboard policies.
 
-``anfis`` (the paper's §4): ``h(q)`` in (``obs[15] · h_max``), the three SISO nets give the
+``anfis`` (the paper's §4): ``h(q)`` in (``obs[:, OBS.h] · h_max``), the three SISO nets give the
 self-motion velocities ``q̇_n,j``, and their projection on the null-space direction
-``n = obs[16:19]`` is the coefficient ``s = n · q̇_n`` (rad/s), so the learned self-motion never
-disturbs the task; the action is ``s / s_max`` clipped to [-1, 1].
+``n = obs[:, OBS.n]`` is the coefficient ``s = n · q̇_n`` (rad/s), so the learned self-motion
+never disturbs the task; the action is ``s / s_max`` clipped to [-1, 1].
 
-``anfis-miso``: ``(h, n·∇h)`` in (``obs[15]``, ``obs[19]`` times ``h_max``), one net gives ``s``.
+``anfis-miso``: ``(h, n·∇h)`` in (``OBS.h``, ``OBS.n_grad_h`` times ``h_max``), one net gives ``s``.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.policies import S_MAX, Policy
-from redundant_env.env import H_MAX
+from redundant_env.layout import H_MAX, MAX_SELF_MOTION_SPEED, OBS
+from redundant_env.policy import Policy
 
 from .model import ANFIS
 
@@ -29,7 +29,7 @@ class ANFISPolicy(Policy):
 
     name = "anfis"
 
-    def __init__(self, nets: list[ANFIS], s_max: float = S_MAX) -> None:
+    def __init__(self, nets: list[ANFIS], s_max: float = MAX_SELF_MOTION_SPEED) -> None:
         if len(nets) != 3 or any(n.n_inputs != 1 for n in nets):
             raise ValueError("ANFISPolicy needs three single-input nets")
         self.nets = nets
@@ -40,9 +40,9 @@ class ANFISPolicy(Policy):
         return cls([ANFIS.load(folder / f"net{j}.json") for j in (1, 2, 3)])
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        h = obs[:, 15].astype(np.float64) * H_MAX
+        h = obs[:, OBS.h].astype(np.float64) * H_MAX
         qdn = np.stack([net.predict(h) for net in self.nets], axis=1)
-        s = np.einsum("bj,bj->b", obs[:, 16:19].astype(np.float64), qdn)
+        s = np.einsum("bj,bj->b", obs[:, OBS.n].astype(np.float64), qdn)
         return np.clip(s / self.s_max, -1.0, 1.0)[:, None]
 
 
@@ -51,7 +51,7 @@ class MISOPolicy(Policy):
 
     name = "anfis-miso"
 
-    def __init__(self, net: ANFIS, s_max: float = S_MAX) -> None:
+    def __init__(self, net: ANFIS, s_max: float = MAX_SELF_MOTION_SPEED) -> None:
         if net.n_inputs != 2:
             raise ValueError("MISOPolicy needs a two-input net")
         self.net = net
@@ -62,7 +62,7 @@ class MISOPolicy(Policy):
         return cls(ANFIS.load(folder / "miso.json"))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        x = np.stack([obs[:, 15], obs[:, 19]], axis=1).astype(np.float64) * H_MAX
+        x = np.stack([obs[:, OBS.h], obs[:, OBS.n_grad_h]], axis=1).astype(np.float64) * H_MAX
         return np.clip(self.net.predict(x) / self.s_max, -1.0, 1.0)[:, None]
 
 

@@ -33,8 +33,8 @@ from typing import Any
 
 import gymnasium as gym
 
-from redundant_env._io import atomic_path, atomic_write_text
-from redundant_env._io import read_json as _read_json
+from redundant_env.files import atomic_path, atomic_write_text
+from redundant_env.files import read_json as _read_json
 
 __all__ = [
     "AGENTS",

@@ -9,7 +9,7 @@ For each policy, episodes with seeds ``0 … N-1`` on the chosen task; per episo
 :func:`baselines.metrics.episode_metrics`; per policy each column by the estimand of
 :data:`baselines.metrics.ESTIMANDS` (interquartile mean with a 95 % stratified-bootstrap CI for
 the scores, the plain fraction with a Wilson CI for success, the worst episode for peak torque
-and min h). Written as one group (``redundant_env._io.atomic_write_group``): a crash or a kill
+and min h). Written as one group (``redundant_env.files.atomic_write_group``): a crash or a kill
 never leaves a half-written leaderboard, nor a new ``.json`` beside an old ``.md``:
 
 * ``<out>/RedundantPuma-v0[-<task>].md`` — the ranked table (reproducible on any machine) and,
@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -47,10 +45,10 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env)
-from redundant_env._io import atomic_write_group, figure_png, read_consistent
-from redundant_env.env import H_MAX, RedundantPumaEnv
-from redundant_env.kinematics import forward_kinematics
-from redundant_env.simulate import SimulationRecord
+from redundant_env.env import RedundantPumaEnv
+from redundant_env.files import atomic_write_group, figure_png, read_consistent
+from redundant_env.layout import H_MAX, STEP
+from redundant_env.provenance import git_commit, versions
 
 from .agents import AGENTS
 from .metrics import aggregate, episode_metrics
@@ -96,90 +94,55 @@ def _puma(env: gym.Env) -> RedundantPumaEnv:
     return u
 
 
+@dataclass
+class AgentTrace:
+    """An episode sampled at the agent rate (a :class:`redundant_env.figures.RunTrace`): per
+    step the state after it and the last control step's target, tool point, commanded torque
+    and ``h`` (SI units)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    x: np.ndarray
+    x_d: np.ndarray
+    tau_cmd: np.ndarray
+    h: np.ndarray
+
+
 def run_episode(
     env: gym.Env, policy: Policy, seed: int, trace: bool = False
-) -> tuple[dict[str, Any], SimulationRecord | None]:
+) -> tuple[dict[str, Any], AgentTrace | None]:
     """One episode; returns its metrics and (optionally) an agent-rate trace for the figures."""
     obs, _ = env.reset(seed=seed)
     policy.reset(seed)
-    infos: list[dict[str, Any]] = []
     rewards: list[float] = []
     seconds = 0.0
     u = _puma(env)
-    rows: list[tuple] = []
+    rows: list[np.ndarray] = []
+    qs: list[np.ndarray] = []
     terminated = truncated = False
+    info: dict[str, Any] = {}
     while not (terminated or truncated):
         t0 = time.perf_counter()
         action = policy(obs)
         seconds += time.perf_counter() - t0
         obs, r, terminated, truncated, info = env.step(action)
-        infos.append(info)
         rewards.append(float(r))
         if trace:
-            q, qd = u.state
-            rows.append(
-                (
-                    info["t"],
-                    q,
-                    qd,
-                    info["tau_mean_abs"],
-                    info["tau_cmd_peak"],
-                    info["h_min"],
-                    info["self_motion"],
-                )
-            )
-    m = episode_metrics(infos, rewards, terminated, H_MAX, seconds)
+            rows.append(u.last_step)
+            qs.append(u.state[0])
+    m = episode_metrics(u.episode_totals, rewards, terminated, info["termination"], info["t"], H_MAX, seconds)
     rec = None
     if trace and rows:
-        t = np.array([r[0] for r in rows])
-        q = np.array([r[1] for r in rows])
-        assert u.setup is not None  # reset() placed the episode
-        task = u.setup.task
-        rec = SimulationRecord(
-            t=t,
-            q=q,
-            qd=np.array([r[2] for r in rows]),
-            tau=np.array([r[3] for r in rows]),
-            tau_cmd=np.array([r[4] for r in rows]),
-            x=forward_kinematics(q, u.controller.model),
-            x_d=task.desired(t)[0],
-            h=np.array([r[5] for r in rows]),
-            self_motion=np.array([r[6] for r in rows]),
-            status=m["termination"] or "completed",
-            dt=u.dt,
+        out = np.array(rows)
+        rec = AgentTrace(
+            t=out[:, STEP.t],
+            q=np.array(qs),
+            x=out[:, STEP.x],
+            x_d=out[:, STEP.x_d],
+            tau_cmd=out[:, STEP.tau_cmd],
+            h=out[:, STEP.h],
         )
     return m, rec
-
-
-def _versions() -> dict[str, str]:
-    import importlib.metadata as md
-
-    out = {"python": platform.python_version()}
-    for pkg in ("numpy", "scipy", "gymnasium", "numba", "torch", "stable-baselines3", "redundant-puma"):
-        try:
-            out[pkg] = md.version(pkg)
-        except md.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def _git_commit() -> str:
-    """HEAD, marked ``+uncommitted`` when files outside ``leaderboards/`` differ from it."""
-    try:
-        root = Path(__file__).resolve().parent.parent
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--", ".", ":!leaderboards"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        return head + (" +uncommitted" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def evaluate(
@@ -207,13 +170,13 @@ def evaluate(
         "seeds": seeds,
         "primary_score": "return",
         "command": command,
-        "git_commit": _git_commit(),
-        "versions": _versions(),
+        "git_commit": git_commit(),
+        "versions": versions(),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "h_max": H_MAX,
         "policies": {},
     }
-    traces: dict[str, SimulationRecord] = {}
+    traces: dict[str, AgentTrace] = {}
     setups: dict[str, Any] = {}
     total = sum(len(e.strata) for e in entries) * episodes
     bar = tqdm(total=total, desc="episodes", disable=not progress, leave=False)
@@ -339,7 +302,7 @@ def render_markdown(results: dict[str, Any]) -> str:
 
 def write_leaderboard(results: dict[str, Any], out: Path, figures: dict[str, bytes] | None = None) -> None:
     """Write the ``.md``, the ``.json`` and the ``figures`` (paths relative to ``out``) as one
-    group (:func:`redundant_env._io.atomic_write_group`): a crash or a kill at any point leaves
+    group (:func:`redundant_env.files.atomic_write_group`): a crash or a kill at any point leaves
     the old set or, once recovered, the new one, never a mix."""
     stem = _stem(results["task"])
     files: dict[str, bytes | str] = {
@@ -355,9 +318,7 @@ def read_leaderboard(path: Path) -> dict[str, Any]:
     return json.loads(read_consistent(path))
 
 
-def render_figures(
-    traces: dict[str, SimulationRecord], setups: dict[str, Any], folder: str
-) -> dict[str, bytes]:
+def render_figures(traces: dict[str, AgentTrace], setups: dict[str, Any], folder: str) -> dict[str, bytes]:
     """Per policy the demo's figure set, plus the comparison of h(t) and |τ|(t): PNG bytes by
     path ``<folder>/<name>.png``."""
     import matplotlib
@@ -365,7 +326,7 @@ def render_figures(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from redundant_env.demo import draw_figure
+    from redundant_env.figures import draw_figure
 
     out = {
         f"{folder}/{name}.png": figure_png(draw_figure({name: rec}, setups[name], H_MAX))
@@ -377,11 +338,11 @@ def render_figures(
         ls = styles[k % len(styles)]
         ax1.plot(rec.t, rec.h / H_MAX, ls, label=name, lw=1.5)
         ax2.plot(rec.t, np.abs(rec.tau_cmd).max(axis=1), ls, label=name, lw=1)
-    ax1.set_ylabel("min h / h_max per step")
+    ax1.set_ylabel("h / h_max (agent rate)")
     ax1.set_ylim(0, 1)
     ax1.legend(fontsize=8)
     ax2.set_yscale("log")
-    ax2.set_ylabel("peak commanded abs τ per step (N·m)")
+    ax2.set_ylabel("max commanded abs τ_j (N·m, agent rate)")
     ax2.set_xlabel("t (s)")
     fig.tight_layout()
     out[f"{folder}/comparison.png"] = figure_png(fig)

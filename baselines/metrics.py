@@ -1,8 +1,9 @@
-"""Episode metrics from the environment's per-step ``info``, and robust aggregation.
+"""Episode metrics from the engine's episode totals, and robust aggregation.
 
-Per episode (:func:`episode_metrics`), from the raw per-step metrics that ``RedundantPuma-v0``
-puts in ``info`` (each a mean or extreme over the step's control steps, weighted here by the
-number of control steps so that the result equals a 1 kHz record's summary):
+Per episode (:func:`episode_metrics`), from the engine's totals of the episode
+(:data:`redundant_env.layout.METRICS`, read with ``env.unwrapped.episode_totals``: sums over
+every 1 kHz control step, turned into means once by :func:`redundant_env.engine.episode_scores`),
+the rewards and how the episode ended:
 
 * ``return``: the sum of the env's rewards (the leaderboard's primary score);
 * ``mean_abs_tau_{1,2,3}`` (N·m): mean applied |τ_j| — the paper's "average torques";
@@ -31,12 +32,13 @@ Across episodes (:func:`aggregate`), each column by the estimand that does not h
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from scipy import stats
+
+from redundant_env.engine import episode_scores
 
 __all__ = [
     "ESTIMANDS",
@@ -69,46 +71,41 @@ ESTIMANDS: dict[str, str | tuple[str, str]] = {
 SCORE_KEYS = tuple(ESTIMANDS)
 
 
+#: the scores of :func:`redundant_env.engine.episode_scores` an episode's metrics keep
+_FROM_TOTALS = (
+    "mean_abs_tau_1", "mean_abs_tau_2", "mean_abs_tau_3", "peak_abs_tau_cmd", "mean_abs_ex_mm",
+    "mean_abs_ez_mm", "rms_error_mm", "max_error_mm", "min_h", "saturated_steps",
+)  # fmt: skip
+
+
 def episode_metrics(
-    infos: Sequence[Mapping[str, Any]],
+    totals: np.ndarray,
     rewards: Sequence[float],
     terminated: bool,
+    termination: str,
+    duration: float,
     h_max: float,
     policy_seconds: float = 0.0,
 ) -> dict[str, Any]:
-    """Scores of one episode from its per-step ``info`` dicts and rewards (see module doc)."""
-    if len(infos) == 0 or len(infos) != len(rewards):
-        raise ValueError(f"need one info per reward and at least one step, got {len(infos)}, {len(rewards)}")
-    n = np.array([i["control_steps"] for i in infos], dtype=float)
-    total = n.sum()
-    if total <= 0:
-        raise ValueError("no control step ran in this episode")
-
-    def wmean(key: str) -> np.ndarray:
-        v = np.array([np.asarray(i[key], dtype=float) for i in infos])
-        return np.tensordot(n, v, axes=(0, 0)) / total
-
-    tau = wmean("tau_mean_abs")
-    e_abs = wmean("e_mean_abs")
-    ran = n > 0
+    """Scores of one episode from the engine's episode ``totals``, the rewards of its steps, how
+    it ended and its simulated ``duration`` (s) (see module doc)."""
+    if len(rewards) == 0:
+        raise ValueError("need the rewards of at least one step")
+    scores = episode_scores(totals)  # ValueError when no control step ran
     out: dict[str, Any] = {
         "return": float(np.sum(rewards)),
-        "mean_abs_tau_1": float(tau[0]),
-        "mean_abs_tau_2": float(tau[1]),
-        "mean_abs_tau_3": float(tau[2]),
-        "peak_abs_tau_cmd": float(max(np.max(i["tau_cmd_peak"]) for i in infos)),
-        "mean_abs_ex_mm": float(e_abs[0] * 1e3),
-        "mean_abs_ez_mm": float(e_abs[1] * 1e3),
-        "rms_error_mm": float(math.sqrt(float(wmean("e_sq_mean"))) * 1e3),
-        "max_error_mm": float(max(i["e_max"] for i in infos) * 1e3),
-        "min_h": float(min(i["h_min"] for i, r in zip(infos, ran, strict=True) if r)),
-        "saturated_steps": int(sum(i["saturated_steps"] for i in infos)),
-        "steps": len(infos),
-        "duration": float(infos[-1]["t"]),
+        **{k: scores[k] for k in ("mean_abs_tau_1", "mean_abs_tau_2", "mean_abs_tau_3", "peak_abs_tau_cmd")},
+        **{
+            k: scores[k]
+            for k in ("mean_abs_ex_mm", "mean_abs_ez_mm", "rms_error_mm", "max_error_mm", "min_h")
+        },
+        "saturated_steps": scores["saturated_steps"],
+        "steps": len(rewards),
+        "duration": float(duration),
         "terminated": bool(terminated),
-        "termination": str(infos[-1]["termination"]) if terminated else "",
+        "termination": str(termination) if terminated else "",
         "success": 0.0 if terminated else 1.0,
-        "policy_us": float(policy_seconds / len(infos) * 1e6),
+        "policy_us": float(policy_seconds / len(rewards) * 1e6),
     }
     out["min_h_frac"] = out["min_h"] / h_max
     return out

@@ -1,11 +1,8 @@
-"""Redundancy-resolution policies for ``RedundantPuma-v0`` behind one small interface.
+"""Redundancy-resolution policies for ``RedundantPuma-v0``, behind the interface
+:class:`redundant_env.policy.Policy` (re-exported here).
 
-A :class:`Policy` maps a batch of observations ``(B, 21)`` (float32, the env's documented
-observation) to a batch of actions ``(B, 1)`` in [-1, 1] — the null-space coefficient, scaled
-by the env to ``max_self_motion_speed`` rad/s. A policy may also name env options it needs
-(:attr:`Policy.env_kwargs`: damped least squares is a controller, not an action), and
-:meth:`Policy.reset` receives the episode seed. Everything the classical methods need is in
-the observation: ``obs[19] = (n·∇h)/h_max``, so the analytic gradient is a function of it.
+Everything the classical methods need is in the observation: ``obs[:, OBS.n_grad_h]`` is
+``(n·∇h)/h_max`` (:data:`redundant_env.layout.OBS`), so the analytic gradient is a function of it.
 
 Rows of the leaderboard:
 
@@ -32,7 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from redundant_env.env import H_MAX
+from redundant_env.layout import (
+    ANALYTIC_ALPHA,
+    DLS_LAMBDA_MAX,
+    DLS_THRESHOLD,
+    H_MAX,
+    MAX_SELF_MOTION_SPEED,
+    OBS,
+)
+from redundant_env.policy import Policy
 
 __all__ = [
     "ANALYTIC_ALPHA",
@@ -49,38 +54,13 @@ __all__ = [
     "classical_policies",
 ]
 
-#: α of the analytic gradient (rad/s per m²/rad of n·∇h), the best primary score of the sweep
-#: in ``leaderboards/sweeps.md`` (``python -m baselines.sweep``).
-ANALYTIC_ALPHA = 75.0
-#: λ_max (m) and h_t (m²) of damped least squares, the best of the same sweep (the score is
-#: flat over the swept grid: every setting is within 1.2 % of the best).
-DLS_LAMBDA_MAX = 0.002
-DLS_THRESHOLD = 0.002
+# ANALYTIC_ALPHA, DLS_LAMBDA_MAX and DLS_THRESHOLD (the best of ``python -m baselines.sweep``;
+# the DLS score is flat over the swept grid: every setting is within 1.2 % of the best) are the
+# constants of :mod:`redundant_env.layout`, shared with the env's defaults and the demo.
 #: Coefficient of ``constant-drift`` (times ``max_self_motion_speed`` rad/s), the best of the sweep.
 CONSTANT_DRIFT = 0.1
 #: The env's default ``max_self_motion_speed`` (rad/s): action 1.
-S_MAX = 8.0
-
-
-class Policy:
-    """Base class: ``act(obs (B, 21)) -> actions (B, 1)``; override :meth:`act`."""
-
-    name: str = "policy"
-    #: env options this policy needs (merged into the evaluation env's kwargs)
-    env_kwargs: dict[str, Any] = {}
-
-    def reset(self, seed: int | None = None) -> None:
-        """Called at the start of each episode with its seed."""
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """One observation ``(21,)`` or a batch ``(B, 21)`` -> ``(1,)`` or ``(B, 1)`` float32."""
-        obs = np.asarray(obs, dtype=np.float32)
-        single = obs.ndim == 1
-        a = np.asarray(self.act(obs[None] if single else obs), dtype=np.float32)
-        return a[0] if single else a
+S_MAX = MAX_SELF_MOTION_SPEED
 
 
 class NoAvoidancePolicy(Policy):
@@ -110,7 +90,7 @@ class AnalyticGradientPolicy(Policy):
         self._k = self.alpha * H_MAX / self.s_max
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip(self._k * obs[:, 19:20], -1.0, 1.0)
+        return np.clip(self._k * obs[:, OBS.n_grad_h, None], -1.0, 1.0)
 
 
 class DampedLeastSquaresPolicy(NoAvoidancePolicy):

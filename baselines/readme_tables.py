@@ -18,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from redundant_env._io import atomic_write_text, read_consistent
+from redundant_env.files import atomic_write_text, read_consistent
 
 _BLOCK = re.compile(r"(<!-- table:(?P<file>[\w.\-/]+) -->\n)(?P<body>.*?)(<!-- /table -->)", re.S)
 

@@ -25,9 +25,10 @@ from typing import Any
 import gymnasium as gym
 
 import redundant_env  # noqa: F401
-from redundant_env._io import atomic_write_text
+from redundant_env.files import atomic_write_text
+from redundant_env.provenance import git_commit
 
-from .evaluate import ENV_ID, _git_commit, run_episode
+from .evaluate import ENV_ID, run_episode
 from .policies import AnalyticGradientPolicy, ConstantPolicy, DampedLeastSquaresPolicy
 
 ALPHAS = (10.0, 25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0, 1000.0)
@@ -78,7 +79,7 @@ def run_sweeps(progress: bool = False) -> dict[str, Any]:
     best_c = max(const, key=lambda r: r["return"])
     return {
         "command": "python -m baselines.sweep",
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "task": "default",
         "alpha": alpha,
         "dls": dls,

@@ -50,7 +50,8 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
-from redundant_env._io import atomic_path, atomic_savefig, atomic_write_text, read_consistent
+from redundant_env.files import atomic_path, atomic_savefig, atomic_write_text, read_consistent
+from redundant_env.provenance import git_commit, versions
 
 from .agents import (
     AGENTS,
@@ -61,7 +62,7 @@ from .agents import (
     policy_settings,
     save_policy,
 )
-from .evaluate import ENV_ID, _git_commit, _versions, run_episode
+from .evaluate import ENV_ID, run_episode
 from .policies import SB3Policy
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
@@ -406,8 +407,8 @@ def train(
         "best_return": max((h["return"] for h in history), default=None),
         "command": f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} "
         f"--num-envs {num_envs}",
-        "git_commit": _git_commit(),
-        "versions": _versions(),
+        "git_commit": git_commit(),
+        "versions": versions(),
     }
     atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
     atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")

@@ -18,8 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
-from redundant_env.env import H_MAX
 from redundant_env.kinematics import joint_positions, manipulability
+from redundant_env.layout import ANALYTIC_ALPHA, H_MAX, MAX_SELF_MOTION_SPEED, OBS
 from redundant_env.render import ArmRenderer
 
 
@@ -67,7 +67,9 @@ def _states() -> tuple[list[tuple[np.ndarray, float]], object, np.ndarray, objec
     states = []
     done = False
     while not done:
-        a = np.clip([75.0 * H_MAX * obs[19] / 8.0], -1, 1).astype(np.float32)
+        a = np.clip([ANALYTIC_ALPHA * H_MAX * obs[OBS.n_grad_h] / MAX_SELF_MOTION_SPEED], -1, 1).astype(
+            np.float32
+        )
         obs, _, te, tr, info = env.step(a)
         states.append((u.state[0], float(info["t"])))
         done = te or tr

@@ -15,6 +15,7 @@ from dataclasses import Field, dataclass, fields, replace
 import numpy as np
 
 from .control import ComputedTorqueController
+from .layout import DLS_LAMBDA_MAX, DLS_THRESHOLD, MAX_SELF_MOTION_SPEED
 from .params import PUMA560_JOINT_LIMITS, PumaParams
 from .task import TaskConfig
 
@@ -163,12 +164,12 @@ class EnvConfig:
     obs_noise_q: float = 0.0
     obs_noise_qd: float = 0.0
     controller: str = "pinv"
-    dls_lambda_max: float = 0.002
-    dls_threshold: float = 0.002
+    dls_lambda_max: float = DLS_LAMBDA_MAX
+    dls_threshold: float = DLS_THRESHOLD
     kp: float = 400.0
     kv: float = 40.0
     null_space_gain: float = 20.0
-    max_self_motion_speed: float = 8.0
+    max_self_motion_speed: float = MAX_SELF_MOTION_SPEED
     control_dt: float = 1e-3
     frame_skip: int = 10
     reward_manipulability: float = 1.0

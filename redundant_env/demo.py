@@ -22,13 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_savefig
 from .control import ComputedTorqueController, gradient_self_motion
-from .kinematics import KinematicState, joint_positions, max_manipulability
+from .figures import save_figure
+from .kinematics import KinematicState
+from .layout import ANALYTIC_ALPHA, H_MAX
 from .simulate import SelfMotion, SimulationRecord, simulate, summarize
 from .task import TaskSetup, make_task
 
-DEFAULT_ALPHA = 75.0  # the analytic baseline's α: python -m baselines.sweep
+#: the analytic baseline's α (``python -m baselines.sweep``)
+DEFAULT_ALPHA = ANALYTIC_ALPHA
 DEFAULT_FIGURE = Path("leaderboards/figures/core_demo.png")
 
 
@@ -79,62 +81,6 @@ def _gradient_speed(t: float, q: np.ndarray, qd: np.ndarray, st: KinematicState,
     return float(gradient_self_motion(st, alpha))
 
 
-def save_figure(records: dict[str, SimulationRecord], setup: TaskSetup, h_max: float, path: Path) -> None:
-    """:func:`draw_figure`, written atomically (temporary file, then rename) as PNG."""
-    atomic_savefig(draw_figure(records, setup, h_max), path)
-
-
-def draw_figure(records: dict[str, SimulationRecord], setup: TaskSetup, h_max: float):
-    """One row per run: path and arm, commanded torques, tracking errors, h(t); a matplotlib
-    figure (the caller saves and closes it)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    limits = np.array(ComputedTorqueController().model.torque_limits)
-    fig, axes = plt.subplots(len(records), 4, figsize=(17, 3.6 * len(records)), squeeze=False)
-    path_all = setup.task.desired(np.linspace(0, setup.task.period, 400))[0]
-    for row, (name, rec) in zip(axes, records.items(), strict=True):
-        ax = row[0]
-        ax.plot(path_all[:, 0], path_all[:, 1], "k:", lw=1, label="desired")
-        ax.plot(rec.x[:, 0], rec.x[:, 1], "C0", lw=1.2, label="tool")
-        for k in np.linspace(0, len(rec.t) - 1, 7).astype(int):
-            pts = joint_positions(rec.q[k])
-            ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.45", ms=2.5, lw=1.2, alpha=0.8)
-        ax.plot(*setup.x_singular, "rx", ms=9, mew=2, label="x0 = f(q0)")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("z (m)")
-        ax.set_title(name, fontsize=10)
-        ax.legend(fontsize=7, loc="lower left")
-        ax = row[1]
-        for j in range(3):
-            ax.plot(rec.t, rec.tau_cmd[:, j], f"C{j}", lw=1, label=f"τ{j + 1} commanded")
-            ax.axhline(limits[j], color=f"C{j}", ls="--", lw=0.6)
-            ax.axhline(-limits[j], color=f"C{j}", ls="--", lw=0.6)
-        ax.set_yscale("symlog", linthresh=10.0)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("torque (N·m), dashed: limits")
-        ax.legend(fontsize=7)
-        ax = row[2]
-        e_mm = rec.error * 1e3
-        ax.plot(rec.t, e_mm[:, 0], label="e_x")
-        ax.plot(rec.t, e_mm[:, 1], label="e_z")
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("tracking error (mm)")
-        ax.legend(fontsize=7)
-        ax = row[3]
-        ax.plot(rec.t, rec.h / h_max, "C3")
-        ax.axhline(0.25, color="0.5", ls=":", lw=0.8)
-        ax.axhline(0.02, color="0.5", ls=":", lw=0.8)
-        ax.set_ylim(0, 1)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("h / h_max")
-    fig.tight_layout()
-    return fig
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m redundant_env.demo", description=__doc__.split("\n")[0])
     parser.add_argument(
@@ -166,7 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     setup = make_task()
-    h_max, _ = max_manipulability()
+    h_max = H_MAX
     records = run_modes(setup, args.alpha, args.duration, progress=not args.no_progress)
     summaries = {k: summarize(r, h_max) for k, r in records.items()}
     cfg = setup.config

@@ -9,7 +9,7 @@ the resolved-rate path that leads into it. The agent owns the one degree of redu
 commands the self-motion speed along the Jacobian's null space. Doing nothing (action 0) drives
 the arm into the singular configuration, where the commanded torques blow up and the episode
 terminates at `t ≈ 1 s`; a good policy keeps `h` away from 0 at little torque and without
-disturbing the tracking. The analytic gradient policy `a = α h_max obs[19] / 8` with `α = 75`
+disturbing the tracking. The analytic gradient policy `a = α h_max obs[OBS.n_grad_h] / 8` with `α = 75`
 runs the whole lap with min h at 29 % of `h_max`.
 
 ## Action Space
@@ -24,21 +24,12 @@ raise Gymnasium's `ResetNeeded`.
 
 ## Observation Space
 `Box(low, high, (21,), float32)` — bounds ±1 for sines, cosines and `n`, [0, 1] for
-`h / h_max`, infinite elsewhere. Everything is computable on a real robot from joint encoders,
-the robot's kinematic model and the desired path:
+`h / h_max` (`h_max = {h_max:.4f} m²`), infinite elsewhere. Everything is computable on a real
+robot from joint encoders, the robot's kinematic model and the desired path. The fields are
+named in `redundant_env.layout.OBS` (light: no Gymnasium, no numba), so a policy reads
+`obs[..., OBS.h]` rather than an index:
 
-| index | observation | unit |
-|---|---|---|
-| 0–2 | sin θ2, sin θ3, sin θ5 | |
-| 3–5 | cos θ2, cos θ3, cos θ5 | |
-| 6–8 | joint velocities `q̇` | rad/s |
-| 9–10 | tracking error `x_d − x` (x, z) | mm |
-| 11–12 | tracking-error rate `ẋ_d − ẋ` | mm/s |
-| 13–14 | sin, cos of the path angle `θ(t)` (the task phase) | |
-| 15 | manipulability `h / h_max` (`h_max = 0.2131 m²`) | |
-| 16–18 | unit null-space direction `n = (r1 × r2) / h` | |
-| 19 | `(n · ∇h) / h_max` | 1/rad |
-| 20 | null-space speed `nᵀ q̇` | rad/s |
+{observation_table}
 
 With `obs_noise_q`, `obs_noise_qd` the joint measurements are corrupted by Gaussian noise before
 the features are computed; the controller uses the true state.
@@ -84,8 +75,11 @@ Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, N�
 `e_mean_abs` (2, m), `e_sq_mean` (m²), `e_max` (m), `h_min` (m²), `control_steps`,
 `self_motion` (rad/s), `t` (s), `termination` ("" or the reason). Means are over the step's
 control steps; aggregated over an episode they equal what `simulate.summarize` reports for the
-same run (tested). `env.unwrapped` also exposes `state` (true `q, q̇`), `controller`, `plant`
-and `setup` (the episode's task: circle, `q0`, `x0`, start).
+same run (tested). `env.unwrapped` also exposes `state` (true `q, q̇`), `controller`, `plant`,
+`setup` (the episode's task: circle, `q0`, `x0`, start), `episode_totals` (the engine's sums
+over the episode, `redundant_env.layout.METRICS`, which the leaderboard scores) and `last_step`
+(the engine's result row, `redundant_env.layout.STEP`, with the last control step's signed
+torques, tool point and target).
 
 ## Rendering
 `render_mode="rgb_array"` returns `uint8` frames of 480 × 480 px drawn with Pillow (about 1,000
@@ -122,7 +116,7 @@ from gymnasium.error import ResetNeeded
 
 from .config import EnvConfig, arguments_markdown
 from .episode import EpisodeCore, info, obs_space, scalar_action
-from .layout import H_MAX, REASONS, STEP
+from .layout import H_MAX, OBS, REASONS, STEP
 from .params import PumaParams
 from .task import TaskSetup
 from .vector_env import RedundantPumaVectorEnv
@@ -135,7 +129,8 @@ TERMINATION_REASONS = REASONS
 
 class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
     __doc__ = (
-        f"{__doc__}\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
+        f"{__doc__.replace('{observation_table}', OBS.markdown()).replace('{h_max:.4f}', f'{H_MAX:.4f}')}"
+        "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
         "constructors (generated from the validation in `redundant_env.config`; a value out of "
         f"range raises `ValueError` naming the argument):\n\n{arguments_markdown()}\n\n"
         "## Version History\n"
@@ -210,6 +205,18 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         """Copies of the true joint state ``(q, q̇)`` (rad, rad/s)."""
         e = self._core.engine
         return e.q[0].copy(), e.qd[0].copy()
+
+    @property
+    def last_step(self) -> np.ndarray:
+        """A copy of the engine's result row of the last step (:data:`redundant_env.layout.STEP`:
+        the means, the reward, and the last control step's signed torques, tool point and h)."""
+        return self._core.engine.out[0].copy()
+
+    @property
+    def episode_totals(self) -> np.ndarray:
+        """A copy of the engine's totals of the episode so far (:data:`redundant_env.layout.METRICS`,
+        sums over every control step; :func:`redundant_env.engine.episode_scores` makes scores)."""
+        return self._core.engine.totals[0].copy()
 
     @property
     def controller(self):

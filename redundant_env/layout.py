@@ -54,14 +54,20 @@ class Layout:
         title: what the row is (for messages).
         fields: ``(name, size)`` pairs in row order.
         units: optional unit of each field (docs only).
+        docs: optional meaning of each field (docs only).
     """
 
     def __init__(
-        self, title: str, fields: Sequence[tuple[str, int]], units: dict[str, str] | None = None
+        self,
+        title: str,
+        fields: Sequence[tuple[str, int]],
+        units: dict[str, str] | None = None,
+        docs: dict[str, str] | None = None,
     ) -> None:
         self.title = title
         self.fields: tuple[tuple[str, int], ...] = tuple(fields)
         self.units = dict(units or {})
+        self.docs = dict(docs or {})
         self._start: dict[str, int] = {}
         pos = 0
         for name, size in self.fields:
@@ -81,6 +87,15 @@ class Layout:
         if name.startswith("__") or "_start" not in self.__dict__:
             raise AttributeError(name)
         raise AttributeError(f"{self.title} has no field {name!r}; fields: {', '.join(self.names)}")
+
+    def markdown(self) -> str:
+        """The layout as a Markdown table: index (range), field name, meaning, unit."""
+        rows = ["| index | field | meaning | unit |", "|---|---|---|---|"]
+        for name, size in self.fields:
+            i = self._start[name]
+            idx = f"{i}" if size == 1 else f"{i}–{i + size - 1}"
+            rows.append(f"| {idx} | `{name}` | {self.docs.get(name, '')} | {self.units.get(name, '')} |")
+        return "\n".join(rows)
 
     def start(self, name: str) -> int:
         """The first index of field ``name``."""
@@ -204,6 +219,19 @@ OBS = Layout(
         ("cos_phase", 1), ("h", 1), ("n", 3), ("n_grad_h", 1), ("n_qd", 1),
     ],
     units={"qd": "rad/s", "e": "mm", "e_dot": "mm/s", "n_grad_h": "1/rad", "n_qd": "rad/s"},
+    docs={
+        "sin_q": "sin θ2, sin θ3, sin θ5",
+        "cos_q": "cos θ2, cos θ3, cos θ5",
+        "qd": "joint velocities `q̇`",
+        "e": "tracking error `x_d − x` (x, z)",
+        "e_dot": "tracking-error rate `ẋ_d − ẋ`",
+        "sin_phase": "sin of the path angle `θ(t)` (the task phase)",
+        "cos_phase": "cos of the path angle `θ(t)`",
+        "h": "manipulability `h / h_max`",
+        "n": "unit null-space direction `n = (r1 × r2) / h`",
+        "n_grad_h": "`(n · ∇h) / h_max`",
+        "n_qd": "null-space speed `nᵀ q̇`",
+    },
 )  # fmt: skip
 
 # ------------------------------------------------------------------------------ constants

@@ -12,6 +12,7 @@ import torch
 from anfis.membership import GaussMF, GBellMF, PiMF, PSigMF, make_mf
 from anfis.model import ANFIS
 from anfis.train import PAPER_NETS, fit_consequents, hybrid_train
+from redundant_env.layout import OBS
 
 X = torch.linspace(-0.3, 1.3, 41, dtype=torch.float64)
 
@@ -264,7 +265,7 @@ def test_committed_paper_nets_load_and_match_table_1():
         assert (net.mf_type, net.mfs_per_input, net.n_rules) == (kind, [sets], sets)
     pol = ANFISPolicy.from_folder()
     obs = np.zeros((2, 21), np.float32)
-    obs[:, 15], obs[:, 16] = 0.5, 1.0
+    obs[:, OBS.h], obs[:, OBS.start("n")] = 0.5, 1.0
     a = pol(obs)
     assert a.shape == (2, 1) and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1)
     assert MISOPolicy.from_folder()(obs[0]).shape == (1,)

@@ -26,31 +26,35 @@ from baselines.policies import (
 from redundant_env.config import EnvConfig
 from redundant_env.control import gradient_self_motion
 from redundant_env.kinematics import kinematic_state
+from redundant_env.layout import METRICS
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _info(n, tau, peak, e_abs, e_sq, e_max, h_min, t, term=""):
-    return {
-        "control_steps": n,
-        "tau_mean_abs": np.array(tau),
-        "tau_cmd_peak": np.array(peak),
-        "e_mean_abs": np.array(e_abs),
-        "e_sq_mean": e_sq,
-        "e_max": e_max,
-        "h_min": h_min,
-        "saturated_steps": 1,
-        "t": t,
-        "termination": term,
-    }
+def _totals(rows):
+    """Episode totals from per-call ``(n, tau, peak, e_abs, e_sq, e_max, h_min)`` (means in)."""
+    m = np.zeros(METRICS.size)
+    m[METRICS.h_min] = np.inf
+    for n, tau, peak, e_abs, e_sq, e_max, h_min in rows:
+        m[METRICS.abs_tau] += n * np.array(tau)
+        m[METRICS.tau_cmd_peak] = np.maximum(m[METRICS.tau_cmd_peak], peak)
+        m[METRICS.abs_e] += n * np.array(e_abs)
+        m[METRICS.e_sq] += n * e_sq
+        m[METRICS.e_max] = max(m[METRICS.e_max], e_max)
+        m[METRICS.h_min] = min(m[METRICS.h_min], h_min)
+        m[METRICS.saturated_steps] += 1
+        m[METRICS.steps] += n
+    return m
 
 
 def test_episode_metrics_on_a_hand_made_record():
-    infos = [
-        _info(10, [10.0, 2.0, 0.5], [20.0, 5.0, 1.0], [1e-3, 2e-3], 4e-6, 3e-3, 0.05, 0.01),
-        _info(5, [40.0, 8.0, 2.0], [500.0, 9.0, 3.0], [4e-3, 8e-3], 1e-5, 6e-3, 0.02, 0.015, "torque"),
-    ]
-    m = episode_metrics(infos, [1.0, -49.0], terminated=True, h_max=0.2, policy_seconds=4e-6)
+    totals = _totals(
+        [
+            (10, [10.0, 2.0, 0.5], [20.0, 5.0, 1.0], [1e-3, 2e-3], 4e-6, 3e-3, 0.05),
+            (5, [40.0, 8.0, 2.0], [500.0, 9.0, 3.0], [4e-3, 8e-3], 1e-5, 6e-3, 0.02),
+        ]
+    )
+    m = episode_metrics(totals, [1.0, -49.0], True, "torque", 0.015, h_max=0.2, policy_seconds=4e-6)
     assert m["return"] == -48.0
     # control-step weighted means: (10·10 + 5·40) / 15 = 20
     assert m["mean_abs_tau_1"] == pytest.approx(20.0)
@@ -64,8 +68,11 @@ def test_episode_metrics_on_a_hand_made_record():
     assert m["min_h"] == 0.02 and m["min_h_frac"] == pytest.approx(0.1)
     assert m["success"] == 0.0 and m["termination"] == "torque" and m["steps"] == 2
     assert m["policy_us"] == pytest.approx(2.0)
+    assert m["duration"] == 0.015 and m["saturated_steps"] == 2
     with pytest.raises(ValueError):
-        episode_metrics([], [], False, 0.2)
+        episode_metrics(totals, [], False, "", 0.0, 0.2)
+    with pytest.raises(ValueError, match="no control step"):
+        episode_metrics(np.zeros(METRICS.size), [0.0], False, "", 0.0, 0.2)
 
 
 def test_iqm_and_bootstrap_on_known_data():
@@ -222,7 +229,7 @@ def _small_results(episodes=1):
 def test_a_crash_between_the_md_and_json_renames_is_completed(tmp_path, monkeypatch):
     """Fault injection between the two renames: the pair on disk is mixed for a moment, and the
     next reader (or writer) completes the commit, so it is read as the new pair."""
-    from redundant_env import _io
+    from redundant_env import files as _io
 
     old, new = _small_results(1), _small_results(2)  # the tables differ in their header
     monkeypatch.chdir(tmp_path.parent)
@@ -274,7 +281,7 @@ def test_readme_tables_match_the_leaderboards(tmp_path):
 _KILL = """
 import os, sys
 from pathlib import Path
-from redundant_env import _io
+from redundant_env import files as _io
 
 root, when = Path(sys.argv[1]), sys.argv[2]
 
@@ -294,7 +301,7 @@ def test_a_kill_leaves_the_old_pair_or_a_pair_that_recovers_as_new(tmp_path, whe
     import subprocess
     import sys
 
-    from redundant_env import _io
+    from redundant_env import files as _io
 
     (tmp_path / "board.json").write_text("old json")
     (tmp_path / "board.md").write_text("old md")
@@ -311,7 +318,7 @@ def test_recovery_leaves_a_live_writers_temporary_files(tmp_path):
     import subprocess
     import sys
 
-    from redundant_env import _io
+    from redundant_env import files as _io
 
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:

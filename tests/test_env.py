@@ -11,7 +11,8 @@ import pytest
 
 import redundant_env
 from redundant_env.config import EnvConfig
-from redundant_env.env import H_MAX, RedundantPumaEnv, RedundantPumaVectorEnv
+from redundant_env.env import RedundantPumaEnv, RedundantPumaVectorEnv
+from redundant_env.layout import H_MAX, OBS
 from redundant_env.simulate import simulate, summarize
 from redundant_env.task import make_task
 
@@ -19,7 +20,7 @@ ZERO = np.zeros(1, dtype=np.float32)
 
 
 def analytic_action(obs, alpha=100.0, s_max=8.0):
-    return np.clip(np.array([alpha * H_MAX * obs[19] / s_max], dtype=np.float32), -1, 1)
+    return np.clip(np.array([alpha * H_MAX * obs[OBS.n_grad_h] / s_max], dtype=np.float32), -1, 1)
 
 
 def test_make_both_ways_and_spec():
@@ -62,7 +63,7 @@ def test_step_types_and_info():
     env = gym.make("RedundantPuma-v0")
     obs, info = env.reset(seed=0)
     assert obs.dtype == np.float32 and obs.shape == (21,)
-    assert obs[15] == pytest.approx(0.6366, abs=1e-3)  # h / h_max at the start
+    assert obs[OBS.h] == pytest.approx(0.6366, abs=1e-3)  # h / h_max at the start
     obs, r, te, tr, info = env.step(ZERO)
     assert type(r) is float and type(te) is bool and type(tr) is bool
     for k in (

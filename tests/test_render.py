@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import redundant_env
-from redundant_env.env import H_MAX
 from redundant_env.kinematics import joint_positions, manipulability
+from redundant_env.layout import H_MAX, OBS
 from redundant_env.render import COLORS, ArmRenderer
 
 
@@ -90,7 +90,7 @@ def test_recorded_video_plays_in_real_time(tmp_path):
     obs, _ = env.reset(seed=0)
     done = False
     while not done:
-        a = np.clip([75.0 * H_MAX * obs[19] / 8.0], -1, 1).astype(np.float32)
+        a = np.clip([75.0 * H_MAX * obs[OBS.n_grad_h] / 8.0], -1, 1).astype(np.float32)
         obs, _, te, tr, info = env.step(a)
         done = te or tr
     env.close()
