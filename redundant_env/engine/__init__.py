@@ -54,10 +54,19 @@ __all__ = [
 Array = NDArray[np.float64]
 
 BACKENDS = ("auto", "numba", "numpy")
+
+
 #: numba is installed and not disabled (``REDUNDANT_PUMA_NO_NUMBA=1``); checked without importing it.
-HAVE_NUMBA: bool = (
-    os.environ.get("REDUNDANT_PUMA_NO_NUMBA", "") != "1" and importlib.util.find_spec("numba") is not None
-)
+def _numba_installed() -> bool:
+    if os.environ.get("REDUNDANT_PUMA_NO_NUMBA", "") == "1":
+        return False
+    try:
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):  # a broken or blocked installation
+        return False
+
+
+HAVE_NUMBA: bool = _numba_installed()
 
 #: SI features -> the observation's documented units (mm, fractions of h_max).
 OBS_SCALE = np.ones(OBS.size)
