@@ -29,7 +29,7 @@ def test_fields_are_indices_or_slices_that_tile_the_row():
 def test_a_layout_is_read_only_and_names_its_fields_in_errors():
     with pytest.raises(AttributeError, match="read-only"):
         L.OBS.h = 3
-    with pytest.raises(AttributeError, match="no field 'hh'.*n_grad_h"):
+    with pytest.raises(AttributeError, match=r"no field 'hh'.*n_grad_h"):
         _ = L.OBS.hh
     with pytest.raises(ValueError):
         L.Layout("bad", [("a", 1), ("a", 2)])
@@ -93,7 +93,7 @@ def test_the_numpy_backend_runs_with_numba_absent():
         env = gym.make("RedundantPuma-v0")
         obs, _ = env.reset(seed=0)
         obs, r, te, tr, info = env.step(env.action_space.sample())
-        print(len(rec.t), env.unwrapped.config.backend, "numba" in sys.modules and sys.modules["numba"] is not None)
+        print(len(rec.t), env.unwrapped.config.backend, sys.modules["numba"] is not None)
         """
     )
     assert r.returncode == 0, r.stderr
