@@ -38,10 +38,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -50,18 +48,19 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
-from redundant_env.files import atomic_path, atomic_savefig, atomic_write_text, read_consistent
+from redundant_env.files import atomic_path, atomic_write_text
 from redundant_env.provenance import git_commit, versions
 
 from .agents import (
     AGENTS,
     CONFIG_FILE,
     HISTORY_FILE,
-    LEADERBOARDS,
     POLICY_FILE,
     policy_settings,
     save_policy,
 )
+from .checkpoints import BEST_RECORD, Checkpoints, Clock, forget_best_after
+from .curves import plot_learning_curves
 from .evaluate import ENV_ID, run_episode
 from .policies import SB3Policy
 
@@ -106,135 +105,12 @@ def _algo_class(algo: str):
     return classes[algo]
 
 
-class _Clock:
-    """Wall time of a run across resumptions: ``offset`` seconds done before this process."""
-
-    def __init__(self, offset: float = 0.0) -> None:
-        self.offset = float(offset)
-        self.t0 = time.perf_counter()
-
-    def __call__(self) -> float:
-        return self.offset + time.perf_counter() - self.t0
-
-
-_CKPT = re.compile(r"^ckpt_(?P<steps>[0-9]+)_steps\.zip$")
-
-
-class Checkpoints:
-    """The checkpoints of a run folder: ``ckpt_<N>_steps.zip`` (model),
-    ``ckpt_replay_buffer_<N>_steps.pkl`` (replay buffer, off-policy only) and
-    ``ckpt_<N>_steps.json`` (record: steps, wall time, whether a buffer was saved), the record
-    written last."""
-
-    def __init__(self, folder: Path) -> None:
-        self.folder = Path(folder)
-
-    def paths(self, steps: int) -> tuple[Path, Path, Path]:
-        f = self.folder
-        return (
-            f / f"ckpt_{steps}_steps.zip",
-            f / f"ckpt_replay_buffer_{steps}_steps.pkl",
-            f / f"ckpt_{steps}_steps.json",
-        )
-
-    def save(self, model: Any, wall_s: float) -> Path:
-        """Write a checkpoint of ``model`` at its current step count."""
-        steps = int(model.num_timesteps)
-        zip_path, buf, rec = self.paths(steps)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        with atomic_path(zip_path) as tmp:
-            model.save(tmp)
-        has_buffer = (
-            hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None
-        )
-        if has_buffer:
-            with atomic_path(buf) as tmp:
-                model.save_replay_buffer(tmp)
-        record = {"timesteps": steps, "wall_time_s": wall_s, "replay_buffer": has_buffer}
-        atomic_write_text(rec, json.dumps(record, indent=1) + "\n")
-        return zip_path
-
-    def newest_first(self) -> list[int]:
-        """Step counts of the complete checkpoints (those with a record), newest first."""
-        if not self.folder.is_dir():
-            return []
-        steps = [int(m["steps"]) for p in self.folder.iterdir() if (m := _CKPT.match(p.name))]
-        return sorted((n for n in steps if self.paths(n)[2].is_file()), reverse=True)
-
-    def load_newest(
-        self, cls: Any, env: Any, allow_empty_buffer: bool = False, log: Any = print
-    ) -> tuple[Any, dict[str, Any]]:
-        """The model of the newest checkpoint that loads (with its buffer), and its record.
-
-        An unreadable checkpoint (truncated zip, corrupt buffer or record) is reported and the
-        previous one tried. A checkpoint whose replay buffer is missing raises
-        :class:`FileNotFoundError` unless ``allow_empty_buffer``.
-        """
-        candidates = self.newest_first()
-        if not candidates:
-            raise FileNotFoundError(
-                f"--resume: no complete checkpoint in {self.folder} (one is written every "
-                "--checkpoint-freq steps, at the end of a run and on Ctrl-C)"
-            )
-        for steps in candidates:
-            zip_path, buf, rec = self.paths(steps)
-            try:
-                record = json.loads(rec.read_text(encoding="utf-8"))
-                model = cls.load(zip_path, env=env, device="cpu")
-            except Exception as exc:  # an unreadable checkpoint: try the one before
-                log(
-                    f"checkpoint {zip_path.name} is unreadable ({type(exc).__name__}: {exc}); "
-                    "trying the previous one"
-                )
-                continue
-            if hasattr(model, "load_replay_buffer") and record.get("replay_buffer", True):
-                if not buf.is_file():
-                    if not allow_empty_buffer:
-                        raise FileNotFoundError(
-                            f"--resume: the replay buffer {buf} of checkpoint {zip_path.name} is missing; "
-                            "resuming would restart off-policy learning from an empty buffer. Pass "
-                            "--allow-empty-buffer to accept that."
-                        )
-                    log(f"warning: {buf.name} is missing; resuming with an EMPTY replay buffer")
-                else:
-                    try:
-                        model.load_replay_buffer(buf)
-                    except Exception as exc:
-                        log(
-                            f"replay buffer {buf.name} is unreadable ({type(exc).__name__}: {exc}); "
-                            "trying the previous checkpoint"
-                        )
-                        continue
-            log(
-                f"resuming from {zip_path.name} ({steps} steps, "
-                f"{record.get('wall_time_s', 0.0):.0f} s of wall time so far)"
-            )
-            return model, record
-        raise FileNotFoundError(f"--resume: no checkpoint in {self.folder} could be read (see above)")
-
-
-#: ``{"timesteps", "return"}`` of the best model of a run (beside ``best_policy.safetensors``).
-BEST_RECORD = "best.json"
-
-
-def _forget_best_after(run_dir: Path, steps: int) -> bool:
-    """Delete the best model if it was found after ``steps`` (a timeline that a resume from an
-    older checkpoint discards), so the best model always belongs to the history; returns
-    whether it did (the next evaluation then sets a new best)."""
-    rec = run_dir / BEST_RECORD
-    if rec.is_file() and json.loads(rec.read_text())["timesteps"] > steps:
-        for name in (BEST_RECORD, f"best_{POLICY_FILE}", "best_model.zip"):
-            (run_dir / name).unlink(missing_ok=True)
-        return True
-    return False
-
-
 def _make_callbacks(
     run_dir: Path,
     eval_freq: int,
     checkpoint_freq: int,
     history: list,
-    clock: _Clock,
+    clock: Clock,
     checkpoints: Checkpoints,
     no_best: bool = False,
 ):
@@ -333,14 +209,14 @@ def train(
     checkpoints = Checkpoints(run_dir / "checkpoints")
     env = make_vec_env(ENV_ID, n_envs=num_envs, seed=seed)
     history: list[dict[str, Any]] = []
-    clock = _Clock()
+    clock = Clock()
     if resume:
         model, record = checkpoints.load_newest(cls, env, allow_empty_buffer)
-        clock = _Clock(record.get("wall_time_s", 0.0))
+        clock = Clock(record.get("wall_time_s", 0.0))
         done = int(model.num_timesteps)
         if (run_dir / HISTORY_FILE).exists():
             history = [h for h in json.loads((run_dir / HISTORY_FILE).read_text()) if h["timesteps"] <= done]
-        forgot_best = _forget_best_after(run_dir, done)
+        forgot_best = forget_best_after(run_dir, done)
     else:
         done, forgot_best = 0, False
         model = cls(
@@ -424,58 +300,6 @@ def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
         shutil.copyfile(Path(run_dir) / f"best_{POLICY_FILE}", tmp)
     for name in (CONFIG_FILE, HISTORY_FILE):
         atomic_write_text(out / name, (Path(run_dir) / name).read_text())
-    return out
-
-
-def plot_learning_curves(
-    folder: Path = AGENTS,
-    out: Path = Path("leaderboards") / "figures" / "learning_curve.png",
-    leaderboard: Path = LEADERBOARDS / "RedundantPuma-v0.json",
-) -> Path:
-    """The primary score of each shipped agent over training, with the analytic-gradient and
-    ANFIS rows of the leaderboard as horizontal lines."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
-    rows = json.loads(read_consistent(leaderboard))["policies"]
-    lines = [
-        ("analytic-gradient", "k", "--"),
-        ("anfis", "r", ":"),
-        ("constant-drift", "g", "-."),
-        ("no-avoidance", "0.5", "-"),
-    ]
-    for ax in axes:
-        for hist_path in sorted(Path(folder).glob("*/history.json")):
-            hist = json.loads(hist_path.read_text())
-            if hist:
-                ax.plot(
-                    [h["timesteps"] for h in hist],
-                    [h["return"] for h in hist],
-                    "-o",
-                    ms=2.5,
-                    lw=1,
-                    label=hist_path.parent.name,
-                )
-        for name, color, ls in lines:
-            if name in rows and rows[name]["status"] == "ok":
-                ax.axhline(
-                    rows[name]["aggregate"]["return"][0],
-                    color=color,
-                    ls=ls,
-                    lw=1.2,
-                    label=f"{name} (leaderboard)",
-                )
-        ax.set_xlabel("training steps")
-    axes[0].set_ylabel("episode return on the default task (primary score)")
-    axes[0].set_title(f"{ENV_ID}: SB3 agents against the baselines", fontsize=10)
-    axes[1].set_ylim(385, 395)
-    axes[1].set_title("the same, zoomed on the top 2.5 %", fontsize=10)
-    axes[1].legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    atomic_savefig(fig, out)
     return out
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from baselines import evaluate as ev
+from baselines import leaderboard
 from baselines.metrics import bootstrap_iqm, episode_metrics, iqm
 from baselines.policies import (
     ANALYTIC_ALPHA,
@@ -208,7 +209,7 @@ def test_a_crash_while_writing_keeps_the_old_leaderboard(tmp_path, monkeypatch):
     def crash(results):
         raise OSError("disk full")
 
-    monkeypatch.setattr(ev, "render_markdown", crash)
+    monkeypatch.setattr(leaderboard, "render_markdown", crash)
     with pytest.raises(OSError):
         ev.write_leaderboard(res, tmp_path)
     assert (tmp_path / "RedundantPuma-v0.md").read_text() == "old table\n"
