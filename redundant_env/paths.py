@@ -25,9 +25,15 @@ from numpy.typing import ArrayLike, NDArray
 from .kinematics import as_real_array
 from .layout import PATH, PATH_HARMONICS
 
-__all__ = ["CircleTask", "Path", "evaluate"]
+__all__ = ["CircleTask", "Path", "evaluate", "phase"]
 
 Array = NDArray[np.float64]
+
+
+def phase(row: ArrayLike, t: ArrayLike) -> Array:
+    """The path angle ``θ(t) = phase0 + ω t`` (rad) of packed path row(s) at times ``t`` (s)."""
+    P = np.asarray(row, dtype=np.float64)
+    return P[..., PATH.phase0] + P[..., PATH.omega] * as_real_array(t, "t")
 
 
 def evaluate(row: ArrayLike, t: ArrayLike) -> tuple[Array, Array, Array]:
@@ -38,9 +44,8 @@ def evaluate(row: ArrayLike, t: ArrayLike) -> tuple[Array, Array, Array]:
     (centre first, then harmonic by harmonic), so a circle evaluates to the same bits in both.
     """
     P = np.asarray(row, dtype=np.float64)
-    t = as_real_array(t, "t")
     w = P[..., PATH.omega]
-    th = P[..., PATH.phase0] + w * t
+    th = phase(P, t)
     x = np.broadcast_to(P[..., PATH.center], np.broadcast(th[..., None], P[..., PATH.center]).shape).copy()
     v = np.zeros_like(x)
     a = np.zeros_like(x)
@@ -68,7 +73,7 @@ class Path:
 
     def phase(self, t: ArrayLike) -> Array:
         """The path angle ``θ(t) = phase0 + ω t`` (rad)."""
-        return self.row[PATH.phase0] + self.row[PATH.omega] * as_real_array(t, "t")
+        return phase(self.row, t)
 
 
 def _pack(

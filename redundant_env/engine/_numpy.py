@@ -13,9 +13,9 @@ from numpy.typing import NDArray
 
 from ..dynamics import forward_dynamics
 from ..kinematics import jacobian, kinematic_state, pseudo_inverse
-from ..layout import CTRL, METRIC_MAXES, METRICS, OBS, PATH, REWARD, STEP, Status, indices
+from ..layout import CTRL, METRIC_MAXES, METRICS, OBS, REWARD, STEP, Status, indices
 from ..params import PumaParams
-from ..paths import evaluate
+from ..paths import evaluate, phase
 
 if TYPE_CHECKING:
     from . import Engine
@@ -166,7 +166,7 @@ def features(eng: Engine, q: Array, qd: Array) -> Array:
         assert model is not None  # every arm is placed before it is observed
         st = kinematic_state(q[idx], qd[idx], model)
         x_d, v_d, _ = evaluate(eng.path[idx], eng.t[idx])
-        th = eng.path[idx, PATH.phase0] + eng.path[idx, PATH.omega] * eng.t[idx]
+        th = phase(eng.path[idx], eng.t[idx])
         o = out[idx]
         o[:, OBS.sin_q] = np.sin(q[idx])
         o[:, OBS.cos_q] = np.cos(q[idx])
