@@ -138,6 +138,9 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         "  Dynamics, reward, spaces and tasks unchanged since redundant-puma 0.1.0. In 0.2.0: frames\n"
         "  drawn with Pillow and `render_fps` equal to the agent rate (was 25); actions of complex or\n"
         "  object dtype raise `ValueError` (were a `TypeError` or silently truncated).\n"
+        "  In 0.3.0: computed by the engine (`redundant_env.engine`); dynamics, reward, observation and\n"
+        "  info unchanged (every leaderboard equal at its printed precision); `unwrapped.episode_totals`\n"
+        "  and `unwrapped.last_step` added.\n"
     )
 
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),
