@@ -47,11 +47,10 @@ _INFO = [(k, getattr(STEP, k), typ) for k, typ in INFO_FIELDS.items()]
 
 
 def infos(out: np.ndarray) -> dict[str, Any]:
-    """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows:
-    views of one copy, counts as ints."""
-    o = out.copy()
-    d: dict[str, Any] = {k: o[:, f].astype(np.int64) if typ is int else o[:, f] for k, f, typ in _INFO}
-    d["termination"] = _REASON_TABLE[o[:, STEP.status].astype(np.int64)]
+    """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows
+    (views of ``out``, which the engine allocates afresh at every step; counts as ints)."""
+    d: dict[str, Any] = {k: out[:, f].astype(np.int64) if typ is int else out[:, f] for k, f, typ in _INFO}
+    d["termination"] = _REASON_TABLE[out[:, STEP.status].astype(np.int64)]
     return d
 
 
@@ -133,6 +132,8 @@ def vector_actions(actions: Any, n: int) -> np.ndarray:
         a = actions.reshape(n).astype(np.float64)
         if not math.isfinite(a.sum()):  # a NaN or an infinity makes the sum non-finite
             raise ValueError(f"actions must be finite, got {actions!r}")
+        np.minimum(a, 1.0, out=a)
+        return np.maximum(a, -1.0, out=a)
     else:
         a = as_real_array(actions, "actions", (n, 1))  # real numbers (not complex or objects), finite
         if a.shape != (n, 1):

@@ -13,11 +13,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig
-from .episode import EpisodeCore, infos, obs_space, vector_actions
+from .episode import INFO_FIELDS, EpisodeCore, infos, obs_space, vector_actions
 from .layout import STEP
 from .task import TaskSetup
 
 __all__ = ["RedundantPumaVectorEnv"]
+
+_MASK_KEYS = tuple(f"_{k}" for k in (*INFO_FIELDS, "termination"))
 
 
 class RedundantPumaVectorEnv(VectorEnv):
@@ -113,8 +115,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         self.prev_done = terminated | truncated
         info_ = infos(out)
         run.flags.writeable = False  # one mask, shared by every key
-        for k in list(info_):
-            info_[f"_{k}"] = run
+        info_.update(dict.fromkeys(_MASK_KEYS, run))
         return obs, rewards, terminated, truncated, info_
 
     def render(self):

@@ -293,11 +293,13 @@ class Engine:
         self, speed: ArrayLike, active: NDArray[np.bool_] | None = None, noise: Array | None = None
     ) -> Array:
         """Advance the ``active`` arms (default all) by ``n_sub`` control steps with the null-space
-        speeds ``speed`` (rad/s, one per arm); returns :attr:`out` (:data:`STEP` rows) and fills
+        speeds ``speed`` (rad/s, one per arm); returns :attr:`out` (:data:`STEP` rows, a new array
+        at every call, so views of it stay valid) and fills
         :attr:`obs` for every arm, at the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)``
         rad, rad/s; default none)."""
         self.s[:] = speed
         act = np.ones(self.n, dtype=bool) if active is None else active
+        self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept
         nz = self._zero_noise if noise is None else noise
         if self._kernels is not None:
             c = self._kernels

@@ -201,9 +201,17 @@ def _block_step(W, Pb, nb, dt):
         W[o + _M_H * B] = min(W[o + _M_H * B], h) if acc else W[o + _M_H * B]
         W[o + _M_N * B] += one
         p = _RPR * B + j
-        vals = (ta1, ta2, ta3, tc1, tc2, tc3, x, z, xdx, xdz, h)
-        for k in range(11):
-            W[p + k * B] = vals[k] if acc else W[p + k * B]
+        W[p + 0 * B] = ta1 if acc else W[p + 0 * B]
+        W[p + 1 * B] = ta2 if acc else W[p + 1 * B]
+        W[p + 2 * B] = ta3 if acc else W[p + 2 * B]
+        W[p + 3 * B] = tc1 if acc else W[p + 3 * B]
+        W[p + 4 * B] = tc2 if acc else W[p + 4 * B]
+        W[p + 5 * B] = tc3 if acc else W[p + 5 * B]
+        W[p + 6 * B] = x if acc else W[p + 6 * B]
+        W[p + 7 * B] = z if acc else W[p + 7 * B]
+        W[p + 8 * B] = xdx if acc else W[p + 8 * B]
+        W[p + 9 * B] = xdz if acc else W[p + 9 * B]
+        W[p + 10 * B] = h if acc else W[p + 10 * B]
 
 
 @vjit
@@ -218,8 +226,27 @@ def _block_features(W, Pb, nb):
             W[(_RV + 1) * B + j] + W[(_RNZ + 4) * B + j], W[(_RV + 2) * B + j] + W[(_RNZ + 5) * B + j],
             W[_RT * B + j], _ld_path(Pb, _BTK * B + j), _ld_params(Pb, _BMD * B + j),
         )  # fmt: skip
-        for k in range(21):
-            W[(_ROB + k) * B + j] = f[k]
+        W[(_ROB + 0) * B + j] = f[0]
+        W[(_ROB + 1) * B + j] = f[1]
+        W[(_ROB + 2) * B + j] = f[2]
+        W[(_ROB + 3) * B + j] = f[3]
+        W[(_ROB + 4) * B + j] = f[4]
+        W[(_ROB + 5) * B + j] = f[5]
+        W[(_ROB + 6) * B + j] = f[6]
+        W[(_ROB + 7) * B + j] = f[7]
+        W[(_ROB + 8) * B + j] = f[8]
+        W[(_ROB + 9) * B + j] = f[9]
+        W[(_ROB + 10) * B + j] = f[10]
+        W[(_ROB + 11) * B + j] = f[11]
+        W[(_ROB + 12) * B + j] = f[12]
+        W[(_ROB + 13) * B + j] = f[13]
+        W[(_ROB + 14) * B + j] = f[14]
+        W[(_ROB + 15) * B + j] = f[15]
+        W[(_ROB + 16) * B + j] = f[16]
+        W[(_ROB + 17) * B + j] = f[17]
+        W[(_ROB + 18) * B + j] = f[18]
+        W[(_ROB + 19) * B + j] = f[19]
+        W[(_ROB + 20) * B + j] = f[20]
 
 
 _S_TAU, _S_PK, _S_TN, _S_SAT = (
