@@ -50,9 +50,11 @@ def evaluate(row: ArrayLike, t: ArrayLike) -> tuple[Array, Array, Array]:
     v = np.zeros_like(x)
     a = np.zeros_like(x)
     for k in range(1, PATH_HARMONICS + 1):
+        ak, bk = P[..., getattr(PATH, f"a{k}")], P[..., getattr(PATH, f"b{k}")]
+        if not (ak.any() or bk.any()):
+            continue  # a zero harmonic adds exact zeros: skipping it changes no bit
         ck, sk = np.cos(k * th)[..., None], np.sin(k * th)[..., None]
         kw = (k * w)[..., None]
-        ak, bk = P[..., getattr(PATH, f"a{k}")], P[..., getattr(PATH, f"b{k}")]
         x = x + ak * ck + bk * sk
         va, vb = kw * ak, kw * bk
         v = v + va * (-sk) + vb * ck
