@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..control import ComputedTorqueController
-from ..layout import H_MAX, METRICS, OBS, PARAMS, PATH, STEP, Status
+from ..layout import CTRL, H_MAX, METRICS, OBS, PARAMS, PATH, STEP, Status
 from ..params import PumaParams
 from ..paths import Path
 from . import _numpy
@@ -210,7 +210,7 @@ class Engine:
         self.path = np.zeros((n, PATH.size))
         self.plant_rows = np.zeros((n, PARAMS.size))
         self.model_rows = np.zeros((n, PARAMS.size))
-        self.ctrl = np.zeros((n, len(pack_controller(ComputedTorqueController()))))
+        self.ctrl = np.zeros((n, CTRL.size))
         self.reward = np.tile(pack_reward(), (n, 1))
         self.totals = np.zeros((n, METRICS.size))
         self.out = np.zeros((n, STEP.size))
@@ -293,10 +293,12 @@ class Engine:
         self, speed: ArrayLike, active: NDArray[np.bool_] | None = None, noise: Array | None = None
     ) -> Array:
         """Advance the ``active`` arms (default all) by ``n_sub`` control steps with the null-space
-        speeds ``speed`` (rad/s, one per arm); returns :attr:`out` (:data:`STEP` rows, a new array
-        at every call, so views of it stay valid) and fills
-        :attr:`obs` for every arm, at the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)``
-        rad, rad/s; default none)."""
+        speeds ``speed`` (rad/s, one per arm).
+
+        Returns :attr:`out`, the :data:`STEP` rows (a new array at every call, so views of it stay
+        valid; inactive arms get zeros and their time), and fills :attr:`obs` for every arm at
+        the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)`` rad, rad/s; default none).
+        A non-finite speed ends that arm's call with ``Status.NONFINITE`` and keeps its state."""
         self.s[:] = speed
         act = np.ones(self.n, dtype=bool) if active is None else active
         self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept

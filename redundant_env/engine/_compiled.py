@@ -349,27 +349,13 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
 def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
     """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
     ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows), ``status`` (active arms)
-    and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (:func:`set_params`)."""
+    and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (kept by the engine)."""
     n = q.shape[0]
     for b in range((n + BLOCK - 1) // BLOCK):
+        nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
-            b,
-            min(BLOCK, n - b * BLOCK),
-            q,
-            qd,
-            t,
-            s,
-            blk,
-            n_sub,
-            dt,
-            active,
-            noise,
-            scale,
-            totals,
-            out,
-            obs,
-            status,
-        )
+            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status
+        )  # fmt: skip
 
 
 @pjit
@@ -377,24 +363,10 @@ def step_parallel(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
     n = q.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
+        nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
-            b,
-            min(BLOCK, n - b * BLOCK),
-            q,
-            qd,
-            t,
-            s,
-            blk,
-            n_sub,
-            dt,
-            active,
-            noise,
-            scale,
-            totals,
-            out,
-            obs,
-            status,
-        )
+            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status
+        )  # fmt: skip
 
 
 @vjit
