@@ -187,7 +187,10 @@ class Engine:
     State (read freely, written by :meth:`place` and :meth:`step`): ``q``, ``qd`` (rad, rad/s),
     ``t`` (s), ``s`` (the last commanded null-space speed, rad/s), ``status`` (the last call's
     :class:`~redundant_env.layout.Status`), ``totals`` (episode sums, :data:`METRICS`), ``out``
-    (the last call's :data:`STEP` rows) and ``obs`` (the last observation, :data:`OBS`).
+    (the last call's :data:`STEP` rows) and ``obs`` (the last observation, :data:`OBS`). The
+    parameter rows (``plant_rows``, ``model_rows``, ``ctrl``, ``path``, ``reward``) are set by
+    :meth:`place` only: the compiled backend keeps its own block-major copy of them, so writing
+    them directly would not reach it.
     """
 
     def __init__(
