@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import math
 import warnings
 
 import gymnasium as gym
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 import redundant_env
+import redundant_env.env
 from redundant_env.kinematics import joint_positions, manipulability
 from redundant_env.layout import H_MAX, OBS
 from redundant_env.render import COLORS, ArmRenderer
@@ -122,5 +124,7 @@ def test_the_documented_video_recipe(tmp_path, monkeypatch):
         str(tmp_path / "videos" / "rl-video-episode-0.mp4")
     )
     t = scope["info"]["t"]
-    steps = round(t / 0.01)
-    assert frames in (steps, steps + 1) and seconds == pytest.approx(t, abs=0.0101)
+    # the recipe's actions are random: an episode that terminates ends inside its last 10 ms
+    # step, which still makes a frame
+    steps = math.ceil(t / 0.01 - 1e-6)
+    assert frames in (steps, steps + 1) and seconds == pytest.approx(steps * 0.01, abs=0.0101)
