@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from .kinematics import as_real_array
 from .layout import PATH, PATH_HARMONICS
 
-__all__ = ["CircleTask", "Path", "evaluate", "phase"]
+__all__ = ["CircleTask", "Ellipse", "FigureEight", "FourierCurve", "Path", "evaluate", "phase"]
 
 Array = NDArray[np.float64]
 
@@ -91,8 +91,54 @@ def _pack(
     return row
 
 
+def _point(name: str, value: ArrayLike) -> tuple[float, float]:
+    v = as_real_array(value, f"{name} (m)", (2,))
+    if v.shape != (2,):
+        raise ValueError(f"{name} must be two finite numbers (m), got {value!r}")
+    return (float(v[0]), float(v[1]))
+
+
+def _number(name: str, value: ArrayLike, positive: bool = False, unit: str = "") -> float:
+    v = as_real_array(value, name)
+    if v.ndim != 0:
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    x = float(v)
+    if positive and not x > 0.0:
+        raise ValueError(f"{name} must be finite and > 0{' ' + unit if unit else ''}, got {value!r}")
+    return x
+
+
+def _direction(value: int) -> int:
+    if isinstance(value, bool) or value not in (1, -1):
+        raise ValueError(f"direction must be +1 or -1, got {value!r}")
+    return int(value)
+
+
+def _rotate(psi: float, u: tuple[float, float]) -> tuple[float, float]:
+    c, s = math.cos(psi), math.sin(psi)
+    return (c * u[0] - s * u[1], s * u[0] + c * u[1])
+
+
+class _Closed(Path):
+    """Fields and checks every closed-curve family shares: the lap ``period`` (s), the path
+    angle at ``t = 0`` (``phase0``, rad) and the ``direction`` of travel (+1 or -1)."""
+
+    phase0: float
+    direction: int
+
+    def _common(self) -> None:
+        object.__setattr__(self, "period", _number("period", self.period, positive=True, unit="s"))
+        object.__setattr__(self, "phase0", _number("phase0", self.phase0))
+        object.__setattr__(self, "direction", _direction(self.direction))
+
+    @property
+    def omega(self) -> float:
+        """Signed angular rate of the path parameter, rad/s."""
+        return self.direction * 2.0 * math.pi / self.period
+
+
 @dataclass(frozen=True)
-class CircleTask(Path):
+class CircleTask(_Closed):
     """The paper's path: ``x_d(t) = center + radius (cos θ, sin θ)``, ``θ = phase0 + ω t``.
 
     ``ω = direction · 2π / period``; ``direction`` is +1 (counter-clockwise in the ``x``-``z``
@@ -106,27 +152,91 @@ class CircleTask(Path):
     direction: int = 1
 
     def __post_init__(self) -> None:
-        c = tuple(as_real_array(self.center, "center (m)", (2,)).reshape(-1).tolist())
-        if len(c) != 2:
-            raise ValueError(f"center must be two finite numbers (m), got {self.center!r}")
+        c = _point("center", self.center)
         object.__setattr__(self, "center", c)
-        for name in ("radius", "period", "phase0"):
-            v = as_real_array(getattr(self, name), name)
-            if v.ndim != 0:
-                raise ValueError(f"{name} must be a number, got {getattr(self, name)!r}")
-            object.__setattr__(self, name, float(v))
-        if not (math.isfinite(self.radius) and self.radius > 0.0):
-            raise ValueError(f"radius must be finite and > 0 m, got {self.radius!r}")
-        if not (math.isfinite(self.period) and self.period > 0.0):
-            raise ValueError(f"period must be finite and > 0 s, got {self.period!r}")
-        if not math.isfinite(self.phase0):
-            raise ValueError(f"phase0 must be finite (rad), got {self.phase0!r}")
-        if self.direction not in (1, -1):
-            raise ValueError(f"direction must be +1 or -1, got {self.direction!r}")
+        object.__setattr__(self, "radius", _number("radius", self.radius, positive=True, unit="m"))
+        self._common()
         r = self.radius
         object.__setattr__(self, "row", _pack(c, self.omega, self.phase0, a1=(r, 0.0), b1=(0.0, r)))
 
-    @property
-    def omega(self) -> float:
-        """Signed angular rate of the path parameter, rad/s."""
-        return self.direction * 2.0 * math.pi / self.period
+
+@dataclass(frozen=True)
+class Ellipse(_Closed):
+    """``x_d = center + R(ψ) (a cos θ, b sin θ)``: semi-axes ``axes = (a, b)`` (m, > 0), the
+    first along the direction ``rotation = ψ`` (rad) from the ``x`` axis."""
+
+    center: tuple[float, float]
+    axes: tuple[float, float]
+    period: float
+    rotation: float = 0.0
+    phase0: float = 0.0
+    direction: int = 1
+
+    def __post_init__(self) -> None:
+        c = _point("center", self.center)
+        ax = _point("axes", self.axes)
+        if not (ax[0] > 0.0 and ax[1] > 0.0):
+            raise ValueError(f"axes must be two finite numbers > 0 m, got {self.axes!r}")
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "axes", ax)
+        object.__setattr__(self, "rotation", _number("rotation", self.rotation))
+        self._common()
+        psi = self.rotation
+        row = _pack(c, self.omega, self.phase0, a1=_rotate(psi, (ax[0], 0.0)), b1=_rotate(psi, (0.0, ax[1])))
+        object.__setattr__(self, "row", row)
+
+
+@dataclass(frozen=True)
+class FigureEight(_Closed):
+    """A figure-eight (the 1:2 Lissajous curve) ``x_d = center + R(ψ) (A sin θ, B sin 2θ)``:
+    ``size = (A, B)`` (m, > 0) are its half-width along ``rotation = ψ`` (rad) and half-height;
+    it crosses itself at ``center`` (at θ = 0 and π), one lap per ``period``."""
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    period: float
+    rotation: float = 0.0
+    phase0: float = 0.0
+    direction: int = 1
+
+    def __post_init__(self) -> None:
+        c = _point("center", self.center)
+        sz = _point("size", self.size)
+        if not (sz[0] > 0.0 and sz[1] > 0.0):
+            raise ValueError(f"size must be two finite numbers > 0 m, got {self.size!r}")
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "size", sz)
+        object.__setattr__(self, "rotation", _number("rotation", self.rotation))
+        self._common()
+        psi = self.rotation
+        row = _pack(c, self.omega, self.phase0, b1=_rotate(psi, (sz[0], 0.0)), b2=_rotate(psi, (0.0, sz[1])))
+        object.__setattr__(self, "row", row)
+
+
+@dataclass(frozen=True)
+class FourierCurve(_Closed):
+    """Any closed curve of :data:`~redundant_env.layout.PATH_HARMONICS` harmonics:
+    ``x_d = center + Σ_k (a_k cos kθ + b_k sin kθ)``, with ``coefficients`` the pairs
+    ``((a_1, b_1), (a_2, b_2), …)`` of 2-vectors (m); missing harmonics are zero."""
+
+    center: tuple[float, float]
+    coefficients: tuple[tuple[tuple[float, float], tuple[float, float]], ...]
+    period: float
+    phase0: float = 0.0
+    direction: int = 1
+
+    def __post_init__(self) -> None:
+        c = _point("center", self.center)
+        coef = tuple(self.coefficients)
+        if not 1 <= len(coef) <= PATH_HARMONICS:
+            raise ValueError(f"coefficients must hold 1 to {PATH_HARMONICS} harmonics, got {len(coef)}")
+        pairs = tuple((_point(f"a{k}", ab[0]), _point(f"b{k}", ab[1])) for k, ab in enumerate(coef, 1))
+        if not any(any(v != 0.0 for v in a + b) for a, b in pairs):
+            raise ValueError("coefficients must not all be zero (the path would be a point)")
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "coefficients", pairs)
+        self._common()
+        harmonics = {}
+        for k, (a, b) in enumerate(pairs, 1):
+            harmonics[f"a{k}"], harmonics[f"b{k}"] = a, b
+        object.__setattr__(self, "row", _pack(c, self.omega, self.phase0, **harmonics))

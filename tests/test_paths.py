@@ -12,7 +12,7 @@ from redundant_env import engine as E
 from redundant_env.control import ComputedTorqueController
 from redundant_env.engine import Engine
 from redundant_env.layout import PATH, PATH_HARMONICS, STEP
-from redundant_env.paths import CircleTask, Path, evaluate
+from redundant_env.paths import CircleTask, Ellipse, FigureEight, FourierCurve, Path, evaluate
 from redundant_env.task import make_task
 
 
@@ -64,7 +64,7 @@ def test_compiled_path_equals_numpy_for_every_harmonic():
 
 
 @dataclass(frozen=True)
-class Ellipse(Path):
+class AxisEllipse(Path):
     """A new path family is one class: it fills the Fourier row."""
 
     center: tuple[float, float]
@@ -83,7 +83,7 @@ class Ellipse(Path):
 @pytest.mark.skipif(not E.HAVE_NUMBA, reason="numba not available")
 def test_a_new_family_runs_in_both_backends_unchanged():
     s = make_task()
-    ell = Ellipse((float(s.task.center[0]), float(s.task.center[1])), (0.1, 0.06), 4.0)
+    ell = AxisEllipse((float(s.task.center[0]), float(s.task.center[1])), (0.1, 0.06), 4.0)
     q0 = s.q_start  # off the ellipse by a few cm: the controller pulls the tool onto it
     ctrl = ComputedTorqueController()
     outs = []
@@ -95,3 +95,73 @@ def test_a_new_family_runs_in_both_backends_unchanged():
         outs.append(e.out[0].copy())
     np.testing.assert_allclose(outs[0], outs[1], rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(outs[0][STEP.x_d], evaluate(ell.row, outs[0][STEP.t] - 1e-3)[0], atol=1e-12)
+
+
+FAMILIES = [
+    CircleTask((0.7, 0.05), 0.08, 3.0, 0.4, -1),
+    Ellipse((0.65, 0.0), (0.12, 0.05), 5.0, rotation=0.7, phase0=1.0),
+    FigureEight((0.6, -0.1), (0.1, 0.04), 6.0, rotation=-0.3, direction=-1),
+    FourierCurve(
+        (0.6, 0.0),
+        (((0.1, 0.0), (0.0, 0.08)), ((0.01, -0.02), (0.0, 0.0)), ((0.0, 0.005), (0.003, 0.0))),
+        8.0,
+    ),
+]
+
+
+@pytest.mark.parametrize("path", FAMILIES, ids=lambda p: type(p).__name__)
+def test_each_family_is_closed_and_its_derivatives_are_those_of_its_position(path):
+    t = np.linspace(0.0, path.period, 97)
+    h = 1e-5
+    x, v, a = path.desired(t)
+    xp, vp, _ = path.desired(t + h)
+    xm, vm, _ = path.desired(t - h)
+    np.testing.assert_allclose(v, (xp - xm) / (2 * h), atol=1e-8)
+    np.testing.assert_allclose(a, (vp - vm) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(x[0], x[-1], atol=1e-14)  # one lap per period
+
+
+def test_family_geometry():
+    e = Ellipse((0.6, 0.1), (0.2, 0.05), 4.0, rotation=math.pi / 2)
+    np.testing.assert_allclose(e.desired(0.0)[0], (0.6, 0.3), atol=1e-15)  # major axis along z
+    f = FigureEight((0.6, 0.0), (0.1, 0.03), 4.0)
+    np.testing.assert_allclose(f.desired(0.0)[0], f.desired(2.0)[0], atol=1e-15)  # crosses at the centre
+    np.testing.assert_allclose(f.desired(1.0)[0], (0.7, 0.0), atol=1e-15)  # θ = π/2: (A, B sin π)
+    z = f.desired(np.linspace(0, 4, 401))[0][:, 1]
+    assert z.max() == pytest.approx(0.03, rel=1e-4)
+    c = CircleTask((0.6, 0.0), 0.1, 4.0)
+    fc = FourierCurve((0.6, 0.0), (((0.1, 0.0), (0.0, 0.1)),), 4.0)
+    np.testing.assert_array_equal(c.row, fc.row)
+    np.testing.assert_array_equal(
+        AxisEllipse((0.6, 0.0), (0.1, 0.05), 4.0).row, Ellipse((0.6, 0.0), (0.1, 0.05), 4.0).row
+    )
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: Ellipse((0.6, 0.0), (0.1, -0.05), 4.0), "axes"),
+        (lambda: Ellipse((0.6, 0.0), (0.1, 0.05), 0.0), "period"),
+        (lambda: FigureEight((0.6, math.nan), (0.1, 0.05), 4.0), "center"),
+        (lambda: FigureEight((0.6, 0.0), (0.1, 0.05), 4.0, direction=True), "direction"),
+        (lambda: FourierCurve((0.6, 0.0), (), 4.0), "harmonics"),
+        (lambda: FourierCurve((0.6, 0.0), (((0.0, 0.0), (0.0, 0.0)),), 4.0), "zero"),
+        (lambda: FourierCurve((0.6, 0.0), ((((0.1, 0.0), (0.0, 0.1))),) * 4, 4.0), "harmonics"),
+    ],
+)
+def test_bad_family_arguments_raise_value_error(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+@pytest.mark.skipif(not E.HAVE_NUMBA, reason="numba not available")
+@pytest.mark.parametrize("path", FAMILIES, ids=lambda p: type(p).__name__)
+def test_each_family_runs_the_same_in_both_backends(path):
+    from redundant_env.engine._scalar import path as compiled_path
+
+    for t in (0.0, 0.3 * path.period, 2.7):
+        x, v, a = path.desired(t)
+        got = compiled_path(path.row, t)
+        np.testing.assert_allclose(got[0:2], x, atol=1e-14)
+        np.testing.assert_allclose(got[2:4], v, atol=1e-13)
+        np.testing.assert_allclose(got[4:6], a, atol=1e-12)
