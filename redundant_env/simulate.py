@@ -121,7 +121,12 @@ def simulate(
     for _ in range(n):
         q, qd, t = eng.q[0].copy(), eng.qd[0].copy(), float(eng.t[0])
         if self_motion is not None:
-            speed[0] = float(self_motion(t, q, qd, kinematic_state(q, qd, ctrl.model)))
+            s = float(self_motion(t, q, qd, kinematic_state(q, qd, ctrl.model)))
+            if not math.isfinite(s):
+                raise ValueError(
+                    f"self_motion returned {s!r} at t = {t:.4f} s: it must be a finite speed (rad/s)"
+                )
+            speed[0] = s
         out = eng.step(speed)[0]
         if out[STEP.control_steps] > 0:  # the step ran (a non-finite command does not)
             rec[m, 0:3], rec[m, 3:6], rec[m, 6], rec[m, 7:] = q, qd, speed[0], out

@@ -167,3 +167,11 @@ def test_halving_the_step_changes_the_analytic_run_little(setup):
     ):
         assert abs(a[k] - b[k]) < tol * abs(b[k]), k
     assert b["rms_error_mm"] == pytest.approx(a["rms_error_mm"] / 2, rel=0.1)  # the ZOH error halves
+
+
+def test_a_non_finite_self_motion_is_a_clear_error():
+    from redundant_env.task import make_task
+
+    s = make_task()
+    with pytest.raises(ValueError, match="self_motion returned nan"):
+        simulate(s.task, s.q_start, s.qd_start, 0.01, self_motion=lambda t, q, qd, st: float("nan"))
