@@ -123,8 +123,10 @@ class _Closed(Path):
     """Fields and checks every closed-curve family shares: the lap ``period`` (s), the path
     angle at ``t = 0`` (``phase0``, rad) and the ``direction`` of travel (+1 or -1)."""
 
+    center: tuple[float, float]
     phase0: float
     direction: int
+    rotation: float  #: oriented families only (rad)
 
     def _common(self) -> None:
         object.__setattr__(self, "period", _number("period", self.period, positive=True, unit="s"))
@@ -135,6 +137,24 @@ class _Closed(Path):
     def omega(self) -> float:
         """Signed angular rate of the path parameter, rad/s."""
         return self.direction * 2.0 * math.pi / self.period
+
+    def _oriented(self, name: str) -> tuple[float, float]:
+        """Check ``center``, the positive pair ``name`` (m), ``rotation`` and the common fields of
+        an oriented family; returns the pair."""
+        pair = _point(name, getattr(self, name))
+        if not (pair[0] > 0.0 and pair[1] > 0.0):
+            raise ValueError(f"{name} must be two finite numbers > 0 m, got {getattr(self, name)!r}")
+        object.__setattr__(self, "center", _point("center", self.center))
+        object.__setattr__(self, name, pair)
+        object.__setattr__(self, "rotation", _number("rotation", self.rotation))
+        self._common()
+        return pair
+
+    def _rotate(self, u: tuple[float, float]) -> tuple[float, float]:
+        return _rotate(self.rotation, u)
+
+    def _packed(self, **harmonics: tuple[float, float]) -> Array:
+        return _pack(self.center, self.omega, self.phase0, **harmonics)
 
 
 @dataclass(frozen=True)
@@ -173,17 +193,8 @@ class Ellipse(_Closed):
     direction: int = 1
 
     def __post_init__(self) -> None:
-        c = _point("center", self.center)
-        ax = _point("axes", self.axes)
-        if not (ax[0] > 0.0 and ax[1] > 0.0):
-            raise ValueError(f"axes must be two finite numbers > 0 m, got {self.axes!r}")
-        object.__setattr__(self, "center", c)
-        object.__setattr__(self, "axes", ax)
-        object.__setattr__(self, "rotation", _number("rotation", self.rotation))
-        self._common()
-        psi = self.rotation
-        row = _pack(c, self.omega, self.phase0, a1=_rotate(psi, (ax[0], 0.0)), b1=_rotate(psi, (0.0, ax[1])))
-        object.__setattr__(self, "row", row)
+        (a, b), r = self._oriented("axes"), self._rotate
+        object.__setattr__(self, "row", self._packed(a1=r((a, 0.0)), b1=r((0.0, b))))
 
 
 @dataclass(frozen=True)
@@ -200,17 +211,8 @@ class FigureEight(_Closed):
     direction: int = 1
 
     def __post_init__(self) -> None:
-        c = _point("center", self.center)
-        sz = _point("size", self.size)
-        if not (sz[0] > 0.0 and sz[1] > 0.0):
-            raise ValueError(f"size must be two finite numbers > 0 m, got {self.size!r}")
-        object.__setattr__(self, "center", c)
-        object.__setattr__(self, "size", sz)
-        object.__setattr__(self, "rotation", _number("rotation", self.rotation))
-        self._common()
-        psi = self.rotation
-        row = _pack(c, self.omega, self.phase0, b1=_rotate(psi, (sz[0], 0.0)), b2=_rotate(psi, (0.0, sz[1])))
-        object.__setattr__(self, "row", row)
+        (w, h), r = self._oriented("size"), self._rotate
+        object.__setattr__(self, "row", self._packed(b1=r((w, 0.0)), b2=r((0.0, h))))
 
 
 @dataclass(frozen=True)
