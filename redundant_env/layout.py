@@ -35,6 +35,7 @@ __all__ = [
     "METRIC_MINS",
     "METRIC_SUMS",
     "OBS",
+    "OBS_V1",
     "PARAMS",
     "PATH",
     "PATH_HARMONICS",
@@ -174,8 +175,17 @@ PATH = Layout(
     + [(f"{ab}{k}", 2) for k in range(1, PATH_HARMONICS + 1) for ab in ("a", "b")],
 )
 
-#: Reward weights: ``w_h``, ``h_safe`` (m²), ``w_e`` (per mm RMS), ``w_tau``, termination penalty.
-REWARD = Layout("reward", [("w_h", 1), ("h_safe", 1), ("w_e", 1), ("w_tau", 1), ("penalty", 1)])
+#: Reward weights: ``w_h``, ``h_safe`` (m²), ``w_e`` (per mm RMS), ``w_tau``, the termination
+#: penalty, and the terms ``RedundantPuma-v0`` leaves at zero: ``w_dyn`` (torque beyond gravity
+#: compensation), ``w_s`` (self-motion effort ``(s / s_max)²``, ``s_max`` in rad/s), ``w_lim``
+#: (joint-limit nearness, a barrier that starts at ``lim_start`` of each half-range).
+REWARD = Layout(
+    "reward",
+    [
+        ("w_h", 1), ("h_safe", 1), ("w_e", 1), ("w_tau", 1), ("penalty", 1),
+        ("w_dyn", 1), ("w_s", 1), ("s_max", 1), ("w_lim", 1), ("lim_start", 1),
+    ],
+)  # fmt: skip
 
 #: Sums over the control steps of one engine call (the kernel's accumulators); an episode's
 #: totals are the same row summed over its calls (maxima and minima kept).
@@ -184,11 +194,14 @@ METRICS = Layout(
     [
         ("abs_tau", 3), ("tau_norm_sq", 1), ("tau_cmd_peak", 3), ("saturated_steps", 1),
         ("abs_e", 2), ("e_sq", 1), ("e_max", 1), ("h_min", 1), ("steps", 1),
+        ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1),
     ],
 )  # fmt: skip
 
 #: How each metric combines over control steps, engine calls and an episode.
-METRIC_SUMS = ("abs_tau", "tau_norm_sq", "saturated_steps", "abs_e", "e_sq", "steps")
+METRIC_SUMS = (
+    "abs_tau", "tau_norm_sq", "saturated_steps", "abs_e", "e_sq", "steps", "tau_dyn_sq", "limit", "effort",
+)  # fmt: skip
 METRIC_MAXES = ("tau_cmd_peak", "e_max")
 METRIC_MINS = ("h_min",)
 
@@ -199,7 +212,10 @@ def indices(layout: Layout, names: Sequence[str]) -> tuple[int, ...]:
 
 
 #: What one engine call reports per arm: the means over its control steps (SI units), the
-#: reward, and the last control step's signed torques, tool point, target and h.
+#: reward, the last control step's signed torques, tool point, target and h, and the means of
+#: the v1 score's terms: ``tau_dyn_sq`` (``Σ_j ((τ_j − g_j(q)) / τmax_j)² / 3``, the torque
+#: beyond the plant's gravity load), ``limit`` (the joint-limit barrier, mean over the joints)
+#: and ``effort`` (``(s / s_max)²``).
 STEP = Layout(
     "step result",
     [
@@ -207,6 +223,7 @@ STEP = Layout(
         ("e_mean_abs", 2), ("e_sq_mean", 1), ("e_max", 1), ("h_min", 1), ("control_steps", 1),
         ("reward", 1), ("status", 1), ("t", 1), ("self_motion", 1),
         ("tau", 3), ("tau_cmd", 3), ("x", 2), ("x_d", 2), ("h", 1),
+        ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1),
     ],
 )  # fmt: skip
 
@@ -233,6 +250,18 @@ OBS = Layout(
         "n_qd": "null-space speed `nᵀ q̇`",
     },
 )  # fmt: skip
+
+#: The observation of ``RedundantPuma-v1``: every field of :data:`OBS` at the same index and
+#: in the same units, then each joint's position in its range.
+OBS_V1 = Layout(
+    "observation (v1)",
+    [*OBS.fields, ("q_range", 3)],
+    units=OBS.units,
+    docs={
+        **OBS.docs,
+        "q_range": "`(q_j − mid_j) / half_j`: −1 and +1 at the joint's limits (0 for a joint without limits)",
+    },
+)
 
 # ------------------------------------------------------------------------------ constants
 #: Workspace maximum of ``h`` for the PUMA geometry, m² (the observation's scale).

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from redundant_env import engine as E
 from redundant_env.control import ComputedTorqueController
 from redundant_env.engine import Engine, episode_scores, pack_reward
-from redundant_env.layout import H_MAX, METRICS, OBS, STEP, Status
+from redundant_env.layout import H_MAX, METRICS, OBS_V1, STEP, Status
 from redundant_env.params import PumaParams
 from redundant_env.simulate import simulate, summarize
 from redundant_env.task import TaskConfig, make_task
@@ -23,6 +23,8 @@ pytestmark = pytest.mark.skipif(not E.HAVE_NUMBA, reason="numba not available")
 MODEL = PumaParams()
 SETUP = make_task()
 REWARD = pack_reward(1.0, 0.25 * H_MAX, 1.0, 1.0, 50.0)
+#: every term of the v1 score switched on
+REWARD_V1 = pack_reward(1.0, H_MAX, 1.0, 0.0, 50.0, w_dyn=2.0, w_s=0.5, s_max=8.0, w_lim=3.0, lim_start=0.3)
 
 
 def _pair(n, plant=MODEL, ctrl=None, factor=5.0, max_e=0.02, tasks=None, n_sub=10, servo=True):
@@ -52,7 +54,7 @@ def _run_both(engines, actions, noise=None):
         np.testing.assert_allclose(kb.q, nb.q, rtol=1e-9, atol=1e-11, err_msg=f"step {step}")
         np.testing.assert_allclose(kb.qd, nb.qd, rtol=1e-9, atol=1e-9, err_msg=f"step {step}")
         _assert_fields_close(kb.out, nb.out, STEP, f"step {step}")
-        _assert_fields_close(kb.obs, nb.obs, OBS, f"step {step}", rtol=1e-8, atol=1e-8)
+        _assert_fields_close(kb.obs, nb.obs, OBS_V1, f"step {step}", rtol=1e-8, atol=1e-8)
         _assert_fields_close(kb.totals, nb.totals, METRICS, f"step {step}")
         if np.all(kb.status != Status.OK):
             break
@@ -90,6 +92,8 @@ _plants = st.sampled_from(
         MODEL,
         replace(MODEL, payload=1.5, viscous_friction=(1.0, 0.5, 0.05)),
         replace(MODEL, include_motor_inertia=False),
+        # joint limits inside which the arm moves: the barrier and the q_range field are non-zero
+        replace(MODEL, joint_limits=((-1.0, 1.5), (-0.5, 3.0), (2.0, 4.0))),
     ]
 )
 _ctrls = st.sampled_from(
@@ -119,8 +123,9 @@ _tasks = st.builds(
     dq=st.lists(st.floats(-0.05, 0.05), min_size=6, max_size=6),
     speeds=st.lists(st.floats(-6.0, 6.0), min_size=4, max_size=4),
     factor=st.sampled_from([5.0, 0.4, math.inf]),
+    reward=st.sampled_from([REWARD, REWARD_V1]),
 )
-def test_backends_agree_field_by_field(task, plant, ctrl, servo, n_sub, dq, speeds, factor):
+def test_backends_agree_field_by_field(task, plant, ctrl, servo, n_sub, dq, speeds, factor, reward):
     """Random states, tasks, plants and controller options: every named field of the step
     result, the observation, the totals and the status agree between the backends."""
     s = make_task(task)
@@ -135,7 +140,7 @@ def test_backends_agree_field_by_field(task, plant, ctrl, servo, n_sub, dq, spee
             ctrl,
             factor,
             0.02,
-            REWARD,
+            reward,
             servo,
         )
     _run_both(engines, [np.array([v]) for v in speeds])

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..control import ComputedTorqueController
-from ..layout import CTRL, H_MAX, METRICS, OBS, PARAMS, PATH, STEP, Status
+from ..layout import CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
 from ..params import PumaParams
 from ..paths import Path
 from . import _numpy
@@ -68,8 +68,9 @@ def _numba_installed() -> bool:
 
 HAVE_NUMBA: bool = _numba_installed()
 
-#: SI features -> the observation's documented units (mm, fractions of h_max).
-OBS_SCALE = np.ones(OBS.size)
+#: SI features -> the observation's documented units (mm, fractions of h_max); the engine
+#: computes the :data:`~redundant_env.layout.OBS_V1` row, whose first fields are ``OBS``.
+OBS_SCALE = np.ones(OBS_V1.size)
 OBS_SCALE[OBS.e] = 1e3
 OBS_SCALE[OBS.e_dot] = 1e3
 OBS_SCALE[OBS.h] = 1.0 / H_MAX
@@ -187,7 +188,8 @@ class Engine:
     State (read freely, written by :meth:`place` and :meth:`step`): ``q``, ``qd`` (rad, rad/s),
     ``t`` (s), ``s`` (the last commanded null-space speed, rad/s), ``status`` (the last call's
     :class:`~redundant_env.layout.Status`), ``totals`` (episode sums, :data:`METRICS`), ``out``
-    (the last call's :data:`STEP` rows) and ``obs`` (the last observation, :data:`OBS`). The
+    (the last call's :data:`STEP` rows) and ``obs`` (the last observation, :data:`OBS_V1`, whose
+    first :data:`OBS` fields are the v0 observation). The
     parameter rows (``plant_rows``, ``model_rows``, ``ctrl``, ``path``, ``reward``) are set by
     :meth:`place` only: the compiled backend keeps its own block-major copy of them, so writing
     them directly would not reach it.
@@ -217,7 +219,7 @@ class Engine:
         self.reward = np.tile(pack_reward(), (n, 1))
         self.totals = np.zeros((n, METRICS.size))
         self.out = np.zeros((n, STEP.size))
-        self.obs = np.zeros((n, OBS.size))
+        self.obs = np.zeros((n, OBS_V1.size))
         self.obs_scale = OBS_SCALE
         self._zero_noise = np.zeros((n, 6))
         self.plants: list[PumaParams | None] = [None] * n

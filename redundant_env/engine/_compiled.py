@@ -29,12 +29,24 @@ import math
 
 import numpy as np
 
-from ..layout import CTRL, METRIC_MAXES, METRIC_SUMS, METRICS, OBS, PARAMS, PATH, REWARD, STEP, indices
+from ..layout import CTRL, METRIC_MAXES, METRIC_SUMS, METRICS, OBS_V1, PARAMS, PATH, REWARD, STEP, indices
 from ._jit import ijit, pjit, prange, vjit
-from ._scalar import control, features, finite, forward_dynamics, kin, path, solve_rows, trig
+from ._scalar import (
+    barrier,
+    control,
+    features,
+    finite,
+    forward_dynamics,
+    gravity,
+    joint_range,
+    kin,
+    path,
+    solve_rows,
+    trig,
+)
 
 BLOCK = 32
-NP, NC, NT, NR, NM = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size
+NP, NC, NT, NR, NM, NO = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size, OBS_V1.size
 # parameter rows of a block (stride BLOCK), kept by the engine between calls (:data:`PARAM_ROWS`)
 _BP = 0  # plant row
 _BMD = _BP + NP  # controller's model row
@@ -51,8 +63,8 @@ _RST = 8  # status: 0 running, > 0 ended in this call, -1 inactive arm
 _RM = 9  # metric sums of this call
 _RPR = _RM + NM  # the last control step: τ (3), τ_cmd (3), x (2), x_d (2), h
 _RNZ = _RPR + 11  # measurement noise of the observation: q (3), q̇ (3)
-_ROB = _RNZ + 6  # the observation's SI features (21)
-_NROWS = _ROB + 21
+_ROB = _RNZ + 6  # the observation's SI features (NO)
+_NROWS = _ROB + NO
 
 
 # named indices (compile-time constants)
@@ -72,10 +84,12 @@ _M_E, _M_E2, _M_EMAX, _M_H, _M_N = (
     METRICS.h_min,
     METRICS.steps,
 )
+_M_TD, _M_LIM, _M_EF = METRICS.tau_dyn_sq, METRICS.limit, METRICS.effort
 #: metric fields that add up over calls, and those that are maxima (h_min is the minimum)
 _SUMS = indices(METRICS, METRIC_SUMS)
 _MAXES = indices(METRICS, METRIC_MAXES)
 _W_H, _W_HS, _W_E, _W_T, _W_P = REWARD.w_h, REWARD.h_safe, REWARD.w_e, REWARD.w_tau, REWARD.penalty
+_W_D, _W_S, _W_SM, _W_L, _W_LS = REWARD.w_dyn, REWARD.w_s, REWARD.s_max, REWARD.w_lim, REWARD.lim_start
 
 
 @ijit
@@ -200,6 +214,15 @@ def _block_step(W, Pb, nb, dt):
         W[o + _M_EMAX * B] = max(W[o + _M_EMAX * B], math.sqrt(e2)) if acc else W[o + _M_EMAX * B]
         W[o + _M_H * B] = min(W[o + _M_H * B], h) if acc else W[o + _M_H * B]
         W[o + _M_N * B] += one
+        # the v1 score's per-step terms: torque beyond the plant's gravity load, joint-limit barrier
+        g1, g2, g3 = gravity(C1, S1, C2, S2, C3, S3, P)
+        y1, y2, y3 = (ta1 - g1) / L1, (ta2 - g2) / L2, (ta3 - g3) / L3
+        W[o + _M_TD * B] += one * ((y1 * y1 + y2 * y2 + y3 * y3) / 3.0)
+        ls = Pb[(_BRW + _W_LS) * B + j]
+        b1 = barrier(joint_range(q1, C[_QLO], C[_QHI]), ls)
+        b2 = barrier(joint_range(q2, C[_QLO + 1], C[_QHI + 1]), ls)
+        b3 = barrier(joint_range(q3, C[_QLO + 2], C[_QHI + 2]), ls)
+        W[o + _M_LIM * B] += one * ((b1 + b2 + b3) / 3.0)
         p = _RPR * B + j
         W[p + 0 * B] = ta1 if acc else W[p + 0 * B]
         W[p + 1 * B] = ta2 if acc else W[p + 1 * B]
@@ -225,6 +248,7 @@ def _block_features(W, Pb, nb):
             W[(_RQ + 2) * B + j] + W[(_RNZ + 2) * B + j], W[_RV * B + j] + W[(_RNZ + 3) * B + j],
             W[(_RV + 1) * B + j] + W[(_RNZ + 4) * B + j], W[(_RV + 2) * B + j] + W[(_RNZ + 5) * B + j],
             W[_RT * B + j], _ld_path(Pb, _BTK * B + j), _ld_params(Pb, _BMD * B + j),
+            _ld_ctrl(Pb, _BC * B + j),
         )  # fmt: skip
         W[(_ROB + 0) * B + j] = f[0]
         W[(_ROB + 1) * B + j] = f[1]
@@ -247,6 +271,9 @@ def _block_features(W, Pb, nb):
         W[(_ROB + 18) * B + j] = f[18]
         W[(_ROB + 19) * B + j] = f[19]
         W[(_ROB + 20) * B + j] = f[20]
+        W[(_ROB + 21) * B + j] = f[21]
+        W[(_ROB + 22) * B + j] = f[22]
+        W[(_ROB + 23) * B + j] = f[23]
 
 
 _S_TAU, _S_PK, _S_TN, _S_SAT = (
@@ -263,7 +290,7 @@ _S_E, _S_E2, _S_EMAX, _S_H, _S_N = (
     STEP.control_steps,
 )
 _S_R, _S_ST, _S_T, _S_S, _S_PR = STEP.reward, STEP.status, STEP.t, STEP.self_motion, STEP.start("tau")
-_O_E, _O_ED, _O_H, _O_G = OBS.start("e"), OBS.start("e_dot"), OBS.h, OBS.n_grad_h
+_S_TD, _S_LIM, _S_EF = STEP.tau_dyn_sq, STEP.limit, STEP.effort
 
 
 @vjit
@@ -315,11 +342,21 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
             o[_S_N] = m
             st = W[_RST * B + j]
             r = _BRW * B + j
+            sm = s[i] / Pb[r + _W_SM * B]
+            ef = sm * sm
+            ef = ef if finite(ef) else 0.0  # a non-finite speed ran no step
+            W[(_RM + _M_EF) * B + j] = ef * m
+            o[_S_TD] = W[(_RM + _M_TD) * B + j] / nn
+            o[_S_LIM] = W[(_RM + _M_LIM) * B + j] / nn
+            o[_S_EF] = ef
             o[_S_R] = (
                 Pb[r + _W_H * B] * min(hmin / Pb[r + _W_HS * B], 1.0)
                 - Pb[r + _W_E * B] * (math.sqrt(o[_S_E2]) * 1e3)
                 - Pb[r + _W_T * B] * o[_S_TN]
                 - Pb[r + _W_P * B] * (1.0 if st != 0.0 else 0.0)
+                - Pb[r + _W_D * B] * o[_S_TD]
+                - Pb[r + _W_S * B] * ef
+                - Pb[r + _W_L * B] * o[_S_LIM]
             )
             o[_S_ST] = st
             status[i] = int(st)
@@ -341,7 +378,7 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
     _block_features(W, Pb, nb)
     for j in range(nb):
         ob = obs[i0 + j]
-        for k in range(21):
+        for k in range(NO):
             ob[k] = W[(_ROB + k) * B + j] * scale[k]
 
 
@@ -377,10 +414,10 @@ def observe(q, qd, t, blk, scale, obs):
         Pb, j = blk[i // B], i % B
         f = features(
             q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], t[i], _ld_path(Pb, _BTK * B + j),
-            _ld_params(Pb, _BMD * B + j),
+            _ld_params(Pb, _BMD * B + j), _ld_ctrl(Pb, _BC * B + j),
         )  # fmt: skip
         ob = obs[i]
-        for k in range(21):
+        for k in range(NO):
             ob[k] = f[k] * scale[k]
 
 

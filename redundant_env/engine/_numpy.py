@@ -11,16 +11,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics import forward_dynamics
+from ..dynamics import forward_dynamics, gravity_torque
 from ..kinematics import jacobian, kinematic_state, pseudo_inverse
-from ..layout import CTRL, METRIC_MAXES, METRICS, OBS, REWARD, STEP, Status, indices
+from ..layout import CTRL, METRIC_MAXES, METRICS, OBS_V1, REWARD, STEP, Status, indices
 from ..params import PumaParams
 from ..paths import evaluate, phase
 
 if TYPE_CHECKING:
     from . import Engine
 
-__all__ = ["features", "resolved_rate", "rk4_step", "step"]
+__all__ = ["barrier", "features", "joint_range", "resolved_rate", "rk4_step", "step"]
 
 Array = NDArray[np.float64]
 _SUMS_MAX = indices(METRICS, METRIC_MAXES)
@@ -44,6 +44,21 @@ def rk4_step(q: Array, qd: Array, tau: Array, dt: float, params: PumaParams) -> 
     return q_next, qd_next
 
 
+def joint_range(q: Array, lo: Array, hi: Array) -> Array:
+    """``(q − mid) / half`` per joint (−1 … 1 between the limits ``lo < hi``, rad); 0 for a joint
+    whose limits are infinite."""
+    has = np.isfinite(lo) & np.isfinite(hi)
+    mid = np.where(has, 0.5 * (np.where(has, lo, 0.0) + np.where(has, hi, 0.0)), 0.0)
+    inv = np.where(has, 2.0 / np.where(has, hi - lo, 1.0), 0.0)
+    return (q - mid) * inv
+
+
+def barrier(u: Array, start: Array | float) -> Array:
+    """Joint-limit nearness ``(max(0, |u| − start) / (1 − start))²`` (0 inside, 1 at the limit)."""
+    d = np.maximum(np.abs(u) - start, 0.0) / (1.0 - start)
+    return d * d
+
+
 def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
     """Advance the active arms of ``eng`` by ``eng.n_sub`` control steps (see :mod:`._compiled`
     for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status."""
@@ -62,6 +77,7 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
         factor, max_e = C[CTRL.torque_factor], C[CTRL.max_error]
         lo, hi = C[CTRL.q_lo], C[CTRL.q_hi]
         lim = np.array(ctrl.model.torque_limits)
+        lstart = eng.reward[idx, REWARD.lim_start][:, None]
         q, qd, t = eng.q[idx].copy(), eng.qd[idx].copy(), eng.t[idx].copy()
         s, rows = eng.s[idx], eng.path[idx]
         m = np.zeros((len(idx), METRICS.size))
@@ -93,6 +109,8 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
             m[a, METRICS.e_max] = np.maximum(m[a, METRICS.e_max], np.sqrt(e2))
             m[a, METRICS.h_min] = np.minimum(m[a, METRICS.h_min], h)
             m[a, METRICS.steps] += 1.0
+            m[a, METRICS.tau_dyn_sq] += np.sum(((ta - gravity_torque(q[a], plant)) / lim) ** 2, axis=1) / 3.0
+            m[a, METRICS.limit] += np.sum(barrier(joint_range(q[a], lo, hi), lstart[a]), axis=1) / 3.0
             probe[a] = np.concatenate([ta, tc, x, x_d, h[:, None]], axis=1)
             over = np.any(np.abs(tc) > factor * lim, axis=1)
             st[a[over]] = Status.TORQUE
@@ -135,16 +153,26 @@ def _results(eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64]
     o[:, STEP.h_min] = h_min
     o[:, STEP.control_steps] = n
     R = eng.reward[idx]
+    with np.errstate(invalid="ignore", over="ignore"):
+        ef = (eng.s[idx] / R[:, REWARD.s_max]) ** 2
+    ef = np.where(np.isfinite(ef), ef, 0.0)  # a non-finite speed ran no step
+    m[:, METRICS.effort] = ef * n
+    o[:, STEP.tau_dyn_sq] = m[:, METRICS.tau_dyn_sq] / nn
+    o[:, STEP.limit] = m[:, METRICS.limit] / nn
+    o[:, STEP.effort] = ef
     o[:, STEP.reward] = (
         R[:, REWARD.w_h] * np.minimum(h_min / R[:, REWARD.h_safe], 1.0)
         - R[:, REWARD.w_e] * (np.sqrt(o[:, STEP.e_sq_mean]) * 1e3)
         - R[:, REWARD.w_tau] * o[:, STEP.tau_norm_sq]
         - R[:, REWARD.penalty] * (st != 0)
+        - R[:, REWARD.w_dyn] * o[:, STEP.tau_dyn_sq]
+        - R[:, REWARD.w_s] * ef
+        - R[:, REWARD.w_lim] * o[:, STEP.limit]
     )
     o[:, STEP.status] = st
     o[:, STEP.t] = eng.t[idx]
     o[:, STEP.self_motion] = eng.s[idx]
-    o[:, STEP.start("tau") :] = probe
+    o[:, STEP.start("tau") : STEP.h + 1] = probe
     eng.out[idx] = o
     tot = eng.totals[idx]
     mx = list(_SUMS_MAX)
@@ -155,8 +183,9 @@ def _results(eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64]
 
 
 def features(eng: Engine, q: Array, qd: Array) -> Array:
-    """The observation (documented units, :data:`OBS`) of every arm of ``eng`` at ``(q, q̇)``."""
-    out = np.empty((eng.n, OBS.size))
+    """The observation (documented units, :data:`OBS_V1`) of every arm of ``eng`` at ``(q, q̇)``."""
+    out = np.empty((eng.n, OBS_V1.size))
+    OBS = OBS_V1
     groups: dict[int, list[int]] = {}
     for i in range(eng.n):
         groups.setdefault(id(eng.models[i]), []).append(i)
@@ -179,6 +208,7 @@ def features(eng: Engine, q: Array, qd: Array) -> Array:
         o[:, OBS.n] = st.n
         o[:, OBS.n_grad_h] = np.einsum("ki,ki->k", st.n, st.grad_h)
         o[:, OBS.n_qd] = np.einsum("ki,ki->k", st.n, qd[idx])
+        o[:, OBS.q_range] = joint_range(q[idx], eng.ctrl[idx][:, CTRL.q_lo], eng.ctrl[idx][:, CTRL.q_hi])
         out[idx] = o
     return out * eng.obs_scale
 

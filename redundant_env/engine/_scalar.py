@@ -22,6 +22,7 @@ _J, _P, _R, _W = PARAMS.start("J"), PARAMS.start("p"), PARAMS.start("r"), PARAMS
 _MOT, _FRI, _GRAV = PARAMS.start("motor"), PARAMS.start("friction"), PARAMS.gravity
 _TLIM = PARAMS.start("torque_limit")
 _KP, _KV, _KN = CTRL.kp, CTRL.kv, CTRL.kn
+_QLO, _QHI = CTRL.start("q_lo"), CTRL.start("q_hi")
 _DLS_L2, _DLS_H = CTRL.dls_lambda_sq, CTRL.dls_threshold
 _CX, _CZ = PATH.start("center"), PATH.start("center") + 1
 _OM, _PH0 = PATH.omega, PATH.phase0
@@ -142,6 +143,34 @@ def dyn(C1, S1, C2, S2, C3, S3, v1, v2, v3, P):
 
 
 @ijit
+def gravity(C1, S1, C2, S2, C3, S3, P):
+    """The gravity load ``g(q)`` of one arm (N·m), the gravity part of :func:`dyn`'s bias."""
+    g = P[_GRAV]
+    G1 = -g * (P[_W] * C1 + P[_W + 1] * S1)
+    G2 = -g * (P[_W + 2] * C2 + P[_W + 3] * S2)
+    G3 = -g * (P[_W + 4] * C3 + P[_W + 5] * S3)
+    return G1 + G2 + G3, G2 + G3, G3
+
+
+@ijit
+def joint_range(q, lo, hi):
+    """``(q − mid) / half`` of a joint with limits ``lo < hi`` (rad): −1 and +1 at the limits;
+    0 where a limit is infinite (no limit). Branch-free."""
+    has = finite(lo) & finite(hi)
+    mid = 0.5 * (lo + hi) if has else 0.0
+    inv = 2.0 / (hi - lo) if has else 0.0
+    return (q - mid) * inv
+
+
+@ijit
+def barrier(u, start):
+    """Joint-limit nearness ``(max(0, |u| − start) / (1 − start))²``: 0 inside ``|u| <= start``,
+    1 at the limit."""
+    d = max(abs(u) - start, 0.0) / (1.0 - start)
+    return d * d
+
+
+@ijit
 def forward_dynamics(C1, S1, C2, S2, C3, S3, v1, v2, v3, t1, t2, t3, P):
     """``A⁻¹ (tau - c - g - B q̇)`` of one arm (adjugate over determinant)."""
     a11, a12, a13, a22, a23, a33, b1, b2, b3 = dyn(C1, S1, C2, S2, C3, S3, v1, v2, v3, P)
@@ -241,9 +270,10 @@ def n_dot_dc(d11, d12, d13, d21, d22, d23, j11, j12, j13, j21, j22, j23, n1, n2,
 
 
 @ijit
-def features(q1, q2, q3, v1, v2, v3, t, T, M):
+def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
     """The observation's SI features of one arm: ``sin q, cos q, q̇, e, ė, sin θ, cos θ, h, n,
-    n·∇h, nᵀq̇`` (21 values, the order of :data:`redundant_env.layout.OBS`)."""
+    n·∇h, nᵀq̇`` and each joint's position in its range (24 values, the order of
+    :data:`redundant_env.layout.OBS_V1`; the first 21 are :data:`~redundant_env.layout.OBS`)."""
     C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
     (x, z, xd, zd, j11, j12, j13, j21, j22, j23, _jdx, _jdz, cx, cy, cz, t2x, t2z, t3x, t3z) = kin(
         C1, S1, C2, S2, C3, S3, v1, v2, v3, M
@@ -263,4 +293,6 @@ def features(q1, q2, q3, v1, v2, v3, t, T, M):
     return (
         S1, s2, s3, C1, c2, c3, v1, v2, v3,
         xdx - x, xdz - z, vdx - xd, vdz - zd, sth, cth, h, n1, n2, n3, ndh, n1 * v1 + n2 * v2 + n3 * v3,
+        joint_range(q1, C[_QLO], C[_QHI]), joint_range(q2, C[_QLO + 1], C[_QHI + 1]),
+        joint_range(q3, C[_QLO + 2], C[_QHI + 2]),
     )  # fmt: skip
