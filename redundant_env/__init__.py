@@ -34,6 +34,12 @@ def _register() -> None:
         # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
         reward_threshold=REWARD_THRESHOLD,
     )
+    register(
+        id="RedundantPuma-v1",
+        entry_point="redundant_env.env_v1:RedundantPumaV1Env",
+        vector_entry_point="redundant_env.env_v1:RedundantPumaV1VectorEnv",
+        max_episode_steps=1200,
+    )
 
 
 _register()

@@ -1,4 +1,8 @@
-"""Validated options of ``RedundantPuma-v0`` (shared by the single and the vector env).
+"""Validated options of ``RedundantPuma-v0`` and ``RedundantPuma-v1`` (shared by the single and
+the vector envs). ``version`` picks the option set: v0's circle options (``task``, ``radius``,
+…) do not exist on v1, v1's suite and score options (``split``, ``perturbed``,
+``reward_dynamic_torque``, …) do not exist on v0, and v1 has its own defaults
+(:data:`V1_DEFAULTS`).
 
 Every keyword of :class:`EnvConfig` is a constructor keyword of
 :class:`~redundant_env.env.RedundantPumaEnv` and
@@ -17,9 +21,20 @@ import numpy as np
 from .control import ComputedTorqueController
 from .layout import DLS_LAMBDA_MAX, DLS_THRESHOLD, MAX_SELF_MOTION_SPEED
 from .params import PUMA560_JOINT_LIMITS, PumaParams
+from .suite import JOINT_LIMITS as V1_JOINT_LIMITS
 from .task import TaskConfig
 
-__all__ = ["DOCS", "RANGES", "EnvConfig", "Interval", "arguments_markdown"]
+__all__ = [
+    "DOCS",
+    "RANGES",
+    "V0_ONLY",
+    "V1_DEFAULTS",
+    "V1_ONLY",
+    "EnvConfig",
+    "Interval",
+    "arguments_markdown",
+    "option_names",
+]
 
 
 def _num(v: float) -> str:
@@ -62,6 +77,7 @@ class Interval:
 
 
 TASKS = ("default", "random", "random-mismatch")
+SPLIT_NAMES = ("train", "test")
 CONTROLLERS = ("pinv", "dls")
 BACKENDS = ("auto", "numba", "numpy")
 FRAME_SKIP = (1, 100)
@@ -91,6 +107,10 @@ RANGES: dict[str, Interval] = {
     "termination_penalty": Interval(0.0, 1e6),
     "torque_limit_factor": Interval(1.0, 1e6, allow_inf=True),
     "max_tracking_error": Interval(0.0, 1.0, lo_open=True, allow_inf=True),
+    "reward_dynamic_torque": Interval(0.0, 1e6),
+    "reward_self_motion": Interval(0.0, 1e6),
+    "reward_joint_limits": Interval(0.0, 1e6),
+    "limit_margin": Interval(0.0, 1.0, hi_open=True),
 }
 
 
@@ -141,6 +161,34 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "torque_limit_factor": ("", "", "termination: commanded torque over this many actuator limits"),
     "max_tracking_error": ("m", "", "termination: tracking-error bound"),
     "backend": ("", _choices(BACKENDS), "compiled kernels or the numpy fallback"),
+    "split": ("", _choices(SPLIT_NAMES), "the task seeds drawn at reset (`redundant_env.suite.SPLITS`)"),
+    "perturbed": ("", "bool", "perturbed plant: masses and inertias × U(0.9, 1.1), payload U(0, 1) kg"),
+    "reward_dynamic_torque": ("", "", "weight of the torque beyond gravity compensation"),
+    "reward_self_motion": ("", "", "weight of the self-motion effort `(s / s_max)²`"),
+    "reward_joint_limits": ("", "", "weight of the joint-limit barrier"),
+    "limit_margin": ("", "", "barrier start, as a fraction of each joint's half-range"),
+}
+
+#: Options of v0 only (its circle), of v1 only (its suite and score terms).
+V0_ONLY = ("task", "radius", "period", "start_phase", "tangent_angle", "gap", "direction", "offset")
+V1_ONLY = (
+    "split",
+    "perturbed",
+    "reward_dynamic_torque",
+    "reward_self_motion",
+    "reward_joint_limits",
+    "limit_margin",
+)
+#: v1's defaults where they differ from v0's: the joint ranges of the suite, manipulability
+#: counted up to ``h_max`` (no saturation), the torque term beyond gravity compensation in
+#: place of the full torque, and unit weights on the self-motion effort and the joint limits.
+V1_DEFAULTS: dict[str, object] = {
+    "joint_limits": V1_JOINT_LIMITS,
+    "h_safe_fraction": 1.0,
+    "reward_torque": 0.0,
+    "reward_dynamic_torque": 1.0,
+    "reward_self_motion": 1.0,
+    "reward_joint_limits": 1.0,
 }
 
 
@@ -180,9 +228,23 @@ class EnvConfig:
     torque_limit_factor: float = 5.0
     max_tracking_error: float = 0.02
     backend: str = "auto"
+    split: str = "train"
+    perturbed: bool = False
+    reward_dynamic_torque: float = 0.0
+    reward_self_motion: float = 0.0
+    reward_joint_limits: float = 0.0
+    limit_margin: float = 0.5
+    version: int = 0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if isinstance(self.version, bool) or not isinstance(self.version, int) or self.version not in (0, 1):
+            raise ValueError(f"version must be 0 or 1, got {self.version!r}")
+        if not isinstance(self.split, str) or self.split not in SPLIT_NAMES:
+            raise ValueError(f"split must be one of {list(SPLIT_NAMES)}, got {self.split!r}")
+        if not isinstance(self.perturbed, (bool, np.bool_)):
+            raise ValueError(f"perturbed must be a bool, got {self.perturbed!r}")
+        set_(self, "perturbed", bool(self.perturbed))
         for name, choices in (("task", TASKS), ("controller", CONTROLLERS), ("backend", BACKENDS)):
             v = getattr(self, name)
             if not isinstance(v, str) or v not in choices:
@@ -287,16 +349,31 @@ class EnvConfig:
         )
 
     @classmethod
-    def from_kwargs(cls, **kwargs: object) -> EnvConfig:
-        names = {f.name for f in fields(cls)}
+    def from_kwargs(cls, version: int = 0, **kwargs: object) -> EnvConfig:
+        """The options of env version ``version`` from keyword arguments (``TypeError`` for a
+        name that version does not have; v1 starts from :data:`V1_DEFAULTS`)."""
+        names = set(option_names(version))
         unknown = sorted(set(kwargs) - names)
         if unknown:
-            raise TypeError(f"unknown option(s) {unknown}; valid: {sorted(names)}")
-        return cls(**kwargs)  # type: ignore[arg-type]
+            raise TypeError(
+                f"unknown option(s) {unknown} of RedundantPuma-v{version}; valid: {sorted(names)}"
+            )
+        base = dict(V1_DEFAULTS) if version == 1 else {}
+        return cls(version=version, **{**base, **kwargs})  # type: ignore[arg-type]
 
 
-def _default_text(f: Field) -> str:
-    v = f.default
+def option_names(version: int = 0) -> list[str]:
+    """The keyword arguments of ``RedundantPuma-v{version}``, in table order."""
+    if version not in (0, 1):
+        raise ValueError(f"version must be 0 or 1, got {version!r}")
+    skip = set(V1_ONLY if version == 0 else V0_ONLY) | {"version"}
+    return [f.name for f in fields(EnvConfig) if f.name not in skip]
+
+
+def _default_text(f: Field, version: int = 0) -> str:
+    v = V1_DEFAULTS.get(f.name, f.default) if version == 1 else f.default
+    if f.name == "joint_limits" and isinstance(v, tuple):
+        return "`suite.JOINT_LIMITS`"
     if isinstance(v, str):
         return f"`{v!r}`"
     if isinstance(v, float) and v == math.pi / 2:
@@ -304,14 +381,17 @@ def _default_text(f: Field) -> str:
     return f"{v}" if isinstance(v, (bool, int, type(None))) else f"{v:g}"
 
 
-def arguments_markdown() -> str:
+def arguments_markdown(version: int = 0) -> str:
     """The argument table of the docs (README, env docstring): one row per option, with its
     default (from :class:`EnvConfig`), its range (from :data:`RANGES` and the checks above)
     and its meaning (:data:`DOCS`)."""
     rows = ["| argument | default | range | unit | meaning |", "|---|---|---|---|---|"]
+    names = set(option_names(version))
     for f in fields(EnvConfig):
+        if f.name not in names:
+            continue
         unit, rng, meaning = DOCS[f.name]
         if f.name in RANGES:
             rng = RANGES[f.name].text()
-        rows.append(f"| `{f.name}` | {_default_text(f)} | {rng} | {unit} | {meaning} |")
+        rows.append(f"| `{f.name}` | {_default_text(f, version)} | {rng} | {unit} | {meaning} |")
     return "\n".join(rows)

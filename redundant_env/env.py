@@ -115,7 +115,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from .config import EnvConfig, arguments_markdown
-from .episode import EpisodeCore, info, obs_space, scalar_action
+from .episode import INFO_FIELDS, EpisodeCore, info, obs_space, scalar_action
 from .layout import H_MAX, OBS, REASONS, STEP
 from .params import PumaParams
 from .task import TaskSetup
@@ -146,6 +146,9 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),
     #: set per instance so that a video of one frame per step plays in real time.
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+    #: The env version whose options, task and score this class runs (0: the paper's task).
+    VERSION = 0
+    _info_fields = INFO_FIELDS
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -153,10 +156,10 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.config = EnvConfig.from_kwargs(**kwargs)
+        self.config = EnvConfig.from_kwargs(self.VERSION, **kwargs)
         self._core = EpisodeCore(self.config, 1)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
-        self.observation_space = obs_space()
+        self.observation_space = obs_space(self._core.obs_layout)
         self.dt = self.config.agent_dt
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.setup: TaskSetup | None = None
@@ -166,11 +169,18 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
     # --------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self.setup = self._core.place(0, self.np_random)
-        obs = self._core.engine.observe(self._core.noise([self.np_random]))[0].astype(np.float32)
+        task_seed = None if options is None else options.get("task_seed")
+        if task_seed is not None and self.VERSION == 0:
+            raise ValueError("options['task_seed'] exists on RedundantPuma-v1 only")
+        self.setup = self._core.place(0, self.np_random, task_seed)
+        core = self._core
+        obs = core.engine.observe(core.noise([self.np_random]))[0, : core.n_obs].astype(np.float32)
         if self.render_mode == "human":
             self.render()
-        return obs, {"t": 0.0, "termination": ""}
+        info_: dict[str, Any] = {"t": 0.0, "termination": ""}
+        if self.VERSION == 1:
+            info_["task_seed"] = int(core.task_seeds[0])
+        return obs, info_
 
     def step(self, action: Any):
         if self.setup is None:
@@ -179,9 +189,9 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         self._speed[0] = scalar_action(action) * core.s_max
         row = core.engine.step(self._speed, None, core.noise([self.np_random]))[0].tolist()
         terminated = row[STEP.status] != 0.0
-        obs = core.engine.obs[0].astype(np.float32)
+        obs = core.engine.obs[0, : core.n_obs].astype(np.float32)
         reward = row[STEP.reward]
-        info_ = info(row)
+        info_ = info(row, self._info_fields)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info_

@@ -13,12 +13,14 @@ from gymnasium import spaces
 from .config import EnvConfig
 from .engine import Engine, pack_reward
 from .kinematics import as_real_array
-from .layout import H_MAX, OBS, REASONS, STEP
+from .layout import H_MAX, OBS, OBS_V1, REASONS, STEP, Layout
 from .params import PumaParams
+from .suite import SPLITS, make_suite_setup, perturbed_plant, sample_task
 from .task import TaskConfig, TaskSetup, make_task
 
 __all__ = [
     "INFO_FIELDS",
+    "V1_INFO_FIELDS",
     "EpisodeCore",
     "infos",
     "obs_space",
@@ -42,30 +44,42 @@ INFO_FIELDS: dict[str, type] = {
     "self_motion": float,
     "t": float,
 }
+#: v1's ``info`` keys: v0's and the means of the score's terms over the step.
+V1_INFO_FIELDS: dict[str, type] = {**INFO_FIELDS, "tau_dyn_sq": float, "limit": float, "effort": float}
 _REASON_TABLE = np.array([REASONS[k] for k in sorted(REASONS)], dtype=object)
-_INFO = [(k, getattr(STEP, k), typ) for k, typ in INFO_FIELDS.items()]
 
 
-def infos(out: np.ndarray) -> dict[str, Any]:
+def _fields(names: dict[str, type]) -> list[tuple[str, Any, type]]:
+    return [(k, getattr(STEP, k), typ) for k, typ in names.items()]
+
+
+_INFO = {id(INFO_FIELDS): _fields(INFO_FIELDS), id(V1_INFO_FIELDS): _fields(V1_INFO_FIELDS)}
+
+
+def infos(out: np.ndarray, names: dict[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows
     (views of ``out``, which the engine allocates afresh at every step; counts as ints)."""
-    d: dict[str, Any] = {k: out[:, f].astype(np.int64) if typ is int else out[:, f] for k, f, typ in _INFO}
+    d: dict[str, Any] = {
+        k: out[:, f].astype(np.int64) if typ is int else out[:, f] for k, f, typ in _INFO[id(names)]
+    }
     d["termination"] = _REASON_TABLE[out[:, STEP.status].astype(np.int64)]
     return d
 
 
-def info(row: list[float]) -> dict[str, Any]:
+def info(row: list[float], names: dict[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list."""
     d: dict[str, Any] = {}
-    for k, f, typ in _INFO:
+    for k, f, typ in _INFO[id(names)]:
         d[k] = np.array(row[f]) if isinstance(f, slice) else typ(row[f])
     d["termination"] = REASONS[int(row[STEP.status])]
     return d
 
 
-def obs_space() -> spaces.Box:
-    """The observation space: exact bounds where a feature is bounded, else infinite."""
-    high = np.full(OBS.size, np.inf, dtype=np.float32)
+def obs_space(layout: Layout = OBS) -> spaces.Box:
+    """The observation space of ``layout`` (:data:`OBS` or :data:`OBS_V1`): exact bounds where a
+    feature is bounded, else infinite (``q_range`` is ±1 at the limits but passes them on the
+    step that ends an episode there)."""
+    high = np.full(layout.size, np.inf, dtype=np.float32)
     for f in (OBS.sin_q, OBS.cos_q, OBS.sin_phase, OBS.cos_phase, OBS.h, OBS.n):
         high[f] = 1.0
     low = -high
@@ -147,6 +161,10 @@ class EpisodeCore:
 
     def __init__(self, cfg: EnvConfig, n: int) -> None:
         self.cfg = cfg
+        self.version = cfg.version
+        self.obs_layout = OBS_V1 if cfg.version == 1 else OBS
+        self.n_obs = self.obs_layout.size
+        self.task_seeds = np.full(n, -1, dtype=np.int64)
         self.model = cfg.model()
         self.plant = cfg.plant(self.model)
         self.controller = cfg.make_controller(self.model)
@@ -158,10 +176,15 @@ class EpisodeCore:
             cfg.reward_error,
             cfg.reward_torque,
             cfg.termination_penalty,
+            cfg.reward_dynamic_torque,
+            cfg.reward_self_motion,
+            cfg.max_self_motion_speed,
+            cfg.reward_joint_limits,
+            cfg.limit_margin,
         )
         self.noisy = cfg.obs_noise_q > 0.0 or cfg.obs_noise_qd > 0.0
         self.default_setup: TaskSetup | None = None
-        if cfg.task == "default":
+        if cfg.version == 0 and cfg.task == "default":
             self.default_setup = make_task(cfg.task_config(), self.model, cfg.backend)
             self._check_limits(self.default_setup, self.plant)
 
@@ -178,9 +201,31 @@ class EpisodeCore:
                 "beyond the real PUMA's ±100° (the paper ignores joint limits)"
             )
 
-    def place(self, i: int, rng: np.random.Generator) -> TaskSetup:
-        """Start the episode of arm ``i`` (samples the task in the random suites)."""
-        if self.default_setup is not None:
+    def draw_seed(self, rng: np.random.Generator, task_seed: int | None = None) -> int:
+        """A v1 task seed of the split: ``task_seed`` (checked) or one drawn from ``rng``."""
+        lo, hi = SPLITS[self.cfg.split]
+        if task_seed is None:
+            return int(lo + rng.integers(hi - lo))
+        if (
+            isinstance(task_seed, bool)
+            or not isinstance(task_seed, (int, np.integer))
+            or not lo <= task_seed < hi
+        ):
+            raise ValueError(
+                f"task_seed must be an int in [{lo}, {hi}) for split={self.cfg.split!r}, got {task_seed!r}"
+            )
+        return int(task_seed)
+
+    def place(self, i: int, rng: np.random.Generator, task_seed: int | None = None) -> TaskSetup:
+        """Start the episode of arm ``i`` (samples the task in the random suites; v1: the task of
+        ``task_seed``, or of a seed of the split drawn from ``rng``)."""
+        if self.version == 1:
+            seed = self.draw_seed(rng, task_seed)
+            task = sample_task(seed, self.cfg.perturbed, self.model)
+            setup = make_suite_setup(task, self.model, self.cfg.backend)
+            plant = perturbed_plant(task, self.plant)
+            self.task_seeds[i] = seed
+        elif self.default_setup is not None:
             setup, plant = self.default_setup, self.plant
         else:
             tc, plant = sample_variant(rng, self.cfg, self.model, self.cfg.task == "random-mismatch")

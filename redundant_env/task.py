@@ -34,7 +34,7 @@ from .kinematics import (
     pseudo_inverse,
 )
 from .params import PumaParams
-from .paths import CircleTask
+from .paths import CircleTask, Path
 
 __all__ = [
     "CircleTask",
@@ -42,6 +42,8 @@ __all__ = [
     "TaskSetup",
     "folded_tool_singularity",
     "make_task",
+    "project_onto",
+    "trace_back",
 ]
 
 Array = NDArray[np.float64]
@@ -124,7 +126,7 @@ class TaskSetup:
     config: TaskConfig = field(default_factory=TaskConfig)
 
 
-def _project_onto(q: Array, target: Array, params: PumaParams, iters: int = 200) -> Array:
+def project_onto(q: Array, target: Array, params: PumaParams, iters: int = 200) -> Array:
     """A configuration near ``q`` whose tool point is ``target``: damped (Levenberg-Marquardt)
     Gauss-Newton steps, each at most 0.02 rad. Near a singularity plain ``J⁺`` steps are huge
     and jump to a far-away branch; damped short steps stay on the nearby one."""
@@ -141,6 +143,24 @@ def _project_onto(q: Array, target: Array, params: PumaParams, iters: int = 200)
         norm = float(np.linalg.norm(step))
         q = q + (step if norm <= 0.02 else step * (0.02 / norm))
     raise RuntimeError(f"projection onto the path did not converge: |e| = {e:.3e} m")
+
+
+def trace_back(
+    path: Path, q_at: Array, t_at: float, dt: float, params: PumaParams, backend: str = "auto"
+) -> tuple[Array, Array]:
+    """The start ``(q, q̇)`` at ``t = 0`` from which the no-avoidance resolved-rate motion
+    ``q̇ = J⁺ ẋ_d`` reaches ``q_at`` at ``t_at`` (s): RK4 backwards in steps of about ``dt``,
+    then projected onto ``x_d(0)`` so the run starts on the path with zero error, and
+    ``q̇ = J⁺ ẋ_d(0)``."""
+    n_steps = round(t_at / dt)
+    h = -t_at / n_steps if n_steps else 0.0
+    q = resolved_rate(q_at, t_at, h, n_steps, path, params, backend)  # RK4 backwards in time
+    # remove the O(dt^4) drift off the path so the run starts with zero tracking error
+    q_start = project_onto(q, path.desired(0.0)[0], params)
+    qd_start = pseudo_inverse(jacobian(q_start, params)) @ path.desired(0.0)[1]
+    if not float(manipulability(q_start, params)) > 0.0:
+        raise RuntimeError("start configuration is singular")
+    return q_start, qd_start
 
 
 @functools.lru_cache(maxsize=256)
@@ -163,16 +183,9 @@ def make_task(
     phase0 = math.atan2(radial[1], radial[0]) - omega * cfg.t_tangent
     task = CircleTask(tuple(center), cfg.radius, cfg.period, phase0, cfg.direction)
 
-    q_tan = _project_onto(q0 + np.array([0.0, 0.0, cfg.offset]), x0 - cfg.gap * radial, p)
+    q_tan = project_onto(q0 + np.array([0.0, 0.0, cfg.offset]), x0 - cfg.gap * radial, p)
 
-    n_steps = round(cfg.t_tangent / cfg.dt)
-    h = -cfg.t_tangent / n_steps if n_steps else 0.0
-    q = resolved_rate(q_tan, cfg.t_tangent, h, n_steps, task, p, backend)  # RK4 backwards in time
-    # remove the O(dt^4) drift off the path so the run starts with zero tracking error
-    q_start = _project_onto(q, task.desired(0.0)[0], p)
-    qd_start = pseudo_inverse(jacobian(q_start, p)) @ task.desired(0.0)[1]
-    if not float(manipulability(q_start, p)) > 0.0:
-        raise RuntimeError("start configuration is singular")
+    q_start, qd_start = trace_back(task, q_tan, cfg.t_tangent, cfg.dt, p, backend)
     for arr in (q0, x0, q_tan, q_start, qd_start):
         arr.setflags(write=False)
     return TaskSetup(task, q0, x0, q_tan, q_start, qd_start, cfg.duration, cfg)

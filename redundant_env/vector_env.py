@@ -19,8 +19,6 @@ from .task import TaskSetup
 
 __all__ = ["RedundantPumaVectorEnv"]
 
-_MASK_KEYS = tuple(f"_{k}" for k in (*INFO_FIELDS, "termination"))
-
 
 class RedundantPumaVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`RedundantPumaEnv` stepped together in one kernel call.
@@ -33,6 +31,9 @@ class RedundantPumaVectorEnv(VectorEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    #: The env version (0: the paper's task; :class:`redundant_env.env_v1.RedundantPumaV1VectorEnv`: 1).
+    VERSION = 0
+    _info_fields = INFO_FIELDS
 
     def __init__(
         self, num_envs: int = 1, max_episode_steps: int = 400, render_mode: str | None = None, **kwargs: Any
@@ -54,11 +55,11 @@ class RedundantPumaVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
-        self.config = EnvConfig.from_kwargs(**kwargs)
+        self.config = EnvConfig.from_kwargs(self.VERSION, **kwargs)
         self._core = EpisodeCore(self.config, self.num_envs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.single_observation_space = obs_space()
+        self.single_observation_space = obs_space(self._core.obs_layout)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.dt = self.config.agent_dt
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
@@ -67,6 +68,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._setups: list[TaskSetup | None] = [None] * self.num_envs
         self._renderer = None
+        self._mask_keys = tuple(f"_{k}" for k in (*self._info_fields, "termination"))
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         from gymnasium.utils import seeding
@@ -84,12 +86,22 @@ class RedundantPumaVectorEnv(VectorEnv):
                 raise ValueError(f"seed must be an int or {self.num_envs} ints, got {len(seeds)}")
             self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
         self._np_random = self._rngs[0]
+        seeds_ = None if options is None else options.get("task_seeds")
+        if seeds_ is not None and (self.VERSION == 0 or len(seeds_) != self.num_envs):
+            raise ValueError(
+                f"options['task_seeds'] must be {self.num_envs} task seeds (RedundantPuma-v1 only)"
+            )
         for i in range(self.num_envs):
-            self._setups[i] = self._core.place(i, self._rngs[i])
+            self._setups[i] = self._core.place(i, self._rngs[i], None if seeds_ is None else seeds_[i])
         self.steps[:] = 0
         self.prev_done[:] = False
-        obs = self._core.engine.observe(self._core.noise(self._rngs)).astype(np.float32)
-        return obs, {"t": np.zeros(self.num_envs), "_t": np.ones(self.num_envs, dtype=bool)}
+        core = self._core
+        obs = core.engine.observe(core.noise(self._rngs))[:, : core.n_obs].astype(np.float32)
+        info_: dict[str, Any] = {"t": np.zeros(self.num_envs), "_t": np.ones(self.num_envs, dtype=bool)}
+        if self.VERSION == 1:
+            info_["task_seed"] = core.task_seeds.copy()
+            info_["_task_seed"] = info_["_t"]
+        return obs, info_
 
     def step(self, actions: Any):
         if self._rngs is None:
@@ -103,7 +115,7 @@ class RedundantPumaVectorEnv(VectorEnv):
                 self._setups[i] = core.place(i, self._rngs[i])
         run = ~done_before
         out = core.engine.step(speed, run, core.noise(self._rngs))
-        obs = core.engine.obs.astype(np.float32)
+        obs = core.engine.obs[:, : core.n_obs].astype(np.float32)
         terminated = out[:, STEP.status] != 0.0
         rewards = out[:, STEP.reward].copy()
         self.steps += 1
@@ -113,9 +125,9 @@ class RedundantPumaVectorEnv(VectorEnv):
             terminated[done_before] = False
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
         self.prev_done = terminated | truncated
-        info_ = infos(out)
+        info_ = infos(out, self._info_fields)
         run.flags.writeable = False  # one mask, shared by every key
-        info_.update(dict.fromkeys(_MASK_KEYS, run))
+        info_.update(dict.fromkeys(self._mask_keys, run))
         return obs, rewards, terminated, truncated, info_
 
     def render(self):

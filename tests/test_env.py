@@ -32,25 +32,35 @@ def test_make_both_ways_and_spec():
     assert env.unwrapped.dt == pytest.approx(0.01)
 
 
-def test_gymnasium_check_env():
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("RedundantPuma-v0", {"task": "random", "obs_noise_q": 1e-3}),
+        ("RedundantPuma-v1", {"obs_noise_q": 1e-3}),
+    ],
+)
+def test_gymnasium_check_env(env_id, kwargs):
     from gymnasium.utils.env_checker import check_env
 
+    # gym.make itself warns that v0 is "out of date" now that v1 is registered (Gymnasium's rule
+    # for every older version; v0 stays the paper's task): the checker must add nothing else
+    env = gym.make(env_id, **kwargs).unwrapped
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(
-            gym.make("RedundantPuma-v0", task="random", obs_noise_q=1e-3).unwrapped, skip_render_check=True
-        )
+        check_env(env, skip_render_check=True)
     # the only tolerated warnings: infinite bounds of the unbounded features (velocities, errors)
     other = [str(w.message) for w in caught if "infinity" not in str(w.message)]
     assert other == []
 
 
-def test_sb3_check_env():
+@pytest.mark.parametrize("env_id", ["RedundantPuma-v0", "RedundantPuma-v1"])
+def test_sb3_check_env(env_id):
     from stable_baselines3.common.env_checker import check_env
 
+    env = gym.make(env_id).unwrapped
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(gym.make("RedundantPuma-v0").unwrapped, warn=True)
+        check_env(env, warn=True)
     other = [
         str(w.message)
         for w in caught
@@ -286,6 +296,14 @@ BAD_KWARGS = [
     ("radius", "big"),
     ("offset", "a"),
 ]
+BAD_V1_KWARGS = [
+    ("split", "validation"),
+    ("perturbed", "yes"),
+    ("reward_dynamic_torque", -1.0),
+    ("reward_self_motion", np.nan),
+    ("reward_joint_limits", np.inf),
+    ("limit_margin", 1.0),
+]
 
 #: values of the wrong type: each must give a ValueError for every option, never a TypeError
 WRONG_TYPES = ["a", 1j, np.complex128(1.0), [1.0], np.array([1.0, 2.0]), object(), None]
@@ -312,10 +330,13 @@ def test_wrongly_typed_kwargs_raise_value_error(value):
 
 def test_argument_table_is_generated_from_the_validation():
     """The documented range of each numeric option is the one the validation enforces."""
-    from redundant_env.config import RANGES, arguments_markdown
+    from redundant_env.config import RANGES, V1_ONLY, arguments_markdown
 
     table = arguments_markdown()
     for name, interval in RANGES.items():
+        if name in V1_ONLY:
+            assert f"| `{name}` |" not in table and f"| `{name}` |" in arguments_markdown(1)
+            continue
         assert f"| `{name}` |" in table and interval.text() in table
         hi = interval.hi
         if not interval.hi_open:
@@ -331,9 +352,28 @@ def test_argument_table_is_generated_from_the_validation():
 def test_every_documented_kwarg_is_tested():
     from dataclasses import fields
 
-    from redundant_env.config import EnvConfig
+    from redundant_env.config import V1_ONLY, EnvConfig
 
-    assert {f.name for f in fields(EnvConfig)} == {n for n, _ in BAD_KWARGS}
+    tested = {n for n, _ in BAD_KWARGS} | {n for n, _ in BAD_V1_KWARGS} | {"version"}
+    assert {f.name for f in fields(EnvConfig)} == tested
+    assert {n for n, _ in BAD_V1_KWARGS} == set(V1_ONLY)
+
+
+@pytest.mark.parametrize("name, value", BAD_V1_KWARGS)
+def test_out_of_range_v1_kwargs_raise(name, value):
+    from redundant_env.env_v1 import RedundantPumaV1Env
+
+    with pytest.raises(ValueError, match=name):
+        RedundantPumaV1Env(**{name: value})
+
+
+def test_each_version_rejects_the_others_options():
+    from redundant_env.env_v1 import RedundantPumaV1Env
+
+    with pytest.raises(TypeError, match="unknown"):
+        RedundantPumaEnv(split="test")
+    with pytest.raises(TypeError, match="unknown"):
+        RedundantPumaV1Env(radius=0.1)
 
 
 def test_unknown_kwarg_raises():

@@ -1,0 +1,118 @@
+"""`RedundantPuma-v1`: a redundancy-resolution benchmark where the policy's feedback decides.
+
+## Description
+The arm, controller and action of `RedundantPuma-v0`, on a suite of tasks
+(`redundant_env.suite`) built so that a state-blind policy cannot do well. Each episode draws a
+closed path of one of four families (circle, ellipse, figure-eight, a 3-harmonic Fourier curve)
+that crosses the image of the interior singular family (the circle `ρ ≈ 0.809 m` around the
+shoulder) at two or more points per lap, outward and inward, over 12 s (two to three laps).
+The start is traced back so that without self-motion the arm meets the singular configuration
+at the first crossing (`t ≈ 0.6–1.4 s`), as on v0. The joints have ranges
+(`redundant_env.suite.JOINT_LIMITS`: θ2 ±π, θ3 [−45°, 225°], θ5 a wrist cable of 1¼ turns
+[−45°, 405°]); leaving one ends the episode. A steady drift therefore either moves too slowly to
+clear the first crossing or runs into the wrist's limit; the score keeps separating policies
+once the arm is safe (every term below is continuous, none saturates).
+
+## Action Space
+As v0: `Box(-1, 1, (1,), float32)`, the self-motion speed `s = a · max_self_motion_speed`
+(8 rad/s) along the unit null-space direction `n(q)`, held for 10 ms.
+
+## Observation Space
+`Box(low, high, (24,), float32)`: v0's 21 fields at the same indices and in the same units, so
+a policy written for v0 (reading `OBS` fields by name) runs unchanged, then each joint's
+position in its range. The fields are named in `redundant_env.layout.OBS_V1`:
+
+{observation_table}
+
+## Rewards
+Per agent step, from the 10 control steps inside it (`w_*` are the `reward_*` arguments, 1
+each by default):
+
+`r = w_h · min h / h_max − w_e · RMS |e| / (1 mm) − w_dyn · mean Σ_j ((τ_j − g_j(q)) / τmax_j)² / 3
+− w_s · (s / s_max)² − w_lim · mean_j b(u_j)`
+
+minus `termination_penalty` (50) on a terminating step. Each term, and why:
+
+* **distance from the singular configurations**, `min h / h_max` ∈ [0, 1]: linear in Yoshikawa's
+  measure (the quantity the paper's method climbs), with no safe level above which it stops
+  counting (v0's `h_safe`): a better-conditioned arm always scores more.
+* **tracking error**, RMS over the step in mm: as v0. Small (micrometres) under the nominal
+  model, large near a singularity and under the perturbed plant.
+* **torque beyond what the task needs**, the applied torque minus the plant's gravity load
+  `g(q)` (what holding the arm still costs), normalised by the actuator limits: the dynamic
+  torque of the path and of the self-motion. Gravity compensation itself is not charged, so a
+  policy is not paid for the configurations the path forces.
+* **the self-motion's own effort**, `(s / s_max)²`: the squared commanded null-space speed as a
+  fraction of the largest; a drift that never stops pays it all episode, a policy that settles
+  pays little.
+* **nearness to the joint limits**, `b(u) = (max(0, |u| − m) / (1 − m))²` with `u` the joint's
+  position in its range (`q_range`) and `m = limit_margin` (0.5): zero in the middle half of each
+  range, 1 at a limit.
+
+A termination costs the penalty and every later step's reward. The leaderboard's primary score
+is the return over the 1,200 steps.
+
+## Starting State
+The task's start `q_start` with `q̇ = J⁺ ẋ_d(0)`: on the path with zero error. At each reset the
+task is that of a seed of the split (`split="train"`: seeds [0, 5000); `"test"`: [1000000,
+1001000), `redundant_env.suite.SPLITS`), drawn from the env's `np_random`, or the seed given as
+`reset(options={"task_seed": k})` (vector env: `options={"task_seeds": [...]}`);
+`info["task_seed"]` reports it. With `perturbed=True` the plant's masses and inertias are ×
+U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same seed.
+
+## Episode End
+* **Terminated** as on v0 — a commanded torque beyond `torque_limit_factor` (5) times its limit,
+  a tracking error beyond `max_tracking_error` (0.02 m), a non-finite state — and when a joint
+  leaves its range. `info["termination"]` names the reason (`"joint limit"`).
+* **Truncated** after `max_episode_steps = 1200` steps (12 s).
+
+## Info
+v0's keys, and the means over the step of the score's terms: `tau_dyn_sq`, `limit`, `effort`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .config import arguments_markdown
+from .env import RedundantPumaEnv
+from .episode import V1_INFO_FIELDS
+from .layout import OBS_V1
+from .vector_env import RedundantPumaVectorEnv
+
+__all__ = ["RedundantPumaV1Env", "RedundantPumaV1VectorEnv"]
+
+_VERSIONS = (
+    "## Version History\n"
+    "* v1 (redundant-puma 0.4.0): the benchmark suite — four path families crossing the singular\n"
+    "  image at several points, joint ranges with termination, a score of five non-saturating\n"
+    "  terms, train and test splits of task seeds, a perturbed-plant variant.\n"
+    "* v0: the paper's task (see `RedundantPuma-v0`).\n"
+)
+
+
+class RedundantPumaV1Env(RedundantPumaEnv):
+    __doc__ = (
+        f"{__doc__.replace('{observation_table}', OBS_V1.markdown())}"
+        "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
+        "constructors (generated from the validation in `redundant_env.config`; a value out of "
+        f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(1)}\n\n{_VERSIONS}"
+    )
+    VERSION = 1
+    _info_fields = V1_INFO_FIELDS
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        super().__init__(render_mode=render_mode, **kwargs)
+
+
+class RedundantPumaV1VectorEnv(RedundantPumaVectorEnv):
+    """``num_envs`` arms of :class:`RedundantPumaV1Env` in one kernel call (``NEXT_STEP``
+    autoreset, as the v0 vector env; ``max_episode_steps`` 1200)."""
+
+    VERSION = 1
+    _info_fields = V1_INFO_FIELDS
+
+    def __init__(
+        self, num_envs: int = 1, max_episode_steps: int = 1200, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
+        super().__init__(num_envs, max_episode_steps, render_mode, **kwargs)

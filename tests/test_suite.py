@@ -1,0 +1,168 @@
+"""RedundantPuma-v1: the task suite, joint ranges, score terms and splits."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import redundant_env  # noqa: F401  (registers the env ids)
+from redundant_env.env_v1 import RedundantPumaV1Env
+from redundant_env.kinematics import forward_kinematics
+from redundant_env.layout import H_MAX, OBS, OBS_V1
+from redundant_env.params import PumaParams
+from redundant_env.suite import (
+    FAMILIES,
+    JOINT_LIMITS,
+    SPLITS,
+    crossings,
+    make_suite_setup,
+    sample_task,
+    singular_radius,
+)
+
+P = PumaParams()
+TRAIN = list(range(SPLITS["train"][0], SPLITS["train"][0] + 60))
+TEST = list(range(SPLITS["test"][0], SPLITS["test"][0] + 30))
+
+
+def _polar(x):
+    return math.atan2(x[1], x[0])
+
+
+def test_every_family_is_drawn_and_its_derivatives_are_those_of_the_position():
+    seen = set()
+    h = 1e-5
+    t = np.linspace(0.0, 12.0, 97)
+    for s in TRAIN[:40]:
+        task = sample_task(s)
+        seen.add(task.family)
+        _x, v, a = task.path.desired(t)
+        xp, vp, _ = task.path.desired(t + h)
+        xm, vm, _ = task.path.desired(t - h)
+        np.testing.assert_allclose(v, (xp - xm) / (2 * h), atol=1e-8)
+        np.testing.assert_allclose(a, (vp - vm) / (2 * h), atol=1e-7)
+    assert seen == set(FAMILIES)
+
+
+@pytest.mark.parametrize("seeds", [TRAIN, TEST], ids=["train", "test"])
+def test_every_task_crosses_the_singular_image_at_two_points_per_lap(seeds):
+    """The documented distance is zero: the path crosses the circle rho = R_s (the image of the
+    interior singular family) at two or more points per lap, spanning at least 0.1 rad of polar
+    angle (8 cm), outward and inward; the first outward crossing is at t_first."""
+    R = singular_radius()
+    for s in seeds:
+        task = sample_task(s)
+        cr = crossings(task.path, R, 0.0, task.path.period)
+        assert cr.size >= 2, (s, cr)
+        pts = task.path.desired(cr)[0]
+        angles = np.array([_polar(p) for p in pts])
+        assert np.ptp(angles) >= 0.1, (s, angles)
+        np.testing.assert_allclose(np.linalg.norm(pts, axis=-1), R, atol=1e-9)
+        first = crossings(task.path, R, 0.0, task.t_first + 1e-6)
+        assert first.size >= 1 and abs(first[0] - task.t_first) < 1e-6, (s, first, task.t_first)
+        rho_after = np.linalg.norm(task.path.desired(task.t_first + 1e-3)[0])
+        assert rho_after > R  # outward
+
+
+def test_the_start_is_on_the_path_within_the_joint_ranges_and_seeds_reproduce():
+    lims = np.array(JOINT_LIMITS)
+    for s in TRAIN[:20] + TEST[:10]:
+        task = sample_task(s)
+        st = make_suite_setup(task, P)
+        np.testing.assert_allclose(forward_kinematics(st.q_start, P), task.path.desired(0.0)[0], atol=1e-12)
+        assert np.all((st.q_start > lims[:, 0]) & (st.q_start < lims[:, 1]))
+        again = sample_task.__wrapped__(s)
+        np.testing.assert_array_equal(again.path.row, task.path.row)
+    assert SPLITS["train"][1] <= SPLITS["test"][0]
+
+
+def _rollout(policy, seeds, **kwargs):
+    env = gym.make_vec(
+        "RedundantPuma-v1", num_envs=len(seeds), vectorization_mode="vector_entry_point", **kwargs
+    )
+    obs, info = env.reset(seed=0, options={"task_seeds": list(seeds)})
+    n = len(seeds)
+    done = np.zeros(n, bool)
+    term = np.zeros(n, bool)
+    reasons = np.full(n, "", dtype=object)
+    h_min = np.full(n, np.inf)
+    for _ in range(1200):
+        obs, _r, te, tr, info = env.step(policy(obs).astype(np.float32).reshape(n, 1))
+        live = ~done
+        h_min[live] = np.minimum(h_min[live], info["h_min"][live])
+        reasons[live & te] = info["termination"][live & te]
+        term |= live & te
+        done |= te | tr
+        if done.all():
+            break
+    return term, reasons, h_min / H_MAX
+
+
+def test_without_self_motion_the_arm_meets_the_singularity():
+    """No avoidance fails on nearly every task: it terminates or its h falls below 5 % of h_max."""
+    term, _, h = _rollout(lambda o: np.zeros(o.shape[0]), TRAIN[:32], split="train")
+    assert np.mean(term | (h < 0.05)) >= 0.9
+
+
+def test_a_steady_drift_ends_at_the_wrist_limit():
+    term, reasons, _ = _rollout(lambda o: np.full(o.shape[0], 0.2), TRAIN[:8], split="train")
+    assert term.all() and set(reasons) == {"joint limit"}
+
+
+def test_task_seed_option_and_split_checks():
+    env = RedundantPumaV1Env(split="test")
+    _, info = env.reset(seed=3)
+    lo, hi = SPLITS["test"]
+    assert lo <= info["task_seed"] < hi
+    _, info = env.reset(options={"task_seed": lo + 7})
+    assert info["task_seed"] == lo + 7
+    with pytest.raises(ValueError, match="task_seed"):
+        env.reset(options={"task_seed": 5})  # a train seed on the test split
+    with pytest.raises(ValueError, match="task_seed"):
+        RedundantPumaEnv0().reset(options={"task_seed": 5})
+
+
+def RedundantPumaEnv0():
+    from redundant_env.env import RedundantPumaEnv
+
+    return RedundantPumaEnv()
+
+
+def test_the_observation_keeps_v0_fields_and_adds_the_joint_ranges():
+    env = RedundantPumaV1Env()
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (OBS_V1.size,) and OBS_V1.size == OBS.size + 3
+    assert [n for n, _ in OBS_V1.fields[: len(OBS.fields)]] == list(OBS.names)
+    q, _ = env.unwrapped.state
+    lims = np.array(JOINT_LIMITS)
+    u = (q - lims.mean(axis=1)) / (0.5 * (lims[:, 1] - lims[:, 0]))
+    np.testing.assert_allclose(obs[OBS_V1.q_range], u, rtol=1e-6)
+    np.testing.assert_allclose(obs[OBS.sin_q], np.sin(q), atol=1e-6)
+
+
+def test_the_reward_is_the_documented_sum_of_its_terms():
+    env = RedundantPumaV1Env(reward_joint_limits=2.0, reward_self_motion=3.0, limit_margin=0.2)
+    env.reset(seed=1)
+    for a in (0.5, -0.3, 0.1):
+        _, r, term, _, info = env.step(np.array([a], dtype=np.float32))
+        expect = (
+            info["h_min"] / H_MAX
+            - math.sqrt(info["e_sq_mean"]) * 1e3
+            - info["tau_dyn_sq"]
+            - 3.0 * info["effort"]
+            - 2.0 * info["limit"]
+            - 50.0 * term
+        )
+        assert r == pytest.approx(expect, rel=1e-12, abs=1e-12)
+        assert info["effort"] == pytest.approx(a * a, rel=1e-6)
+
+
+def test_the_joint_limit_barrier():
+    from redundant_env.engine._numpy import barrier, joint_range
+
+    u = joint_range(np.array([0.0, 1.0, 3.0]), np.array([-1.0, 0.0, -np.inf]), np.array([1.0, 4.0, np.inf]))
+    np.testing.assert_allclose(u, [0.0, -0.5, 0.0])
+    np.testing.assert_allclose(barrier(np.array([0.2, -0.75, 1.0, 1.2]), 0.5), [0.0, 0.25, 1.0, 1.96])
