@@ -14,6 +14,10 @@ Rows of the leaderboard:
   in place of ``J⁺``, and no self-motion; ``λ_max``, ``h_t`` from the same sweep
   (:data:`DLS_LAMBDA_MAX`, :data:`DLS_THRESHOLD`).
 * ``random`` — uniform coefficients, a sanity floor.
+* ``multi-criterion`` (``RedundantPuma-v1``) — gradient projection of a weighted criterion
+  (Liégeois 1977): ``q̇_n = α (I − J⁺J) ∇w`` with ``w = h / h_max − k · (1/3) Σ_j u_j²``,
+  manipulability against Liégeois's joint-range availability (``u_j`` the joint's position in
+  its range, ``obs[:, OBS_V1.q_range]``); ``k = 0`` is the analytic gradient.
 * ``constant-drift`` — a constant coefficient (:data:`CONSTANT_DRIFT`, from the sweep): a steady
   self-motion that ignores the state. A sanity ceiling: the arm meets the singularity only on
   one path, and any steady null-space drift leaves that path, so this row shows how much of a
@@ -36,6 +40,7 @@ from redundant_env.layout import (
     H_MAX,
     MAX_SELF_MOTION_SPEED,
     OBS,
+    OBS_V1,
 )
 from redundant_env.policy import Policy
 
@@ -47,6 +52,7 @@ __all__ = [
     "AnalyticGradientPolicy",
     "ConstantPolicy",
     "DampedLeastSquaresPolicy",
+    "MultiCriterionPolicy",
     "NoAvoidancePolicy",
     "Policy",
     "RandomPolicy",
@@ -91,6 +97,50 @@ class AnalyticGradientPolicy(Policy):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return np.clip(self._k * obs[:, OBS.n_grad_h, None], -1.0, 1.0)
+
+
+class MultiCriterionPolicy(Policy):
+    """Gradient projection of manipulability and joint-range availability (Liégeois 1977):
+    ``s = α h_max (n · ∇w)``, ``w = h / h_max − k (1/3) Σ_j u_j²``, on ``RedundantPuma-v1``'s
+    observation (it reads ``q_range``).
+
+    ``alpha`` in rad/s per m²/rad (the analytic gradient's unit: ``k = 0`` is that policy);
+    ``k`` dimensionless, >= 0; ``half_ranges`` the joints' half-ranges (rad, ``inf``: no limit),
+    by default those of :data:`redundant_env.suite.JOINT_LIMITS`.
+    """
+
+    name = "multi-criterion"
+
+    def __init__(
+        self,
+        alpha: float = ANALYTIC_ALPHA,
+        k: float = 1.0,
+        half_ranges: tuple[float, float, float] | None = None,
+        s_max: float = S_MAX,
+    ) -> None:
+        from redundant_env.suite import JOINT_LIMITS
+
+        for nm, v in (("alpha", alpha), ("k", k)):
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{nm} must be finite and >= 0, got {v!r}")
+        if not (np.isfinite(s_max) and s_max > 0):
+            raise ValueError(f"s_max must be finite and > 0, got {s_max!r}")
+        default = [0.5 * (b - a) for a, b in JOINT_LIMITS]
+        half = np.array(default if half_ranges is None else half_ranges, float)
+        if half.shape != (3,) or not np.all(half > 0):
+            raise ValueError(f"half_ranges must be 3 numbers > 0 rad (inf: no limit), got {half_ranges!r}")
+        self.alpha, self.k, self.s_max = float(alpha), float(k), float(s_max)
+        self._c = (2.0 / 3.0) * self.k / half  # ∂/∂q_j of k (1/3) Σ u² is (2/3) k u_j / half_j
+        self._a = self.alpha * H_MAX / self.s_max
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if obs.shape[1] < OBS_V1.size:
+            raise ValueError(
+                f"multi-criterion needs the v1 observation ({OBS_V1.size} fields), got {obs.shape[1]}"
+            )
+        u, n = obs[:, OBS_V1.q_range], obs[:, OBS.n]
+        n_grad_w = obs[:, OBS.n_grad_h] - np.sum(n * u * self._c, axis=1)
+        return np.clip(self._a * n_grad_w[:, None], -1.0, 1.0).astype(np.float32)
 
 
 class DampedLeastSquaresPolicy(NoAvoidancePolicy):

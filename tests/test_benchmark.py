@@ -1,0 +1,58 @@
+"""The v1 benchmark: settings from the train-split sweep, row statistics."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from baselines.benchmark import GRIDS, SETTINGS, TEST_SETS, V1_ID, rollout, summarize_row
+from baselines.policies import ConstantPolicy, MultiCriterionPolicy, NoAvoidancePolicy
+from redundant_env.suite import SPLITS
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_settings_are_the_best_of_the_committed_train_sweep():
+    sweep = json.loads((ROOT / "leaderboards" / f"{V1_ID}-sweep.json").read_text())
+    assert sweep["split"] == "train"
+    lo, hi = SPLITS["train"]
+    assert lo <= sweep["task_seeds"][0] <= sweep["task_seeds"][1] < hi
+    for name, kw in SETTINGS.items():
+        assert sweep["rows"][name]["best"] == kw, name
+        assert kw in GRIDS[name]
+
+
+def test_test_sets_are_disjoint_and_in_the_test_split():
+    a, b = set(TEST_SETS["A"]), set(TEST_SETS["B"])
+    lo, hi = SPLITS["test"]
+    assert not a & b and all(lo <= s < hi for s in a | b) and len(a) >= 30 and len(b) >= 30
+
+
+def test_rollout_and_row_statistics():
+    seeds = list(range(SPLITS["train"][0], SPLITS["train"][0] + 4))
+    good = rollout(MultiCriterionPolicy(150.0, 1.0), seeds, split="train")
+    bad = rollout(NoAvoidancePolicy(), seeds, split="train")
+    assert all(e["success"] and e["steps"] == 1200 for e in good)
+    assert all(e["terminated"] for e in bad)
+    row = summarize_row(good, bad)
+    assert row["prob_improvement"] == 1.0 and row["success"] == 1.0
+    assert row["return_ci"][0] <= row["return_iqm"] <= row["return_ci"][1]
+    assert summarize_row(bad, bad)["prob_improvement"] == pytest.approx(0.5)
+
+
+def test_multi_criterion_with_k_zero_is_the_analytic_gradient():
+    from baselines.policies import AnalyticGradientPolicy
+    from redundant_env.layout import OBS_V1
+
+    obs = np.random.default_rng(0).uniform(-1, 1, (16, OBS_V1.size)).astype(np.float32)
+    np.testing.assert_allclose(
+        MultiCriterionPolicy(75.0, 0.0).act(obs), AnalyticGradientPolicy(75.0).act(obs), rtol=1e-6
+    )
+    with pytest.raises(ValueError, match="v1 observation"):
+        MultiCriterionPolicy().act(obs[:, :21])
+    with pytest.raises(ValueError, match="k"):
+        MultiCriterionPolicy(k=-1.0)
+    assert ConstantPolicy(0.03).act(obs).shape == (16, 1)
