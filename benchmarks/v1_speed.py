@@ -1,0 +1,67 @@
+"""Throughput of the ``RedundantPuma-v1`` vector env against ``RedundantPuma-v0``'s, same run.
+
+    python benchmarks/v1_speed.py [--num-envs 256] [--seconds 10] [--rounds 5]
+
+Both vector envs (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) step random
+actions with autoreset; the rounds interleave the two (the machine's speed drifts), a rate is
+the median over the rounds and the ratio the median of the per-round ratios. v1 builds each
+task on its first use (path placement and the traced-back start, about 10–80 ms) and caches it:
+the first pass over the tasks is timed apart (``cold``), the rounds run with the cache warm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import redundant_env  # noqa: F401  (registers the env ids)
+
+
+def _rate(env: gym.vector.VectorEnv, seconds: float, rng: np.random.Generator) -> float:
+    n, k, t0 = env.num_envs, 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        env.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
+        k += 1
+    return k * n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--num-envs", type=int, default=256)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--rounds", type=int, default=5)
+    a = ap.parse_args()
+    rng = np.random.default_rng(0)
+    envs = {}
+    for v in ("v0", "v1"):
+        t0 = time.perf_counter()
+        env = gym.make_vec(f"RedundantPuma-{v}", num_envs=a.num_envs, vectorization_mode="vector_entry_point")
+        env.reset(seed=0)
+        _rate(env, 0.5, rng)  # compile and warm
+        print(f"{v}: built, reset and warmed in {time.perf_counter() - t0:.1f} s", flush=True)
+        envs[v] = env
+    # v1: every episode is 1200 steps; one pass makes every arm reset once (its tasks built cold)
+    t0 = time.perf_counter()
+    for _ in range(1201):
+        envs["v1"].step(rng.uniform(-1, 1, (a.num_envs, 1)).astype(np.float32))
+    cold = 1201 * a.num_envs / (time.perf_counter() - t0)
+    rates: dict[str, list[float]] = {"v0": [], "v1": []}
+    for _ in range(a.rounds):
+        for v in ("v0", "v1"):
+            rates[v].append(_rate(envs[v], a.seconds / a.rounds / 2, rng))
+    ratios = [b / c for b, c in zip(rates["v1"], rates["v0"], strict=True)]
+    print(f"K = {a.num_envs}, {a.rounds} interleaved rounds of {a.seconds / a.rounds / 2:.1f} s each")
+    for v in ("v0", "v1"):
+        per_round = [round(r) for r in rates[v]]
+        print(f"  {v}: {statistics.median(rates[v]):,.0f} env-steps/s (median; rounds {per_round})")
+    per_ratio = [round(r, 2) for r in ratios]
+    print(f"  v1 / v0: {statistics.median(ratios):.2f} (median of per-round ratios {per_ratio})")
+    print(f"  v1 first pass with every task built on first use: {cold:,.0f} env-steps/s")
+
+
+if __name__ == "__main__":
+    main()
