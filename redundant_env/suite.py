@@ -30,6 +30,9 @@ A task of the suite, drawn from its seed (:func:`sample_task`), is:
 5. with ``perturbed``, the plant's body masses and inertias × U(0.9, 1.1) and an unknown
    payload U(0, 1) kg (the controller keeps the nominal model).
 
+Building a task (placement, crossings, the traced-back start) takes 10–80 ms; the envs read the
+tasks of both splits from a table built once (:mod:`redundant_env.suite_table`).
+
 A draw is rejected and redrawn (from the same generator) when the path leaves the ring
 0.35 m ≤ ρ ≤ 0.90 m, when its tool speed exceeds 0.6 m/s, when its crossings of a lap span
 less than 0.1 rad of polar angle (8 cm), or when the start lies outside the joint ranges
@@ -59,6 +62,7 @@ __all__ = [
     "SuiteTask",
     "crossings",
     "make_suite_setup",
+    "perturbed_plant",
     "sample_task",
     "singular_radius",
 ]
@@ -77,7 +81,7 @@ JOINT_LIMITS: tuple[tuple[float, float], ...] = (
     (-math.pi / 4, 9 * math.pi / 4),
 )
 #: Task seeds of each split, ``[start, stop)``: disjoint ranges.
-SPLITS: dict[str, tuple[int, int]] = {"train": (0, 5_000), "test": (1_000_000, 1_001_000)}
+SPLITS: dict[str, tuple[int, int]] = {"train": (0, 2_000), "test": (1_000_000, 1_000_500)}
 #: Length of an episode (s): two to three laps, four or more crossings.
 EPISODE_SECONDS = 12.0
 _RING = (0.35, 0.90)  # m
@@ -179,8 +183,10 @@ def _draw(seed: int, params: PumaParams, perturbed: bool, rng: np.random.Generat
     offset = (1 if rng.random() < 0.5 else -1) * u(0.005, 0.02)
     t_want = u(0.6, 1.4)
     pick = rng.random()
-    factors = tuple(u(0.9, 1.1, 3)) if perturbed else (1.0, 1.0, 1.0)
-    payload = u(0.0, 1.0) if perturbed else 0.0
+    # drawn for every task, used only by the perturbed variant: both variants share their paths
+    drawn_factors, drawn_payload = u(0.9, 1.1, 3), u(0.0, 1.0)
+    factors = tuple(float(f) for f in drawn_factors) if perturbed else (1.0, 1.0, 1.0)
+    payload = float(drawn_payload) if perturbed else 0.0
     R = singular_radius(params)
     theta = np.linspace(0.0, 2 * math.pi, _GRID, endpoint=False)
     lo, hi = 0.0, 1.0
@@ -212,7 +218,7 @@ def _draw(seed: int, params: PumaParams, perturbed: bool, rng: np.random.Generat
     # the same curve, timed so that crossing k happens at t_first
     phase0 = base.phase0 + base.omega * (cr[k] - t_first)
     path = _curve(coef, beta, lo, period, phase0, direction)
-    return SuiteTask(seed, family, path, beta, depth, t_first, offset, factors, payload)
+    return SuiteTask(seed, family, path, beta, depth, t_first, offset, factors, payload)  # type: ignore[arg-type]
 
 
 @functools.lru_cache(maxsize=8192)
