@@ -4,9 +4,10 @@
 
 Both vector envs (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) step random
 actions with autoreset; the rounds interleave the two (the machine's speed drifts), a rate is
-the median over the rounds and the ratio the median of the per-round ratios. v1 builds each
-task on its first use (path placement and the traced-back start, about 10–80 ms) and caches it:
-the first pass over the tasks is timed apart (``cold``), the rounds run with the cache warm.
+the median over the rounds and the ratio the median of the per-round ratios. v1 reads its tasks
+from the table of :mod:`redundant_env.suite_table` (about 0.2 ms on a seed's first use in a
+process, then a cache hit): the first pass of 1,201 steps, in which every arm resets at least
+once, is timed apart.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def main() -> None:
         _rate(env, 0.5, rng)  # compile and warm
         print(f"{v}: built, reset and warmed in {time.perf_counter() - t0:.1f} s", flush=True)
         envs[v] = env
-    # v1: every episode is 1200 steps; one pass makes every arm reset once (its tasks built cold)
+    # v1: every episode is 1200 steps; one pass makes every arm reset at least once
     t0 = time.perf_counter()
     for _ in range(1201):
         envs["v1"].step(rng.uniform(-1, 1, (a.num_envs, 1)).astype(np.float32))
@@ -60,7 +61,7 @@ def main() -> None:
         print(f"  {v}: {statistics.median(rates[v]):,.0f} env-steps/s (median; rounds {per_round})")
     per_ratio = [round(r, 2) for r in ratios]
     print(f"  v1 / v0: {statistics.median(ratios):.2f} (median of per-round ratios {per_ratio})")
-    print(f"  v1 first pass with every task built on first use: {cold:,.0f} env-steps/s")
+    print(f"  v1 first pass (every arm's task read on first use): {cold:,.0f} env-steps/s")
 
 
 if __name__ == "__main__":

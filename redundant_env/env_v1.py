@@ -54,8 +54,8 @@ is the return over the 1,200 steps.
 
 ## Starting State
 The task's start `q_start` with `q̇ = J⁺ ẋ_d(0)`: on the path with zero error. At each reset the
-task is that of a seed of the split (`split="train"`: seeds [0, 5000); `"test"`: [1000000,
-1001000), `redundant_env.suite.SPLITS`), drawn from the env's `np_random`, or the seed given as
+task is that of a seed of the split (`split="train"`: seeds {train}; `"test"`: {test},
+`redundant_env.suite.SPLITS`), drawn from the env's `np_random`, or the seed given as
 `reset(options={"task_seed": k})` (vector env: `options={"task_seeds": [...]}`);
 `info["task_seed"]` reports it. With `perturbed=True` the plant's masses and inertias are ×
 U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same seed.
@@ -78,6 +78,7 @@ from .config import arguments_markdown
 from .env import RedundantPumaEnv
 from .episode import V1_INFO_FIELDS
 from .layout import OBS_V1
+from .suite import SPLITS
 from .vector_env import RedundantPumaVectorEnv
 
 __all__ = ["RedundantPumaV1Env", "RedundantPumaV1VectorEnv"]
@@ -91,9 +92,20 @@ _VERSIONS = (
 )
 
 
+def _spec_text() -> str:
+    """The module docstring with the observation table and the split ranges filled in."""
+    assert __doc__ is not None
+    (a, b), (c, d) = SPLITS["train"], SPLITS["test"]
+    return (
+        __doc__.replace("{observation_table}", OBS_V1.markdown())
+        .replace("{train}", f"[{a}, {b})")
+        .replace("{test}", f"[{c}, {d})")
+    )
+
+
 class RedundantPumaV1Env(RedundantPumaEnv):
     __doc__ = (
-        f"{__doc__.replace('{observation_table}', OBS_V1.markdown())}"
+        f"{_spec_text()}"
         "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
         "constructors (generated from the validation in `redundant_env.config`; a value out of "
         f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(1)}\n\n{_VERSIONS}"

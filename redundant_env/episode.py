@@ -15,7 +15,8 @@ from .engine import Engine, pack_reward
 from .kinematics import as_real_array
 from .layout import H_MAX, OBS, OBS_V1, REASONS, STEP, Layout
 from .params import PumaParams
-from .suite import SPLITS, make_suite_setup, perturbed_plant, sample_task
+from .suite import SPLITS, perturbed_plant
+from .suite_table import task_setup
 from .task import TaskConfig, TaskSetup, make_task
 
 __all__ = [
@@ -221,8 +222,7 @@ class EpisodeCore:
         ``task_seed``, or of a seed of the split drawn from ``rng``)."""
         if self.version == 1:
             seed = self.draw_seed(rng, task_seed)
-            task = sample_task(seed, self.cfg.perturbed, self.model)
-            setup = make_suite_setup(task, self.model, self.cfg.backend)
+            task, setup = task_setup(seed, self.cfg.perturbed, self.model, self.cfg.backend)
             plant = perturbed_plant(task, self.plant)
             self.task_seeds[i] = seed
         elif self.default_setup is not None:

@@ -166,3 +166,41 @@ def test_the_joint_limit_barrier():
     u = joint_range(np.array([0.0, 1.0, 3.0]), np.array([-1.0, 0.0, -np.inf]), np.array([1.0, 4.0, np.inf]))
     np.testing.assert_allclose(u, [0.0, -0.5, 0.0])
     np.testing.assert_allclose(barrier(np.array([0.2, -0.75, 1.0, 1.2]), 0.5), [0.0, 0.25, 1.0, 1.96])
+
+
+def test_the_task_table_holds_both_splits_and_equals_a_fresh_construction():
+    """The committed table (``python -m redundant_env.suite_table --build``) covers every seed of both
+    splits for the nominal model, and a sample of its rows, nominal and perturbed, equals the
+    tasks built afresh: the same path row bit for bit, the same start state."""
+    from redundant_env.engine import HAVE_NUMBA, pack_params
+    from redundant_env.suite_table import _table_row, load_table, task_setup
+
+    table = load_table()
+    assert table is not None, "redundant_env/data/v1_tasks.npz is missing"
+    index, rows, model = table
+    assert set(index) == {s for lo, hi in SPLITS.values() for s in range(lo, hi)}
+    np.testing.assert_array_equal(model, pack_params(P))
+    rng = np.random.default_rng(0)
+    for seed in [0, SPLITS["test"][0], *rng.choice(sorted(index), 4, replace=False).tolist()]:
+        for perturbed in (False, True):
+            task, setup = task_setup(seed, perturbed, P)
+            fresh = sample_task.__wrapped__(seed, perturbed, P)
+            built = make_suite_setup.__wrapped__(fresh, P)
+            np.testing.assert_array_equal(task.path.row, fresh.path.row)
+            assert (task.family, task.t_first, task.offset) == (fresh.family, fresh.t_first, fresh.offset)
+            assert (task.mass_factors, task.payload) == (fresh.mass_factors, fresh.payload)
+            for name in ("q_singular", "q_tangent", "q_start", "qd_start"):
+                got, want = getattr(setup, name), getattr(built, name)
+                if HAVE_NUMBA:  # the table is built with the compiled backend
+                    np.testing.assert_array_equal(got, want, err_msg=name)
+                else:
+                    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, err_msg=name)
+        if HAVE_NUMBA and seed == 0:
+            np.testing.assert_array_equal(_table_row(seed), rows[index[seed]])
+
+
+def test_tasks_outside_the_table_are_built():
+    from redundant_env.suite_table import task_setup
+
+    task, setup = task_setup(SPLITS["test"][1] + 3)  # past the test split: not in the table
+    np.testing.assert_allclose(forward_kinematics(setup.q_start, P), task.path.desired(0.0)[0], atol=1e-12)

@@ -1,0 +1,157 @@
+"""The built tasks of ``RedundantPuma-v1``'s splits: a table, so that a reset is a lookup.
+
+Building a task of :mod:`redundant_env.suite` (placement, crossings, the traced-back start) takes
+10–80 ms, far more than the steps of an episode. ``python -m redundant_env.suite_table --build``
+builds every seed of both splits for the nominal model once (nominal and perturbed variants
+share the path and the start; the table keeps the perturbation's draws) into
+:data:`TABLE_PATH`, plain float arrays read without pickle. :func:`task_setup` returns a seed's
+task from the table (rebuilt once per process, then cached), or builds it where the table does
+not hold it (another seed, another controller model). ``tests/test_suite.py`` rebuilds a sample
+and compares it bit for bit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import time
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .engine import pack_params
+from .files import atomic_path
+from .kinematics import forward_kinematics
+from .params import PumaParams
+from .paths import FourierCurve
+from .suite import EPISODE_SECONDS, FAMILIES, SPLITS, SuiteTask, make_suite_setup, sample_task
+from .task import TaskConfig, TaskSetup
+
+__all__ = ["TABLE_PATH", "build_table", "load_table", "main", "task_setup"]
+
+Array = NDArray[np.float64]
+
+#: The built tasks of both splits for the nominal model (``python -m redundant_env.suite_table --build``).
+TABLE_PATH = Path(__file__).with_name("data") / "v1_tasks.npz"
+_NOMINAL = PumaParams()
+_HARMONICS = {"circle": 1, "ellipse": 1, "figure-eight": 2, "fourier": 3}
+#: Columns of the table: name -> width (the coefficient block is 3 harmonics × (a, b) × 2).
+_COLUMNS = {
+    "family": 1, "center": 2, "coefficients": 12, "period": 1, "phase0": 1, "direction": 1,
+    "polar_angle": 1, "depth": 1, "t_first": 1, "offset": 1, "mass_factors": 3, "payload": 1,
+    "q_singular": 3, "q_tangent": 3, "q_start": 3, "qd_start": 3,
+}  # fmt: skip
+
+
+def _table_row(seed: int) -> Array:
+    """One table row: the nominal and perturbed task of ``seed`` share all but the plant."""
+    p = PumaParams()
+    nominal, perturbed = sample_task(seed, False, p), sample_task(seed, True, p)
+    st = make_suite_setup(nominal, p)
+    coef = np.zeros(12)
+    flat = np.array(nominal.path.coefficients, dtype=float).reshape(-1)
+    coef[: flat.size] = flat
+    cells = [
+        [FAMILIES.index(nominal.family)], nominal.path.center, coef, [nominal.path.period],
+        [nominal.path.phase0], [nominal.path.direction], [nominal.polar_angle], [nominal.depth],
+        [nominal.t_first], [nominal.offset], perturbed.mass_factors, [perturbed.payload],
+        st.q_singular, st.q_tangent, st.q_start, st.qd_start,
+    ]  # fmt: skip
+    return np.concatenate([np.asarray(c, dtype=float) for c in cells])
+
+
+def build_table(seeds: list[int] | None = None, workers: int = 2) -> dict[str, Array]:
+    """The table of ``seeds`` (default: both splits), built in ``workers`` processes."""
+    import multiprocessing
+
+    seeds = [s for lo, hi in SPLITS.values() for s in range(lo, hi)] if seeds is None else list(seeds)
+    if workers > 1:
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            rows = pool.map(_table_row, seeds, chunksize=25)
+    else:
+        rows = [_table_row(s) for s in seeds]
+    return {
+        "seeds": np.array(seeds, dtype=np.int64),
+        "rows": np.array(rows),
+        "model": pack_params(PumaParams()),
+    }
+
+
+@functools.lru_cache(maxsize=1)
+def load_table(path: Path = TABLE_PATH) -> tuple[dict[int, int], Array, Array] | None:
+    """``(seed -> row index, rows, model row)`` of the table, or ``None`` if it is absent."""
+    if not path.exists():
+        return None
+    with np.load(path, allow_pickle=False) as z:
+        seeds, rows, model = z["seeds"], z["rows"], z["model"]
+    if rows.shape != (seeds.size, sum(_COLUMNS.values())) or not np.all(np.isfinite(rows)):
+        raise ValueError(
+            f"{path}: malformed task table; rebuild it with python -m redundant_env.suite_table --build"
+        )
+    return {int(s): i for i, s in enumerate(seeds)}, rows, model
+
+
+@functools.lru_cache(maxsize=16384)
+def _table_task(seed: int, perturbed: bool) -> tuple[SuiteTask, TaskSetup]:
+    """The task of a seed of the table, rebuilt once per process (then a cache hit)."""
+    table = load_table()
+    assert table is not None
+    return _from_row(seed, table[1][table[0][seed]], perturbed)
+
+
+def _from_row(seed: int, row: Array, perturbed: bool) -> tuple[SuiteTask, TaskSetup]:
+    c: dict[str, Array] = {}
+    k = 0
+    for name, width in _COLUMNS.items():
+        c[name], k = row[k : k + width], k + width
+    family = FAMILIES[int(c["family"][0])]
+    coef = c["coefficients"].reshape(3, 2, 2)[: _HARMONICS[family]]
+    pairs = tuple((tuple(float(v) for v in a), tuple(float(v) for v in b)) for a, b in coef)
+    path = FourierCurve(
+        (float(c["center"][0]), float(c["center"][1])), pairs, float(c["period"][0]),  # type: ignore[arg-type]
+        float(c["phase0"][0]), int(c["direction"][0]),
+    )  # fmt: skip
+    factors = tuple(float(f) for f in c["mass_factors"]) if perturbed else (1.0, 1.0, 1.0)
+    task = SuiteTask(
+        seed, family, path, float(c["polar_angle"][0]), float(c["depth"][0]), float(c["t_first"][0]),
+        float(c["offset"][0]), factors, float(c["payload"][0]) if perturbed else 0.0,  # type: ignore[arg-type]
+    )  # fmt: skip
+    arrays = [c[n].copy() for n in ("q_singular", "q_tangent", "q_start", "qd_start")]
+    q0, q_tan, q_start, qd_start = arrays
+    x0 = forward_kinematics(q0, _NOMINAL)
+    for arr in (*arrays, x0):
+        arr.setflags(write=False)
+    cfg = TaskConfig(period=path.period, t_tangent=task.t_first, duration=EPISODE_SECONDS)
+    return task, TaskSetup(path, q0, x0, q_tan, q_start, qd_start, EPISODE_SECONDS, cfg)  # type: ignore[arg-type]
+
+
+def task_setup(
+    seed: int, perturbed: bool = False, params: PumaParams | None = None, backend: str = "auto"
+) -> tuple[SuiteTask, TaskSetup]:
+    """The task of ``seed`` and its start: from the table where it holds the seed for this
+    model (a lookup), else built (:func:`sample_task`, :func:`make_suite_setup`)."""
+    p = PumaParams() if params is None else params
+    table = load_table()
+    if table is not None and seed in table[0] and np.array_equal(pack_params(p), table[2]):
+        return _table_task(int(seed), bool(perturbed))
+    task = sample_task(seed, perturbed, p)
+    return task, make_suite_setup(task, p, backend)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="Build the v1 task table (both splits, nominal model).")
+    ap.add_argument("--build", action="store_true", required=True)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=TABLE_PATH)
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    table = build_table(workers=a.workers)
+    with atomic_path(a.out) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **table)  # type: ignore[arg-type]
+    print(f"{a.out}: {table['seeds'].size} tasks in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
