@@ -59,7 +59,7 @@ SETTINGS: dict[str, dict[str, float]] = {
     "analytic-gradient": {"alpha": 300.0},
     "multi-criterion": {"alpha": 150.0, "k": 1.0},
     "constant-drift": {"value": 0.03},
-    "damped-least-squares": {"lambda_max": 0.002, "threshold": 0.02},
+    "damped-least-squares": {"lambda_max": 0.01, "threshold": 0.05},
 }
 #: The grids of the sweep.
 GRIDS: dict[str, list[dict[str, float]]] = {
