@@ -33,12 +33,13 @@ import numpy as np
 from scipy import stats
 
 import redundant_env  # noqa: F401  (registers the env ids)
-from redundant_env.files import atomic_write_group
+from redundant_env.files import atomic_write_group, figure_png
 from redundant_env.layout import H_MAX
 from redundant_env.provenance import git_commit, versions
 from redundant_env.suite import SPLITS
 
 from .metrics import bootstrap_iqm, wilson_interval
+from .pareto import draw_pareto
 from .policies import (
     AnalyticGradientPolicy,
     ConstantPolicy,
@@ -242,6 +243,16 @@ def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
     result["rows"] = {name: summarize_row(e, all_eps["analytic-gradient"]) for name, e in all_eps.items()}
     result["wall_seconds"] = time.perf_counter() - t0
     result["versions"], result["commit"] = versions(), git_commit()
+    # the swept rows' grids on the same test tasks, for the figure only (chosen on train)
+    seeds = TEST_SETS["A"] + TEST_SETS["B"]
+    curves = {
+        name: [
+            {"setting": kw, **summarize_row(rollout(_MAKERS[name](**kw), seeds, perturbed=perturbed), None)}
+            for kw in grid
+        ]
+        for name, grid in GRIDS.items()
+    }
+    result["curves"] = curves
     stem = f"{V1_ID}{'-perturbed' if perturbed else ''}"
     cmd = "python -m baselines.benchmark evaluate" + (" --perturbed" if perturbed else "")
     md = [
@@ -254,10 +265,20 @@ def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
     md += _table(result["rows"], "All 60 test tasks")
     for set_name, s in result["sets"].items():
         md += _table(s["rows"], f"Set {set_name} (seeds {s['task_seeds'][0]}–{s['task_seeds'][-1]})")
-    md.append(f"Wall time of the whole evaluation on this machine: {result['wall_seconds']:.1f} s.")
-    atomic_write_group(
-        out, stem, {f"{stem}.json": json.dumps(result, indent=1), f"{stem}.md": "\n".join(md) + "\n"}
+    extra = time.perf_counter() - t0 - result["wall_seconds"]
+    md.append(
+        f"Wall time of the classical rows on this machine: {result['wall_seconds']:.1f} s "
+        f"(the figure's curves through the swept grids: {extra:.1f} s more)."
     )
+    md += ["", f"![Pareto figure](figures/v1/{stem}-pareto.png)"]
+    title = f"{stem}: 60 test tasks; curves through the swept settings (chosen on the train split)"
+    fig = draw_pareto(result["rows"], curves, title)
+    files = {
+        f"{stem}.json": json.dumps(result, indent=1),
+        f"{stem}.md": "\n".join(md) + "\n",
+        f"figures/v1/{stem}-pareto.png": figure_png(fig),
+    }
+    atomic_write_group(out, stem, files)
     return result
 
 
