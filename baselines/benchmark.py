@@ -91,6 +91,13 @@ def classical_rows() -> list[Policy]:
     return rows
 
 
+def learned_rows() -> list[Policy]:
+    """The learned rows whose files exist: the ANFIS of ``python -m baselines.anfis_v1``."""
+    from anfis.policy import MODELS, V1Policy
+
+    return [V1Policy.from_folder(MODELS)] if (MODELS / "v1.json").exists() else []
+
+
 def rollout(
     policy: Policy, seeds: Sequence[int], split: str = "test", **env_kwargs: Any
 ) -> list[dict[str, Any]]:
@@ -231,8 +238,12 @@ def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
         "sets": {},
         "settings": SETTINGS,
     }
+    classical_seconds = 0.0
     for set_name, seeds in TEST_SETS.items():
+        t_set = time.perf_counter()
         eps = {p.name: rollout(p, seeds, perturbed=perturbed) for p in classical_rows()}
+        classical_seconds += time.perf_counter() - t_set
+        eps.update({p.name: rollout(p, seeds, perturbed=perturbed) for p in learned_rows()})
         ref = eps["analytic-gradient"]
         rows = {name: summarize_row(e, ref) for name, e in eps.items()}
         result["sets"][set_name] = {"task_seeds": seeds, "rows": rows, "episodes": eps}
@@ -241,7 +252,8 @@ def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
         for name in result["sets"]["A"]["rows"]
     }
     result["rows"] = {name: summarize_row(e, all_eps["analytic-gradient"]) for name, e in all_eps.items()}
-    result["wall_seconds"] = time.perf_counter() - t0
+    result["wall_seconds"] = time.perf_counter() - t0  # every row
+    result["classical_seconds"] = classical_seconds
     result["versions"], result["commit"] = versions(), git_commit()
     # the swept rows' grids on the same test tasks, for the figure only (chosen on train)
     seeds = TEST_SETS["A"] + TEST_SETS["B"]
@@ -267,13 +279,14 @@ def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
         md += _table(s["rows"], f"Set {set_name} (seeds {s['task_seeds'][0]}–{s['task_seeds'][-1]})")
     extra = time.perf_counter() - t0 - result["wall_seconds"]
     md.append(
-        f"Wall time of the classical rows on this machine: {result['wall_seconds']:.1f} s "
+        f"Wall time on this machine: {result['classical_seconds']:.1f} s for the classical rows, "
+        f"{result['wall_seconds']:.1f} s for every row "
         f"(the figure's curves through the swept grids: {extra:.1f} s more)."
     )
     md += ["", f"![Pareto figure](figures/v1/{stem}-pareto.png)"]
     title = f"{stem}: 60 test tasks; curves through the swept settings (chosen on the train split)"
     fig = draw_pareto(result["rows"], curves, title)
-    files = {
+    files: dict[str, bytes | str] = {
         f"{stem}.json": json.dumps(result, indent=1),
         f"{stem}.md": "\n".join(md) + "\n",
         f"figures/v1/{stem}-pareto.png": figure_png(fig),
@@ -316,7 +329,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sweep(a.episodes, a.out)
     else:
         r = evaluate(a.out, a.perturbed)
-        print(f"v1 classical rows evaluated in {r['wall_seconds']:.1f} s", file=sys.stderr)
+        print(
+            f"v1 rows evaluated in {r['wall_seconds']:.1f} s (classical rows {r['classical_seconds']:.1f} s)",
+            file=sys.stderr,
+        )
     return 0
 
 
