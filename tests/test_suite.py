@@ -204,3 +204,34 @@ def test_tasks_outside_the_table_are_built():
 
     task, setup = task_setup(SPLITS["test"][1] + 3)  # past the test split: not in the table
     np.testing.assert_allclose(forward_kinematics(setup.q_start, P), task.path.desired(0.0)[0], atol=1e-12)
+
+
+@pytest.mark.skipif(
+    not __import__("redundant_env.engine", fromlist=["HAVE_NUMBA"]).HAVE_NUMBA, reason="numba"
+)
+def test_the_compiled_laws_equal_the_policies():
+    """``engine.laws`` (the cost benchmark's kernels) compute what the policies compute."""
+    from anfis.policy import MODELS, V1Policy, shape_inputs
+    from baselines.policies import MultiCriterionPolicy
+    from redundant_env.engine import pack_params
+    from redundant_env.engine.laws import anfis_law, gradient_law
+    from redundant_env.layout import MAX_SELF_MOTION_SPEED as S
+
+    env = gym.make_vec("RedundantPuma-v1", num_envs=8, vectorization_mode="vector_entry_point")
+    obs, _ = env.reset(seed=0, options={"task_seeds": TRAIN[:8]})
+    law = MultiCriterionPolicy(150.0, 1.0)
+    for _ in range(120):
+        obs, *_ = env.step(law.act(obs))
+    q = env.unwrapped._core.engine.q.copy()
+    lims = np.array(JOINT_LIMITS)
+    c = (2.0 / 3.0) * 1.0 / (0.5 * (lims[:, 1] - lims[:, 0]))
+    out = np.empty(8)
+    gradient_law(q, pack_params(P), 150.0, H_MAX, c, lims[:, 0], lims[:, 1], S, out)
+    np.testing.assert_allclose(out, law.act(obs)[:, 0] * S, rtol=1e-4, atol=1e-5)  # obs are float32
+    net = V1Policy.from_folder(MODELS)
+    prem = [mf.params.detach().numpy() for mf in net.net.memberships]
+    theta = net.net.consequents.detach().numpy().reshape(net.net.n_rules, 3).copy()
+    x = shape_inputs(obs)
+    (a1, b1, c1), (a2, b2, c2) = ([p[:, i].copy() for i in range(3)] for p in prem)
+    anfis_law(x, net.net.lo.numpy(), net.net.hi.numpy(), a1, b1, c1, a2, b2, c2, theta, S, out)
+    np.testing.assert_allclose(out, np.clip(net.net.predict(x), -S, S), rtol=1e-9, atol=1e-10)
