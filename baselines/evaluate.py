@@ -4,6 +4,9 @@
                                  [--task default|random|random-mismatch] [--out leaderboards]
                                  [--agents leaderboards/agents] [--anfis-models anfis/models]
                                  [--no-figures]
+    python -m baselines.evaluate --env v1 [--task random-mismatch]   # RedundantPuma-v1
+
+``--env v1`` runs :mod:`baselines.benchmark` (the v1 test split, its own statistics and figure).
 
 For each policy, episodes with seeds ``0 … N-1`` on the chosen task; per episode the metrics of
 :func:`baselines.metrics.episode_metrics`; per policy each column by the estimand of
@@ -313,7 +316,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--env",
+        choices=["v0", "v1"],
+        default="v0",
+        help="v0: the paper's task (this evaluator); v1: the benchmark's test split, as "
+        "`python -m baselines.benchmark evaluate` (--task random-mismatch: its perturbed variant)",
+    )
     args = parser.parse_args(argv)
+    if args.env == "v1":
+        from .benchmark import main as benchmark_main
+
+        extra = ["--perturbed"] if args.task == "random-mismatch" else []
+        return benchmark_main(["evaluate", "--out", str(args.out), *extra])
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     known = available_entries(args.agents, args.anfis_models)

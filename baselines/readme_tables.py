@@ -20,7 +20,9 @@ from pathlib import Path
 
 from redundant_env.files import atomic_write_text, read_consistent
 
-_BLOCK = re.compile(r"(<!-- table:(?P<file>[\w.\-/]+) -->\n)(?P<body>.*?)(<!-- /table -->)", re.S)
+_BLOCK = re.compile(
+    r"(<!-- table:(?P<file>[\w.\-/]+)(?:#(?P<section>[^>]*?))? -->\n)(?P<body>.*?)(<!-- /table -->)", re.S
+)
 
 
 PAPER_TABLE1 = {
@@ -74,12 +76,13 @@ def paper_table2(leaderboard_json: Path) -> str:
     return "\n".join(rows)
 
 
-def env_docs() -> str:
+def env_docs(version: int = 0) -> str:
     """The env's docstring from its first section on (the spec, as Gymnasium's envs keep it), with
     its headings one level down to sit under the README's env heading."""
     from redundant_env.env import RedundantPumaEnv
+    from redundant_env.env_v1 import RedundantPumaV1Env
 
-    doc = RedundantPumaEnv.__doc__ or ""
+    doc = (RedundantPumaV1Env if version == 1 else RedundantPumaEnv).__doc__ or ""
     body = doc[doc.index("## Description") :].rstrip()
     return re.sub(r"^## ", "### ", body, flags=re.M)
 
@@ -93,20 +96,25 @@ def update(readme: Path, leaderboards: Path) -> int:
         nonlocal count
         if m.group("file") == "paper-table1.md":
             count += 1
-            return f"{m.group(1)}{paper_table1(leaderboards.parent / 'anfis' / 'models')}\n{m.group(4)}"
+            return f"{m.group(1)}{paper_table1(leaderboards.parent / 'anfis' / 'models')}\n{m.group(5)}"
         if m.group("file") == "paper-table2.md":
             count += 1
-            return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group(4)}"
-        if m.group("file") == "env-docstring":
+            return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group(5)}"
+        if m.group("file") in ("env-docstring", "env-v1-docstring"):
             count += 1
-            return f"{m.group(1)}{env_docs()}\n{m.group(4)}"
+            return f"{m.group(1)}{env_docs(1 if 'v1' in m.group('file') else 0)}\n{m.group(5)}"
         source = read_consistent(leaderboards / m.group("file"))
+        if m.group("section"):  # the table under the heading "## <section>"
+            head = source.find(f"## {m.group('section')}")
+            if head < 0:
+                raise ValueError(f"no section {m.group('section')!r} in {m.group('file')}")
+            source = source[head:]
         i = source.find("| rank |")
         if i < 0:
             raise ValueError(f"no table in {m.group('file')}")
         count += 1
         table = source[i:].split("\n\n")[0].strip()
-        return f"{m.group(1)}{table}\n{m.group(4)}"
+        return f"{m.group(1)}{table}\n{m.group(5)}"
 
     new = _BLOCK.sub(repl, text)
     if new != text:
