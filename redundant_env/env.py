@@ -141,6 +141,8 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         "  In 0.3.0: computed by the engine (`redundant_env.engine`); dynamics, reward, observation and\n"
         "  info unchanged (every leaderboard equal at its printed precision); `unwrapped.episode_totals`\n"
         "  and `unwrapped.last_step` added.\n"
+        "  In 0.4.0: unchanged (the engine's new v1 score terms are zero here); `RedundantPuma-v1`\n"
+        "  registered beside it, so Gymnasium's `make` warns that v0 is out of date.\n"
     )
 
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),

@@ -9,9 +9,10 @@ shoulder) at two or more points per lap, outward and inward, over 12 s (two to t
 The start is traced back so that without self-motion the arm meets the singular configuration
 at the first crossing (`t ≈ 0.6–1.4 s`), as on v0. The joints have ranges
 (`redundant_env.suite.JOINT_LIMITS`: θ2 ±π, θ3 [−45°, 225°], θ5 a wrist cable of 1¼ turns
-[−45°, 405°]); leaving one ends the episode. A steady drift therefore either moves too slowly to
-clear the first crossing or runs into the wrist's limit; the score keeps separating policies
-once the arm is safe (every term below is continuous, none saturates).
+[−45°, 405°]); leaving one ends the episode. A steady drift must be fast enough to clear the
+first crossing and slow enough to stay within the wrist's range for 12 s, and it cannot follow
+the arm's condition as feedback does; the score keeps separating policies once the arm is safe
+(every term below is continuous, none saturates).
 
 ## Action Space
 As v0: `Box(-1, 1, (1,), float32)`, the self-motion speed `s = a · max_self_motion_speed`
@@ -40,8 +41,8 @@ minus `termination_penalty` (50) on a terminating step. Each term, and why:
   model, large near a singularity and under the perturbed plant.
 * **torque beyond what the task needs**, the applied torque minus the plant's gravity load
   `g(q)` (what holding the arm still costs), normalised by the actuator limits: the dynamic
-  torque of the path and of the self-motion. Gravity compensation itself is not charged, so a
-  policy is not paid for the configurations the path forces.
+  torque of the path and of the self-motion. Gravity compensation is not charged: the load of
+  holding a configuration is the task's, not the self-motion's.
 * **the self-motion's own effort**, `(s / s_max)²`: the squared commanded null-space speed as a
   fraction of the largest; a drift that never stops pays it all episode, a policy that settles
   pays little.
@@ -50,7 +51,8 @@ minus `termination_penalty` (50) on a terminating step. Each term, and why:
   range, 1 at a limit.
 
 A termination costs the penalty and every later step's reward. The leaderboard's primary score
-is the return over the 1,200 steps.
+is the return over the 1,200 steps; it reports each term's mean per step beside it, and none of
+them is the same for every classical row (`leaderboards/RedundantPuma-v1.md`).
 
 ## Starting State
 The task's start `q_start` with `q̇ = J⁺ ẋ_d(0)`: on the path with zero error. At each reset the
