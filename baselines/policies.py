@@ -133,6 +133,13 @@ class MultiCriterionPolicy(Policy):
         self._c = (2.0 / 3.0) * self.k / half  # ∂/∂q_j of k (1/3) Σ u² is (2/3) k u_j / half_j
         self._a = self.alpha * H_MAX / self.s_max
 
+    def engine_law(self) -> tuple[int, np.ndarray]:
+        """This law as the engine's gradient law (``Engine.step(..., law=...)``: evaluated from
+        the state at every control step)."""
+        from redundant_env.engine import pack_gradient_law
+
+        return pack_gradient_law(self.alpha, H_MAX, self._c, self.s_max)
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         if obs.shape[1] < OBS_V1.size:
             raise ValueError(

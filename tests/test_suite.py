@@ -206,32 +206,77 @@ def test_tasks_outside_the_table_are_built():
     np.testing.assert_allclose(forward_kinematics(setup.q_start, P), task.path.desired(0.0)[0], atol=1e-12)
 
 
-@pytest.mark.skipif(
-    not __import__("redundant_env.engine", fromlist=["HAVE_NUMBA"]).HAVE_NUMBA, reason="numba"
+_NEEDS_NUMBA = pytest.mark.skipif(
+    not __import__("redundant_env.engine", fromlist=["HAVE_NUMBA"]).HAVE_NUMBA, reason="numba not available"
 )
-def test_the_compiled_laws_equal_the_policies():
-    """``engine.laws`` (the cost benchmark's kernels) compute what the policies compute."""
-    from anfis.policy import MODELS, V1Policy, shape_inputs
+
+
+def _law_states():
     from baselines.policies import MultiCriterionPolicy
-    from redundant_env.engine import pack_params
-    from redundant_env.engine.laws import anfis_law, gradient_law
-    from redundant_env.layout import MAX_SELF_MOTION_SPEED as S
 
     env = gym.make_vec("RedundantPuma-v1", num_envs=8, vectorization_mode="vector_entry_point")
     obs, _ = env.reset(seed=0, options={"task_seeds": TRAIN[:8]})
     law = MultiCriterionPolicy(150.0, 1.0)
     for _ in range(120):
         obs, *_ = env.step(law.act(obs))
-    q = env.unwrapped._core.engine.q.copy()
-    lims = np.array(JOINT_LIMITS)
-    c = (2.0 / 3.0) * 1.0 / (0.5 * (lims[:, 1] - lims[:, 0]))
+    return env.unwrapped._core.engine, obs, law
+
+
+@_NEEDS_NUMBA
+def test_the_compiled_laws_equal_the_policies_and_the_numpy_reference():
+    """``engine.laws`` (the cost benchmark's kernels), the engine's numpy reference of the laws
+    and the Python policies compute the same speeds."""
+    from anfis.policy import MODELS, V1Policy, shape_inputs
+    from redundant_env.engine import pack_params
+    from redundant_env.engine._numpy import law_speed
+    from redundant_env.engine.laws import anfis_law, gradient_law
+    from redundant_env.layout import CTRL
+    from redundant_env.layout import MAX_SELF_MOTION_SPEED as S
+
+    eng, obs, law = _law_states()
+    q, ctrl = eng.q.copy(), eng.ctrl[0]
+    lo, hi = ctrl[CTRL.q_lo], ctrl[CTRL.q_hi]
     out = np.empty(8)
-    gradient_law(q, pack_params(P), 150.0, H_MAX, c, lims[:, 0], lims[:, 1], S, out)
+    kind, lp = law.engine_law()
+    gradient_law(q, pack_params(P), ctrl, lp, out)
     np.testing.assert_allclose(out, law.act(obs)[:, 0] * S, rtol=1e-4, atol=1e-5)  # obs are float32
+    np.testing.assert_allclose(out, law_speed(kind, lp, q, P, lo, hi), rtol=1e-9, atol=1e-10)
     net = V1Policy.from_folder(MODELS)
-    prem = [mf.params.detach().numpy() for mf in net.net.memberships]
-    theta = net.net.consequents.detach().numpy().reshape(net.net.n_rules, 3).copy()
-    x = shape_inputs(obs)
-    (a1, b1, c1), (a2, b2, c2) = ([p[:, i].copy() for i in range(3)] for p in prem)
-    anfis_law(x, net.net.lo.numpy(), net.net.hi.numpy(), a1, b1, c1, a2, b2, c2, theta, S, out)
-    np.testing.assert_allclose(out, np.clip(net.net.predict(x), -S, S), rtol=1e-9, atol=1e-10)
+    kind, lp = net.engine_law()
+    anfis_law(q[:, 1:], lp, out)
+    np.testing.assert_allclose(out, np.clip(net.net.predict(shape_inputs(obs)), -S, S), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(out, law_speed(kind, lp, q, P, lo, hi), rtol=1e-9, atol=1e-10)
+
+
+@_NEEDS_NUMBA
+@pytest.mark.parametrize("which", ["gradient", "anfis"])
+def test_a_law_inside_the_step_runs_at_the_control_rate_in_both_backends(which):
+    """``Engine.step(..., law=...)``: the two backends agree field by field, and the law keeps
+    the arm off the singularity through the first crossing, as the policy does at 100 Hz."""
+    from dataclasses import replace
+
+    from anfis.policy import MODELS, V1Policy
+    from baselines.policies import MultiCriterionPolicy
+    from redundant_env.control import ComputedTorqueController
+    from redundant_env.engine import Engine, pack_reward
+    from redundant_env.layout import METRICS, STEP
+    from redundant_env.suite_table import task_setup
+
+    policy = MultiCriterionPolicy(150.0, 1.0) if which == "gradient" else V1Policy.from_folder(MODELS)
+    law = policy.engine_law()
+    plant = replace(P, joint_limits=JOINT_LIMITS)
+    ctrl = ComputedTorqueController(model=P)
+    reward = pack_reward(1.0, H_MAX, 1.0, 0.0, 50.0, 1.0, 1.0, 8.0, 1.0, 0.5)
+    engines = [Engine(3, 1e-3, 10, b) for b in ("numba", "numpy")]
+    for e in engines:
+        for i, seed in enumerate(TRAIN[:3]):
+            _, st = task_setup(seed)
+            e.place(i, st.q_start, st.qd_start, st.task, plant, ctrl, 5.0, 0.02, reward)
+    for k in range(200):  # 2 s: through the first crossing
+        outs = [e.step(np.zeros(3), None, None, law) for e in engines]
+        for name, f in STEP:
+            np.testing.assert_allclose(
+                outs[0][:, f], outs[1][:, f], rtol=1e-7, atol=1e-9, err_msg=f"{k} {name}"
+            )
+    assert np.all(engines[0].status == 0)
+    assert np.all(engines[0].totals[:, METRICS.h_min] > 0.3 * H_MAX)

@@ -34,7 +34,7 @@ from ..params import PumaParams
 from ..paths import Path
 from . import _numpy
 from ._numpy import rk4_step
-from .rows import pack_controller, pack_params, pack_reward
+from .rows import pack_anfis_law, pack_controller, pack_gradient_law, pack_params, pack_reward
 
 __all__ = [
     "ANNOUNCE_AFTER_S",
@@ -43,7 +43,9 @@ __all__ = [
     "Engine",
     "episode_scores",
     "first_call",
+    "pack_anfis_law",
     "pack_controller",
+    "pack_gradient_law",
     "pack_params",
     "pack_reward",
     "resolve_backend",
@@ -76,6 +78,7 @@ OBS_SCALE[OBS.e_dot] = 1e3
 OBS_SCALE[OBS.h] = 1.0 / H_MAX
 OBS_SCALE[OBS.n_grad_h] = 1.0 / H_MAX
 
+_NO_LAW = np.zeros(1)
 #: Seconds a kernel's first call may take before :func:`first_call` says it is compiling.
 ANNOUNCE_AFTER_S = 2.0
 _WARM: set[str] = set()
@@ -295,7 +298,11 @@ class Engine:
             )
 
     def step(
-        self, speed: ArrayLike, active: NDArray[np.bool_] | None = None, noise: Array | None = None
+        self,
+        speed: ArrayLike,
+        active: NDArray[np.bool_] | None = None,
+        noise: Array | None = None,
+        law: tuple[int, Array] | None = None,
     ) -> Array:
         """Advance the ``active`` arms (default all) by ``n_sub`` control steps with the null-space
         speeds ``speed`` (rad/s, one per arm).
@@ -303,7 +310,15 @@ class Engine:
         Returns :attr:`out`, the :data:`STEP` rows (a new array at every call, so views of it stay
         valid; inactive arms get zeros and their time), and fills :attr:`obs` for every arm at
         the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)`` rad, rad/s; default none).
-        A non-finite speed ends that arm's call with ``Status.NONFINITE`` and keeps its state."""
+        A non-finite speed ends that arm's call with ``Status.NONFINITE`` and keeps its state.
+
+        ``law`` (:func:`pack_gradient_law`, :func:`pack_anfis_law`): the null-space speed is that
+        law's, evaluated from the state at every control step, and ``speed`` is ignored; the
+        step's ``self_motion`` is the law's speed at its last control step, its ``effort`` the
+        mean over the control steps."""
+        kind, lp = (0, _NO_LAW) if law is None else law
+        if kind not in (0, 1, 2):
+            raise ValueError(f"law kind must be 0, 1 or 2, got {kind!r}")
         self.s[:] = speed
         act = np.ones(self.n, dtype=bool) if active is None else active
         self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept
@@ -313,7 +328,7 @@ class Engine:
             fn = c.step_parallel if self.n >= self.parallel_threshold else c.step
             args = (
                 self.q, self.qd, self.t, self.s, self._blk, self.n_sub, self.dt, act, nz, self.obs_scale,
-                self.totals, self.out, self.obs, self.status,
+                self.totals, self.out, self.obs, self.status, kind, lp,
             )  # fmt: skip
             name = "step_parallel" if fn is c.step_parallel else "step"
             if name in _WARM:
@@ -322,7 +337,7 @@ class Engine:
                 with first_call(name):
                     fn(*args)
         else:
-            _numpy.step(self, act, nz)
+            _numpy.step(self, act, nz, kind, lp)
         return self.out
 
     def observe(self, noise: Array | None = None) -> Array:

@@ -32,11 +32,13 @@ import numpy as np
 from ..layout import CTRL, METRIC_MAXES, METRIC_SUMS, METRICS, OBS_V1, PARAMS, PATH, REWARD, STEP, indices
 from ._jit import ijit, pjit, prange, vjit
 from ._scalar import (
+    anfis_speed,
     barrier,
     control,
     features,
     finite,
     forward_dynamics,
+    gradient_speed,
     gravity,
     joint_range,
     kin,
@@ -238,6 +240,27 @@ def _block_step(W, Pb, nb, dt):
 
 
 @vjit
+def _law_speeds(W, Pb, nb, law, LP, S):
+    """Before a control step: the self-motion law ``law`` (1 gradient, 2 ANFIS, row ``LP``) sets
+    the speed of every running arm of the block from its state, and its effort is summed. The
+    step itself (:func:`_block_step`) is unchanged: it reads the speed row as always."""
+    B = BLOCK
+    for j in range(nb):
+        if W[_RST * B + j] != 0.0:
+            continue
+        q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
+        if law == 1:
+            C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
+            M, C = _ld_params(Pb, _BMD * B + j), _ld_ctrl(Pb, _BC * B + j)
+            sp = gradient_speed(q1, q2, q3, C1, S1, C2, S2, C3, S3, M, C, LP)
+        else:
+            sp = anfis_speed(q2, q3, LP, S, j, B)
+        W[_RS * B + j] = sp
+        sm = sp / Pb[(_BRW + _W_SM) * B + j]
+        W[(_RM + _M_EF) * B + j] += sm * sm
+
+
+@vjit
 def _block_features(W, Pb, nb):
     """The observation features of the arms ``0 .. nb-1`` of a block scratch at their measured
     state (state plus noise rows); a branch-free loop that vectorises."""
@@ -294,13 +317,16 @@ _S_TD, _S_LIM, _S_EF = STEP.tau_dyn_sq, STEP.limit, STEP.effort
 
 
 @vjit
-def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
+def _advance_block(
+    b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP
+):
     """Advance the arms of block ``b`` (``nb <= BLOCK`` of them) through a scratch, then write
     their results, totals and observations."""
     B = BLOCK
     i0 = b * B
     Pb = blk[b]
     W = np.empty(_NROWS * B)
+    S = np.empty(64 * B)  # the ANFIS law's scratch (up to 64 sets)
     for j in range(nb):
         i = i0 + j
         for k in range(3):
@@ -317,6 +343,8 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
         for k in range(6):
             W[(_RNZ + k) * B + j] = noise[i, k]
     for _ in range(n_sub):
+        if law != 0:
+            _law_speeds(W, Pb, nb, law, LP, S)
         _block_step(W, Pb, nb, dt)
     for j in range(nb):
         i = i0 + j
@@ -342,10 +370,13 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
             o[_S_N] = m
             st = W[_RST * B + j]
             r = _BRW * B + j
-            sm = s[i] / Pb[r + _W_SM * B]
-            ef = sm * sm
-            ef = ef if finite(ef) else 0.0  # a non-finite speed ran no step
-            W[(_RM + _M_EF) * B + j] = ef * m
+            if law == 0:  # the commanded speed held over the call
+                sm = s[i] / Pb[r + _W_SM * B]
+                ef = sm * sm
+                ef = ef if finite(ef) else 0.0  # a non-finite speed ran no step
+                W[(_RM + _M_EF) * B + j] = ef * m
+            else:
+                ef = W[(_RM + _M_EF) * B + j] / nn
             o[_S_TD] = W[(_RM + _M_TD) * B + j] / nn
             o[_S_LIM] = W[(_RM + _M_LIM) * B + j] / nn
             o[_S_EF] = ef
@@ -361,7 +392,7 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
             o[_S_ST] = st
             status[i] = int(st)
             o[_S_T] = t[i]
-            o[_S_S] = s[i]
+            o[_S_S] = W[_RS * B + j]  # the commanded speed, or the law's at the last control step
             for k in range(11):
                 o[_S_PR + k] = W[(_RPR + k) * B + j]
             # episode totals: sums add, extrema combine
@@ -383,7 +414,7 @@ def _advance_block(b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, tot
 
 
 @vjit
-def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
+def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP):
     """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
     ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows), ``status`` (active arms)
     and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (kept by the engine)."""
@@ -391,18 +422,18 @@ def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, st
     for b in range((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
-            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status
+            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP
         )  # fmt: skip
 
 
 @pjit
-def step_parallel(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status):
+def step_parallel(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP):
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
     n = q.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
-            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status
+            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP
         )  # fmt: skip
 
 

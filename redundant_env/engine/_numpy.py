@@ -20,7 +20,7 @@ from ..paths import evaluate, phase
 if TYPE_CHECKING:
     from . import Engine
 
-__all__ = ["barrier", "features", "joint_range", "resolved_rate", "rk4_step", "step"]
+__all__ = ["barrier", "features", "joint_range", "law_speed", "resolved_rate", "rk4_step", "step"]
 
 Array = NDArray[np.float64]
 _SUMS_MAX = indices(METRICS, METRIC_MAXES)
@@ -59,9 +59,34 @@ def barrier(u: Array, start: Array | float) -> Array:
     return d * d
 
 
-def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
+def law_speed(kind: int, lp: Array, q: Array, model: PumaParams, lo: Array, hi: Array) -> Array:
+    """The null-space speed (rad/s) of a packed law (:mod:`.rows`) at configurations ``q``."""
+    if kind == 1:
+        st = kinematic_state(q, np.zeros_like(q), model)
+        u = joint_range(q, lo, hi)
+        ndh = np.einsum("ki,ki->k", st.n, st.grad_h)
+        v = lp[0] * (ndh - lp[1] * np.sum(lp[2:5] * st.n * u, axis=1))
+        return np.clip(v, -lp[5], lp[5])
+    m1, m2 = int(lp[5]), int(lp[6])
+    o1, o2 = 7, 7 + 3 * m1
+    z1 = (q[:, 1] - lp[1]) / (lp[2] - lp[1])
+    z2 = (q[:, 2] - lp[3]) / (lp[4] - lp[3])
+
+    def bell(z: Array, o: int, m: int) -> Array:
+        a, b, c = lp[o : o + m], lp[o + m : o + 2 * m], lp[o + 2 * m : o + 3 * m]
+        return 1.0 / (1.0 + (((z[:, None] - c) / a) ** 2) ** b)
+
+    w = (bell(z1, o1, m1)[:, :, None] * bell(z2, o2, m2)[:, None, :]).reshape(len(q), -1)
+    th = lp[o2 + 3 * m2 :].reshape(m1 * m2, 3)
+    y = th[:, 0] + th[:, 1] * z1[:, None] + th[:, 2] * z2[:, None]
+    v = np.sum(w * y, axis=1) / np.maximum(np.sum(w, axis=1), 1e-300)
+    return np.clip(v, -lp[0], lp[0])
+
+
+def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp: Array | None = None) -> None:
     """Advance the active arms of ``eng`` by ``eng.n_sub`` control steps (see :mod:`._compiled`
-    for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status."""
+    for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status.
+    ``law``, ``lp``: a packed self-motion law evaluated at every control step (0: the speeds)."""
     groups: dict[tuple[int, int, bool], list[int]] = {}
     for i in np.flatnonzero(active):
         servo = bool(eng.ctrl[i, CTRL.kn] > 0.0)
@@ -79,7 +104,8 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
         lim = np.array(ctrl.model.torque_limits)
         lstart = eng.reward[idx, REWARD.lim_start][:, None]
         q, qd, t = eng.q[idx].copy(), eng.qd[idx].copy(), eng.t[idx].copy()
-        s, rows = eng.s[idx], eng.path[idx]
+        s, rows = eng.s[idx].copy(), eng.path[idx]
+        s_max = eng.reward[idx, REWARD.s_max]
         m = np.zeros((len(idx), METRICS.size))
         m[:, METRICS.h_min] = np.inf
         probe = np.zeros((len(idx), 11))
@@ -90,6 +116,10 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
             if a.size == 0:
                 break
             x_d, v_d, a_d = evaluate(rows[a], t[a])
+            if law != 0:  # before the step, for every running arm (as the compiled law)
+                assert lp is not None
+                s[a] = law_speed(law, lp, q[a], ctrl.model, lo, hi)
+                m[a, METRICS.effort] += (s[a] / s_max[a]) ** 2
             out = ctrl.command(q[a], qd[a], x_d, v_d, a_d, s[a] if servo else None)
             tc, ta = out.tau_cmd, out.tau
             fin = np.all(np.isfinite(tc), axis=1)
@@ -133,12 +163,15 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array) -> None:
             alive[a[outside]] = False
         eng.q[idx], eng.qd[idx], eng.t[idx] = q, qd, t
         eng.status[idx] = st
-        _results(eng, idx, m, st, probe)
+        _results(eng, idx, m, st, probe, s if law != 0 else None)
     eng.obs[:] = features(eng, eng.q + noise[:, :3], eng.qd + noise[:, 3:])
 
 
-def _results(eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64], probe: Array) -> None:
-    """The :data:`STEP` rows, rewards and episode totals of the arms ``idx`` from their sums."""
+def _results(
+    eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64], probe: Array, law_s: Array | None
+) -> None:
+    """The :data:`STEP` rows, rewards and episode totals of the arms ``idx`` from their sums
+    (``law_s``: a law's speeds at the last control step, its effort already summed in ``m``)."""
     n = m[:, METRICS.steps]
     nn = n + (n == 0.0)
     h_min = np.where(n > 0.0, m[:, METRICS.h_min], 0.0)
@@ -153,10 +186,13 @@ def _results(eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64]
     o[:, STEP.h_min] = h_min
     o[:, STEP.control_steps] = n
     R = eng.reward[idx]
-    with np.errstate(invalid="ignore", over="ignore"):
-        ef = (eng.s[idx] / R[:, REWARD.s_max]) ** 2
-    ef = np.where(np.isfinite(ef), ef, 0.0)  # a non-finite speed ran no step
-    m[:, METRICS.effort] = ef * n
+    if law_s is None:
+        with np.errstate(invalid="ignore", over="ignore"):
+            ef = (eng.s[idx] / R[:, REWARD.s_max]) ** 2
+        ef = np.where(np.isfinite(ef), ef, 0.0)  # a non-finite speed ran no step
+        m[:, METRICS.effort] = ef * n
+    else:
+        ef = m[:, METRICS.effort] / nn
     o[:, STEP.tau_dyn_sq] = m[:, METRICS.tau_dyn_sq] / nn
     o[:, STEP.limit] = m[:, METRICS.limit] / nn
     o[:, STEP.effort] = ef
@@ -171,7 +207,7 @@ def _results(eng: Engine, idx: NDArray[np.intp], m: Array, st: NDArray[np.int64]
     )
     o[:, STEP.status] = st
     o[:, STEP.t] = eng.t[idx]
-    o[:, STEP.self_motion] = eng.s[idx]
+    o[:, STEP.self_motion] = eng.s[idx] if law_s is None else law_s
     o[:, STEP.start("tau") : STEP.h + 1] = probe
     eng.out[idx] = o
     tot = eng.totals[idx]

@@ -296,3 +296,61 @@ def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
         joint_range(q1, C[_QLO], C[_QHI]), joint_range(q2, C[_QLO + 1], C[_QHI + 1]),
         joint_range(q3, C[_QLO + 2], C[_QHI + 2]),
     )  # fmt: skip
+
+
+# ------------------------------------------------------------------------------ self-motion laws
+# A law's parameter row ``LP`` (:mod:`redundant_env.engine.rows`): gradient law
+# ``[α, h_max, c_1, c_2, c_3, s_max]``; ANFIS ``[s_max, lo_1, hi_1, lo_2, hi_2, m_1, m_2,
+# a_1 (m_1), b_1, c_1, a_2 (m_2), b_2, c_2, θ (m_1 m_2 × 3)]``.
+
+
+@ijit
+def gradient_speed(q1, q2, q3, C1, S1, C2, S2, C3, S3, M, C, LP):
+    """The multi-criterion gradient law ``clip(α (n·∇h − h_max Σ_j c_j n_j u_j), ±s_max)``
+    (rad/s) at the configuration ``q`` (``c = 0``: the paper's analytic gradient)."""
+    (x, z, _xd, _zd, j11, j12, j13, j21, j22, j23, _jx, _jz, cx, cy, cz, t2x, t2z, t3x, t3z) = kin(
+        C1, S1, C2, S2, C3, S3, 0.0, 0.0, 0.0, M
+    )
+    h = math.sqrt(cx * cx + cy * cy + cz * cz)
+    ih = 1.0 / h if h > 1e-12 else 0.0
+    n1, n2, n3 = cx * ih, cy * ih, cz * ih
+    g1 = n_dot_dc(-x, -t2x, -t3x, -z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
+    g2 = n_dot_dc(-t2x, -t2x, -t3x, -t2z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
+    g3 = n_dot_dc(-t3x, -t3x, -t3x, -t3z, -t3z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
+    ndh = n1 * g1 + n2 * g2 + n3 * g3
+    lim = (
+        LP[2] * n1 * joint_range(q1, C[_QLO], C[_QHI])
+        + LP[3] * n2 * joint_range(q2, C[_QLO + 1], C[_QHI + 1])
+        + LP[4] * n3 * joint_range(q3, C[_QLO + 2], C[_QHI + 2])
+    )
+    v = LP[0] * (ndh - LP[1] * lim)
+    return min(max(v, -LP[5]), LP[5])
+
+
+@ijit
+def anfis_speed(x1, x2, LP, S, j, stride):
+    """A two-input first-order TSK ANFIS with generalised-bell sets at ``(x1, x2)``, clipped to
+    ``±s_max`` (rad/s): memberships ``1 / (1 + ((z − c)/a)^(2b))`` of the scaled inputs, rule
+    ``r = k_1 m_2 + k_2`` fired by the product, consequents ``θ_r · (1, z_1, z_2)``. ``S`` is
+    scratch for the second input's memberships, at ``S[k stride + j]``."""
+    z1 = (x1 - LP[1]) / (LP[2] - LP[1])
+    z2 = (x2 - LP[3]) / (LP[4] - LP[3])
+    m1, m2 = int(LP[5]), int(LP[6])
+    o1 = 7
+    o2 = o1 + 3 * m1
+    ot = o2 + 3 * m2
+    for k2 in range(m2):
+        w = (z2 - LP[o2 + 2 * m2 + k2]) / LP[o2 + k2]
+        S[k2 * stride + j] = 1.0 / (1.0 + (w * w) ** LP[o2 + m2 + k2])
+    num = 0.0
+    den = 0.0
+    for k1 in range(m1):
+        u = (z1 - LP[o1 + 2 * m1 + k1]) / LP[o1 + k1]
+        mu1 = 1.0 / (1.0 + (u * u) ** LP[o1 + m1 + k1])
+        for k2 in range(m2):
+            mu = mu1 * S[k2 * stride + j]
+            r = ot + 3 * (k1 * m2 + k2)
+            num += mu * (LP[r] + LP[r + 1] * z1 + LP[r + 2] * z2)
+            den += mu
+    v = num / max(den, 1e-300)
+    return min(max(v, -LP[0]), LP[0])
