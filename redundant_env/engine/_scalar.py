@@ -270,6 +270,20 @@ def n_dot_dc(d11, d12, d13, d21, d22, d23, j11, j12, j13, j21, j22, j23, n1, n2,
 
 
 @ijit
+def null_space_gradient(x, z, j11, j12, j13, j21, j22, j23, cx, cy, cz, t2x, t2z, t3x, t3z):
+    """``(h, n (3), n·∇h)`` from :func:`kin`'s outputs: ``h = |r1 × r2|``, ``n = (r1 × r2) / h``
+    (0 where ``h`` is 0) and ``n·∇h = Σ_i n_i (n · ∂c/∂q_i)`` with ``∂J[:, j]/∂q_i =
+    −tail_max(i, j)`` (``tail_1 = x``, ``tail_2 = P2 + P3``, ``tail_3 = P3``)."""
+    h = math.sqrt(cx * cx + cy * cy + cz * cz)
+    ih = 1.0 / h if h > 1e-12 else 0.0
+    n1, n2, n3 = cx * ih, cy * ih, cz * ih
+    g1 = n_dot_dc(-x, -t2x, -t3x, -z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
+    g2 = n_dot_dc(-t2x, -t2x, -t3x, -t2z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
+    g3 = n_dot_dc(-t3x, -t3x, -t3x, -t3z, -t3z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
+    return h, n1, n2, n3, n1 * g1 + n2 * g2 + n3 * g3
+
+
+@ijit
 def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
     """The observation's SI features of one arm: ``sin q, cos q, q̇, e, ė, sin θ, cos θ, h, n,
     n·∇h, nᵀq̇`` and each joint's position in its range (24 values, the order of
@@ -278,16 +292,10 @@ def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
     (x, z, xd, zd, j11, j12, j13, j21, j22, j23, _jdx, _jdz, cx, cy, cz, t2x, t2z, t3x, t3z) = kin(
         C1, S1, C2, S2, C3, S3, v1, v2, v3, M
     )
-    h = math.sqrt(cx * cx + cy * cy + cz * cz)
     xdx, xdz, vdx, vdz, _ax, _az, cth, sth = path(T, t)
-    ih = 1.0 / h if h > 1e-12 else 0.0
-    n1, n2, n3 = cx * ih, cy * ih, cz * ih
-    # n·∇h = Σ_i n_i (n · ∂c/∂q_i), ∂J[:, j]/∂q_i = -tail_{max(i, j)}
-    # (tail_1 = x, tail_2 = P2 + P3, tail_3 = P3)
-    g1 = n_dot_dc(-x, -t2x, -t3x, -z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
-    g2 = n_dot_dc(-t2x, -t2x, -t3x, -t2z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
-    g3 = n_dot_dc(-t3x, -t3x, -t3x, -t3z, -t3z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
-    ndh = n1 * g1 + n2 * g2 + n3 * g3
+    h, n1, n2, n3, ndh = null_space_gradient(
+        x, z, j11, j12, j13, j21, j22, j23, cx, cy, cz, t2x, t2z, t3x, t3z
+    )
     c2, s2 = sincos(q2)
     c3, s3 = sincos(q3)
     return (
@@ -311,13 +319,9 @@ def gradient_speed(q1, q2, q3, C1, S1, C2, S2, C3, S3, M, C, LP):
     (x, z, _xd, _zd, j11, j12, j13, j21, j22, j23, _jx, _jz, cx, cy, cz, t2x, t2z, t3x, t3z) = kin(
         C1, S1, C2, S2, C3, S3, 0.0, 0.0, 0.0, M
     )
-    h = math.sqrt(cx * cx + cy * cy + cz * cz)
-    ih = 1.0 / h if h > 1e-12 else 0.0
-    n1, n2, n3 = cx * ih, cy * ih, cz * ih
-    g1 = n_dot_dc(-x, -t2x, -t3x, -z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
-    g2 = n_dot_dc(-t2x, -t2x, -t3x, -t2z, -t2z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
-    g3 = n_dot_dc(-t3x, -t3x, -t3x, -t3z, -t3z, -t3z, j11, j12, j13, j21, j22, j23, n1, n2, n3)
-    ndh = n1 * g1 + n2 * g2 + n3 * g3
+    _h, n1, n2, n3, ndh = null_space_gradient(
+        x, z, j11, j12, j13, j21, j22, j23, cx, cy, cz, t2x, t2z, t3x, t3z
+    )
     lim = (
         LP[2] * n1 * joint_range(q1, C[_QLO], C[_QHI])
         + LP[3] * n2 * joint_range(q2, C[_QLO + 1], C[_QHI + 1])
