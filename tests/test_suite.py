@@ -280,3 +280,55 @@ def test_a_law_inside_the_step_runs_at_the_control_rate_in_both_backends(which):
             )
     assert np.all(engines[0].status == 0)
     assert np.all(engines[0].totals[:, METRICS.h_min] > 0.3 * H_MAX)
+
+
+@pytest.mark.parametrize(
+    "board, task",
+    [("RedundantPuma-v0.json", "default"), ("RedundantPuma-v0-random-mismatch.json", "random-mismatch")],
+)
+def test_v0_leaderboards_regenerate_unchanged(board, task):
+    """The v1 work leaves v0 alone: classical rows of the committed v0 leaderboards, rerun with
+    this code, give the committed episodes (returns and metrics to 1e-9 relative)."""
+    import json
+    from pathlib import Path
+
+    from baselines.evaluate import run_episode
+    from baselines.policies import classical_policies
+
+    data = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / board).read_text())
+    for policy in classical_policies():
+        committed = data["policies"][policy.name]["episodes"]
+        env = gym.make("RedundantPuma-v0", task=task, **getattr(policy, "env_kwargs", {}))
+        for ep in committed[:2]:
+            got, _ = run_episode(env, policy, ep["seed"])
+            for key in ("return", "mean_abs_tau_1", "rms_error_mm", "min_h", "steps", "termination"):
+                if isinstance(ep[key], str):
+                    assert got[key] == ep[key], (policy.name, key)
+                else:
+                    assert got[key] == pytest.approx(ep[key], rel=1e-9, abs=1e-12), (
+                        policy.name,
+                        ep["seed"],
+                        key,
+                    )
+
+
+def test_every_task_of_both_splits_crosses_the_singular_image_twice():
+    """All 2,500 tasks of the table, not a sample: two or more crossings of rho = R_s per lap,
+    spanning at least 0.1 rad of polar angle."""
+    from redundant_env.layout import PATH
+    from redundant_env.paths import evaluate
+    from redundant_env.suite_table import task_setup
+
+    R = singular_radius()
+    theta = np.linspace(0.0, 2 * np.pi, 2048, endpoint=False)
+    for lo, hi in SPLITS.values():
+        rows = np.array([task_setup(s)[0].path.row for s in range(lo, hi)])
+        omega, phase0 = rows[:, PATH.omega, None], rows[:, PATH.phase0, None]
+        t = (theta[None, :] - phase0) / omega
+        x, _, _ = evaluate(rows[:, None, :], t)
+        rho = np.linalg.norm(x, axis=-1) - R
+        flips = np.sign(rho) != np.sign(np.roll(rho, -1, axis=1))
+        assert np.all(flips.sum(axis=1) >= 2)
+        polar = np.arctan2(x[..., 1], x[..., 0])
+        spread = np.array([np.ptp(p[f]) for p, f in zip(polar, flips, strict=True)])
+        assert np.all(spread >= 0.1 - 2 * np.pi / 2048), spread.min()
