@@ -18,8 +18,19 @@ from dataclasses import Field, dataclass, fields, replace
 
 import numpy as np
 
+from .adaptive import AdaptiveController, Controller
 from .control import ComputedTorqueController
-from .layout import DLS_LAMBDA_MAX, DLS_THRESHOLD, MAX_SELF_MOTION_SPEED
+from .layout import (
+    ADAPTATION_GAIN,
+    ADAPTIVE_KD,
+    ADAPTIVE_LAMBDA,
+    DLS_LAMBDA_MAX,
+    DLS_THRESHOLD,
+    INTEGRAL_GAIN,
+    INTEGRAL_LIMIT,
+    MAX_SELF_MOTION_SPEED,
+    PAYLOAD_BOUND,
+)
 from .params import PUMA560_JOINT_LIMITS, PumaParams
 from .suite import JOINT_LIMITS as V1_JOINT_LIMITS
 from .task import TaskConfig
@@ -78,7 +89,7 @@ class Interval:
 
 TASKS = ("default", "random", "random-mismatch")
 SPLIT_NAMES = ("train", "test")
-CONTROLLERS = ("pinv", "dls")
+CONTROLLERS = ("pinv", "dls", "pid", "adaptive")
 BACKENDS = ("auto", "numba", "numpy")
 FRAME_SKIP = (1, 100)
 OFFSET_MAX = 0.5
@@ -111,6 +122,12 @@ RANGES: dict[str, Interval] = {
     "reward_self_motion": Interval(0.0, 1e6),
     "reward_joint_limits": Interval(0.0, 1e6),
     "limit_margin": Interval(0.0, 1.0, hi_open=True),
+    "ki": Interval(0.0, 1e7, lo_open=True),
+    "integral_limit": Interval(0.0, 1.0, lo_open=True),
+    "adaptive_lambda": Interval(0.0, 1e3, lo_open=True),
+    "adaptive_kd": Interval(0.0, 1e3, lo_open=True),
+    "adaptation_gain": Interval(0.0, 1e6),
+    "payload_bound": Interval(0.0, 10.0),
 }
 
 
@@ -144,7 +161,12 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "model_params": ("", "`PumaParams` or None", "the controller's model (None: AKB 1986)"),
     "obs_noise_q": ("rad", "", "std of the joint-angle noise in the observation"),
     "obs_noise_qd": ("rad/s", "", "std of the joint-velocity noise in the observation"),
-    "controller": ("", _choices(CONTROLLERS), "pseudo-inverse, or damped least squares"),
+    "controller": (
+        "",
+        _choices(CONTROLLERS),
+        "computed torque with the pseudo-inverse or damped least squares, with integral action, "
+        "or Slotine–Li adaptive (README: Control)",
+    ),
     "dls_lambda_max": ("m", "", "DLS: `λ_max` of `λ² = λ_max² (1 − h/h_t)²` below `h_t`"),
     "dls_threshold": ("m²", "", "DLS: `h_t`"),
     "kp": ("s⁻²", "", "task-space position gain"),
@@ -167,6 +189,12 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "reward_self_motion": ("", "", "weight of the self-motion effort `(s / s_max)²`"),
     "reward_joint_limits": ("", "", "weight of the joint-limit barrier"),
     "limit_margin": ("", "", "barrier start, as a fraction of each joint's half-range"),
+    "ki": ("s⁻³", "", "`pid`: integral gain `K_i` (must be below `kp · kv`)"),
+    "integral_limit": ("m·s", "", "`pid`: anti-windup bound of each axis's error integral"),
+    "adaptive_lambda": ("s⁻¹", "", "`adaptive`: `Λ` of the reference velocity"),
+    "adaptive_kd": ("s⁻¹", "", "`adaptive`: `k_D` of `K_D = k_D A₀(q)`"),
+    "adaptation_gain": ("1/J", "", "`adaptive`: `γ` of `Γ = γ diag(h_i²)` (0: no adaptation)"),
+    "payload_bound": ("kg", "", "`adaptive`: the largest payload the estimate may assume"),
 }
 
 #: Options of v0 only (its circle), of v1 only (its suite and score terms).
@@ -234,6 +262,12 @@ class EnvConfig:
     reward_self_motion: float = 0.0
     reward_joint_limits: float = 0.0
     limit_margin: float = 0.5
+    ki: float = INTEGRAL_GAIN
+    integral_limit: float = INTEGRAL_LIMIT
+    adaptive_lambda: float = ADAPTIVE_LAMBDA
+    adaptive_kd: float = ADAPTIVE_KD
+    adaptation_gain: float = ADAPTATION_GAIN
+    payload_bound: float = PAYLOAD_BOUND
     version: int = 0
 
     def __post_init__(self) -> None:
@@ -282,6 +316,11 @@ class EnvConfig:
             if v is not None and not isinstance(v, PumaParams):
                 raise ValueError(f"{name} must be a PumaParams or None, got {type(v).__name__}")
         set_(self, "joint_limits", self._limits())
+        if self.controller == "pid" and not self.ki < self.kp * self.kv:
+            raise ValueError(
+                f"ki must be below kp · kv = {self.kp * self.kv:g} s⁻³ for a stable integral loop "
+                f"(Routh–Hurwitz), got {self.ki!r}"
+            )
 
     def _limits(self) -> tuple[tuple[float, float], ...] | bool:
         jl = self.joint_limits
@@ -322,7 +361,17 @@ class EnvConfig:
             joint_limits=jl,
         )
 
-    def make_controller(self, model: PumaParams) -> ComputedTorqueController:
+    def make_controller(self, model: PumaParams) -> Controller:
+        """The torque law of ``controller`` with these gains, on the controller's ``model``."""
+        if self.controller == "adaptive":
+            return AdaptiveController(
+                model=model,
+                lam=self.adaptive_lambda,
+                kd=self.adaptive_kd,
+                gamma=self.adaptation_gain,
+                null_space_gain=self.null_space_gain,
+                payload_max=self.payload_bound,
+            )
         dls = self.controller == "dls"
         return ComputedTorqueController(
             model=model,
@@ -331,6 +380,8 @@ class EnvConfig:
             null_space_gain=self.null_space_gain,
             dls_lambda_max=self.dls_lambda_max if dls else 0.0,
             dls_threshold=self.dls_threshold if dls else 0.0,
+            integral_gain=self.ki if self.controller == "pid" else 0.0,
+            integral_limit=self.integral_limit,
         )
 
     def task_config(self) -> TaskConfig:

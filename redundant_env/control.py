@@ -25,6 +25,14 @@ the unclipped command so the blow-up stays visible.
 
 Defaults: ``Kp = 400 s⁻²`` and ``Kv = 40 s⁻¹`` (critically damped, natural frequency 20 rad/s),
 ``K_n = 20 s⁻¹`` (null-space velocity time constant 50 ms).
+
+Integral action (``integral_gain = K_i > 0``): ``w`` gains ``K_i ∫e dt``, the integral of the
+task error ``e = x_d − x`` (m·s), which removes the steady error a wrong model leaves. Anti-windup
+by two standard means: the integral is held while the torque saturates (conditional
+integration), and each axis's integral is clipped at ``±integral_limit``. The integral is the
+controller's state (:data:`~redundant_env.layout.CSTATE`), advanced by forward Euler at the
+control rate. With ``K_i < Kp Kv`` the linear error dynamics ``s³ + Kv s² + Kp s + K_i`` are
+stable (Routh–Hurwitz).
 """
 
 from __future__ import annotations
@@ -44,6 +52,7 @@ from .kinematics import (
     damped_pseudo_inverse,
     kinematic_state,
 )
+from .layout import CSTATE, INTEGRAL_LIMIT
 from .params import PumaParams
 
 __all__ = ["ComputedTorqueController", "ControlOutput", "gradient_self_motion"]
@@ -62,12 +71,14 @@ def gradient_self_motion(state: KinematicState, alpha: float) -> Array:
 
 
 class ControlOutput(NamedTuple):
-    """One controller evaluation. ``tau`` is applied (clipped); ``tau_cmd`` is unclipped (N·m)."""
+    """One controller evaluation. ``tau`` is applied (clipped); ``tau_cmd`` is unclipped (N·m);
+    ``cstate`` is the controller's state after the step (:data:`~redundant_env.layout.CSTATE`)."""
 
     tau: Array
     tau_cmd: Array
     state: KinematicState
     qdd_cmd: Array
+    cstate: Array | None = None
 
 
 def _gain(name: str, value: float, allow_zero: bool = False) -> float:
@@ -94,6 +105,8 @@ class ComputedTorqueController:
         dls_threshold: damped least squares: ``h_t`` (m², > 0 when ``dls_lambda_max > 0``). Below
             it ``J⁺`` is replaced by ``J* = Jᵀ (J Jᵀ + λ² I)⁻¹`` with
             ``λ² = λ_max² (1 - h/h_t)²`` (Nakamura & Hanafusa 1986, Wampler 1986).
+        integral_gain: ``K_i`` of the integral term, s⁻³ (>= 0; 0: no integral action).
+        integral_limit: bound of each axis's error integral, m·s (> 0).
     """
 
     model: PumaParams = field(default_factory=PumaParams)
@@ -103,6 +116,8 @@ class ComputedTorqueController:
     saturate: bool = True
     dls_lambda_max: float = 0.0
     dls_threshold: float = 0.0
+    integral_gain: float = 0.0
+    integral_limit: float = INTEGRAL_LIMIT
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, PumaParams):
@@ -112,10 +127,17 @@ class ComputedTorqueController:
         object.__setattr__(self, "null_space_gain", _gain("null_space_gain", self.null_space_gain, True))
         object.__setattr__(self, "dls_lambda_max", _gain("dls_lambda_max", self.dls_lambda_max, True))
         object.__setattr__(self, "dls_threshold", _gain("dls_threshold", self.dls_threshold, True))
+        object.__setattr__(self, "integral_gain", _gain("integral_gain", self.integral_gain, True))
+        object.__setattr__(self, "integral_limit", _gain("integral_limit", self.integral_limit))
         if self.dls_lambda_max > 0.0 and self.dls_threshold <= 0.0:
             raise ValueError(
                 f"dls_threshold must be > 0 m² when dls_lambda_max > 0, got {self.dls_threshold!r}"
             )
+
+    def initial_state(self) -> Array:
+        """The controller state at an episode's start (:data:`~redundant_env.layout.CSTATE`):
+        zero error integral (the estimate slots are unused by this law)."""
+        return np.zeros(CSTATE.size)
 
     def damping_sq(self, h: ArrayLike) -> Array:
         """``λ²`` of the damped least squares at manipulability ``h`` (m²); zeros when off."""
@@ -134,6 +156,8 @@ class ComputedTorqueController:
         xdd_d: ArrayLike,
         self_motion: ArrayLike | None = None,
         state: KinematicState | None = None,
+        cstate: ArrayLike | None = None,
+        dt: float = 1e-3,
     ) -> ControlOutput:
         """Torque for state ``(q, q̇)`` tracking ``(x_d, ẋ_d, ẍ_d)`` (m, m/s, m/s²).
 
@@ -141,6 +165,8 @@ class ComputedTorqueController:
         the pure paper law 6a. Every input must be real and finite (:class:`ValueError`
         otherwise): a NaN target would otherwise become a NaN torque. ``state`` may pass a
         :func:`kinematic_state` already computed for ``(q, q̇)`` with the controller's model.
+        ``cstate`` (:data:`CSTATE` rows, ``None``: zero integral) carries the error integral;
+        the output's ``cstate`` is the integral after this step of ``dt`` s.
         """
         q = as_joint_array(q)
         qd = as_joint_array(qd, "qd")
@@ -149,7 +175,11 @@ class ComputedTorqueController:
         x_d = as_real_array(x_d, "x_d", (2,))
         xd_d = as_real_array(xd_d, "xd_d", (2,))
         xdd_d = as_real_array(xdd_d, "xdd_d", (2,))
-        w = xdd_d + self.kv * (xd_d - state.xd) + self.kp * (x_d - state.x)
+        e = x_d - state.x
+        w = xdd_d + self.kv * (xd_d - state.xd) + self.kp * e
+        cs = np.zeros((*q.shape[:-1], CSTATE.size)) if cstate is None else np.asarray(cstate, dtype=float)
+        if self.integral_gain > 0.0:
+            w = w + self.integral_gain * cs[..., CSTATE.integral]
         J_inv = state.J_pinv
         if self.dls_lambda_max > 0.0:
             J_inv = damped_pseudo_inverse(state.J, self.damping_sq(state.h))
@@ -165,4 +195,9 @@ class ComputedTorqueController:
             tau = np.clip(tau_cmd, -lim, lim)
         else:
             tau = tau_cmd
-        return ControlOutput(tau=tau, tau_cmd=tau_cmd, state=state, qdd_cmd=qdd)
+        nxt = np.array(np.broadcast_to(cs, (*q.shape[:-1], CSTATE.size)), dtype=float)
+        if self.integral_gain > 0.0:
+            hold = np.any(tau != tau_cmd, axis=-1, keepdims=True)  # conditional integration
+            z = cs[..., CSTATE.integral] + np.where(hold, 0.0, dt * e)
+            nxt[..., CSTATE.integral] = np.clip(z, -self.integral_limit, self.integral_limit)
+        return ControlOutput(tau=tau, tau_cmd=tau_cmd, state=state, qdd_cmd=qdd, cstate=nxt)

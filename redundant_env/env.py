@@ -182,6 +182,7 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         info_: dict[str, Any] = {"t": 0.0, "termination": ""}
         if self.VERSION == 1:
             info_["task_seed"] = int(core.task_seeds[0])
+        core.controller_state(info_, 0)
         return obs, info_
 
     def step(self, action: Any):
@@ -194,6 +195,7 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = core.engine.obs[0, : core.n_obs].astype(np.float32)
         reward = row[STEP.reward]
         info_ = info(row, self._info_fields)
+        core.controller_state(info_, 0)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info_
@@ -235,7 +237,8 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
 
     @property
     def controller(self):
-        """The :class:`~redundant_env.control.ComputedTorqueController` (its ``model`` included)."""
+        """The torque law (:class:`~redundant_env.control.ComputedTorqueController` or
+        :class:`~redundant_env.adaptive.AdaptiveController`, its nominal ``model`` included)."""
         return self._core.controller
 
     @property

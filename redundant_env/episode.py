@@ -13,7 +13,7 @@ from gymnasium import spaces
 from .config import EnvConfig
 from .engine import Engine, pack_reward
 from .kinematics import as_real_array
-from .layout import H_MAX, OBS, OBS_V1, REASONS, STEP, Layout
+from .layout import CSTATE, H_MAX, OBS, OBS_V1, REASONS, STEP, Layout
 from .params import PumaParams
 from .suite import SPLITS, perturbed_plant
 from .suite_table import task_setup
@@ -169,6 +169,11 @@ class EpisodeCore:
         self.model = cfg.model()
         self.plant = cfg.plant(self.model)
         self.controller = cfg.make_controller(self.model)
+        #: the ``info`` key and :data:`CSTATE` field of the controller's own state, if it has one
+        self.state_info: tuple[str, slice] | None = {
+            "pid": ("error_integral", CSTATE.integral),
+            "adaptive": ("theta_hat", CSTATE.theta),
+        }.get(cfg.controller)
         self.engine = Engine(n, cfg.control_dt, cfg.frame_skip, cfg.backend)
         self.s_max = cfg.max_self_motion_speed
         self.reward = pack_reward(
@@ -237,6 +242,15 @@ class EpisodeCore:
             c.torque_limit_factor, c.max_tracking_error, self.reward,
         )  # fmt: skip
         return setup
+
+    def controller_state(self, info_: dict[str, Any], arm: int | None = None) -> None:
+        """Add the controller's own state to ``info_``: ``theta_hat`` (the adaptive law's
+        estimate of the base parameters, :data:`redundant_env.adaptive.BASE_PARAMETERS`) or
+        ``error_integral`` (the integral law's ``∫e``, m·s); copies, of ``arm`` or of all arms."""
+        if self.state_info is not None:
+            key, f = self.state_info
+            cs = self.engine.cstate
+            info_[key] = cs[arm, f].copy() if arm is not None else cs[:, f].copy()
 
     def noise(self, rngs: list[np.random.Generator]) -> np.ndarray | None:
         """Measurement noise ``(n, 6)`` (rad, rad/s) drawn from each arm's generator, or ``None``."""

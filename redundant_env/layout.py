@@ -24,24 +24,34 @@ from typing import Any
 from .kinematics import max_manipulability
 
 __all__ = [
+    "ADAPT",
+    "ADAPTATION_GAIN",
+    "ADAPTIVE_KD",
+    "ADAPTIVE_LAMBDA",
     "ANALYTIC_ALPHA",
+    "CSTATE",
     "CTRL",
     "DLS_LAMBDA_MAX",
     "DLS_THRESHOLD",
     "H_MAX",
+    "INTEGRAL_GAIN",
+    "INTEGRAL_LIMIT",
     "MAX_SELF_MOTION_SPEED",
     "METRICS",
     "METRIC_MAXES",
     "METRIC_MINS",
     "METRIC_SUMS",
+    "N_BASE",
     "OBS",
     "OBS_V1",
     "PARAMS",
     "PATH",
     "PATH_HARMONICS",
+    "PAYLOAD_BOUND",
     "REASONS",
     "REWARD",
     "STEP",
+    "ControlMode",
     "Layout",
     "Status",
     "indices",
@@ -155,14 +165,39 @@ PARAMS = Layout(
 
 #: The controller and the termination rules of one arm: gains ``kp`` (s⁻²), ``kv``, ``kn``
 #: (s⁻¹), damped least squares ``λ²_max`` (m²) below ``h_t`` (m²), saturation (1/0), the torque
-#: factor and tracking error (m) that end an episode, and the joint limits (rad; ±inf: none).
+#: factor and tracking error (m) that end an episode, the joint limits (rad; ±inf: none), the
+#: law (``mode``: :class:`ControlMode`), the integral gain ``ki`` (s⁻³) and the bound of each
+#: axis's error integral ``i_max`` (m·s), and the adaptive law's ``Λ`` and ``k_D`` (s⁻¹).
 CTRL = Layout(
     "controller",
     [
         ("kp", 1), ("kv", 1), ("kn", 1), ("dls_lambda_sq", 1), ("dls_threshold", 1), ("saturate", 1),
         ("torque_factor", 1), ("max_error", 1), ("q_lo", 3), ("q_hi", 3),
+        ("mode", 1), ("ki", 1), ("i_max", 1), ("lam", 1), ("kd", 1),
     ],
 )  # fmt: skip
+
+
+class ControlMode(enum.IntEnum):
+    """The torque law of an arm (``CTRL.mode``)."""
+
+    COMPUTED_TORQUE = 0  #: computed torque, pseudo-inverse or damped least squares (paper eqs. 6a-6c)
+    INTEGRAL = 1  #: computed torque with an integral term on the task error
+    ADAPTIVE = 2  #: Slotine–Li adaptive computed torque
+
+
+#: Base parameters of the planar dynamics (:mod:`redundant_env.adaptive`).
+N_BASE = 11
+#: The controller's own state of one arm, reset each episode: the task-error integral
+#: ``∫e`` (m·s, integral law), the base-parameter estimate ``θ̂`` and the filtered self-motion
+#: ``s_f`` of the reference velocity (rad/s; adaptive law).
+CSTATE = Layout(
+    "controller state",
+    [("integral", 2), ("theta", N_BASE), ("s_ref", 1)],
+    units={"integral": "m·s", "s_ref": "rad/s"},
+)
+#: The adaptive law's box and gains of one arm: ``θ_lo``, ``θ_hi`` and the diagonal of ``Γ``.
+ADAPT = Layout("adaptation", [("lo", N_BASE), ("hi", N_BASE), ("gamma", N_BASE)])
 
 #: Harmonics of the desired path's Fourier series (see :mod:`redundant_env.paths`).
 PATH_HARMONICS = 3
@@ -274,3 +309,14 @@ ANALYTIC_ALPHA = 75.0
 #: λ_max (m) and h_t (m²) of damped least squares, the best of the same sweep.
 DLS_LAMBDA_MAX = 0.002
 DLS_THRESHOLD = 0.002
+#: The integral law's ``K_i`` (s⁻³) and anti-windup bound (m·s), and the adaptive law's ``γ``
+#: (1/J): the best of ``python -m baselines.control_sweep`` (``leaderboards/control-sweep.md``).
+INTEGRAL_GAIN = 8000.0
+#: The adaptive law's ``Λ`` and ``k_D`` (s⁻¹): the error dynamics ``(s + Λ)(s + k_D)`` equal
+#: those of computed torque with ``Kp = Λ k_D = 400 s⁻²`` and ``Kv = Λ + k_D = 40 s⁻¹``.
+ADAPTIVE_LAMBDA = 20.0
+ADAPTIVE_KD = 20.0
+INTEGRAL_LIMIT = 0.002
+ADAPTATION_GAIN = 50.0
+#: The largest unknown payload the adaptive law's estimate may assume, kg.
+PAYLOAD_BOUND = 2.0

@@ -68,7 +68,8 @@ class RedundantPumaVectorEnv(VectorEnv):
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._setups: list[TaskSetup | None] = [None] * self.num_envs
         self._renderer = None
-        self._mask_keys = tuple(f"_{k}" for k in (*self._info_fields, "termination"))
+        extra = () if self._core.state_info is None else (self._core.state_info[0],)
+        self._mask_keys = tuple(f"_{k}" for k in (*self._info_fields, "termination", *extra))
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         from gymnasium.utils import seeding
@@ -101,6 +102,9 @@ class RedundantPumaVectorEnv(VectorEnv):
         if self.VERSION == 1:
             info_["task_seed"] = core.task_seeds.copy()
             info_["_task_seed"] = info_["_t"]
+        if core.state_info is not None:
+            core.controller_state(info_)
+            info_[f"_{core.state_info[0]}"] = info_["_t"]
         return obs, info_
 
     def step(self, actions: Any):
@@ -126,6 +130,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
         self.prev_done = terminated | truncated
         info_ = infos(out, self._info_fields)
+        core.controller_state(info_)
         run.flags.writeable = False  # one mask, shared by every key
         info_.update(dict.fromkeys(self._mask_keys, run))
         return obs, rewards, terminated, truncated, info_

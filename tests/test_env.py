@@ -295,6 +295,13 @@ BAD_KWARGS = [
     ("backend", "cuda"),
     ("radius", "big"),
     ("offset", "a"),
+    ("ki", 0.0),
+    ("ki", 1e8),
+    ("integral_limit", 0.0),
+    ("adaptive_lambda", 0.0),
+    ("adaptive_kd", -1.0),
+    ("adaptation_gain", -1.0),
+    ("payload_bound", 11.0),
 ]
 BAD_V1_KWARGS = [
     ("split", "validation"),
@@ -374,6 +381,14 @@ def test_each_version_rejects_the_others_options():
         RedundantPumaEnv(split="test")
     with pytest.raises(TypeError, match="unknown"):
         RedundantPumaV1Env(radius=0.1)
+
+
+def test_an_unstable_integral_gain_is_refused():
+    """Routh–Hurwitz: s³ + Kv s² + Kp s + Ki is unstable for Ki >= Kp Kv."""
+    with pytest.raises(ValueError, match="ki must be below kp"):
+        RedundantPumaEnv(controller="pid", ki=16000.0)
+    RedundantPumaEnv(controller="pid", ki=15999.0)
+    RedundantPumaEnv(controller="pinv", ki=16000.0)  # unused by the other laws
 
 
 def test_unknown_kwarg_raises():

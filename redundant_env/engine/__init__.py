@@ -28,13 +28,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..control import ComputedTorqueController
-from ..layout import CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
+from ..adaptive import Controller
+from ..layout import ADAPT, CSTATE, CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
 from ..params import PumaParams
 from ..paths import Path
 from . import _numpy
 from ._numpy import rk4_step
-from .rows import pack_anfis_law, pack_controller, pack_gradient_law, pack_params, pack_reward
+from .rows import (
+    pack_adaptation,
+    pack_anfis_law,
+    pack_controller,
+    pack_gradient_law,
+    pack_params,
+    pack_reward,
+)
 
 __all__ = [
     "ANNOUNCE_AFTER_S",
@@ -43,6 +50,7 @@ __all__ = [
     "Engine",
     "episode_scores",
     "first_call",
+    "pack_adaptation",
     "pack_anfis_law",
     "pack_controller",
     "pack_gradient_law",
@@ -189,13 +197,15 @@ class Engine:
         parallel_threshold: from this many arms the compiled step runs its blocks on threads.
 
     State (read freely, written by :meth:`place` and :meth:`step`): ``q``, ``qd`` (rad, rad/s),
-    ``t`` (s), ``s`` (the last commanded null-space speed, rad/s), ``status`` (the last call's
-    :class:`~redundant_env.layout.Status`), ``totals`` (episode sums, :data:`METRICS`), ``out``
-    (the last call's :data:`STEP` rows) and ``obs`` (the last observation, :data:`OBS_V1`, whose
-    first :data:`OBS` fields are the v0 observation). The
-    parameter rows (``plant_rows``, ``model_rows``, ``ctrl``, ``path``, ``reward``) are set by
-    :meth:`place` only: the compiled backend keeps its own block-major copy of them, so writing
-    them directly would not reach it.
+    ``t`` (s), ``s`` (the last commanded null-space speed, rad/s), ``cstate`` (the controller's
+    own state, :data:`~redundant_env.layout.CSTATE`: the error integral, the parameter
+    estimate), ``status`` (the last call's :class:`~redundant_env.layout.Status`), ``totals``
+    (episode sums, :data:`METRICS`), ``out`` (the last call's :data:`STEP` rows) and ``obs`` (the
+    last observation, :data:`OBS_V1`, whose first :data:`OBS` fields are the v0 observation).
+    The parameter rows (``plant_rows``, ``model_rows``, ``ctrl``, ``adapt``, ``path``,
+    ``reward``) are set by :meth:`place` only: the compiled backend keeps its own block-major
+    copy of them, so writing them directly would not reach it. One call of :meth:`step` runs one
+    torque law (``CTRL.mode``) for all its arms.
     """
 
     def __init__(
@@ -219,6 +229,8 @@ class Engine:
         self.plant_rows = np.zeros((n, PARAMS.size))
         self.model_rows = np.zeros((n, PARAMS.size))
         self.ctrl = np.zeros((n, CTRL.size))
+        self.adapt = np.zeros((n, ADAPT.size))
+        self.cstate = np.zeros((n, CSTATE.size))
         self.reward = np.tile(pack_reward(), (n, 1))
         self.totals = np.zeros((n, METRICS.size))
         self.out = np.zeros((n, STEP.size))
@@ -227,7 +239,7 @@ class Engine:
         self._zero_noise = np.zeros((n, 6))
         self.plants: list[PumaParams | None] = [None] * n
         self.models: list[PumaParams | None] = [None] * n
-        self.controllers: list[ComputedTorqueController | None] = [None] * n
+        self.controllers: list[Controller | None] = [None] * n
         self.paths: list[Path | None] = [None] * n
         self._packed: dict[int, tuple[PumaParams, Array]] = {}  # id -> (params kept alive, row)
         self._kernels = _load_kernels() if self.backend == "numba" else None
@@ -235,7 +247,9 @@ class Engine:
             blocks = (n + self._kernels.BLOCK - 1) // self._kernels.BLOCK
             self._blk = np.zeros((blocks, self._kernels.PARAM_ROWS * self._kernels.BLOCK))
             self._blk_view = self._blk.reshape(blocks, self._kernels.PARAM_ROWS, self._kernels.BLOCK)
-        self._ctrl_rows: dict[tuple, tuple[ComputedTorqueController, Array]] = {}
+        self._ctrl_rows: dict[tuple, tuple[Controller, Array, Array]] = {}
+        self._modes = np.zeros(n, dtype=np.int64)
+        self._mode: int | None = 0  # the one law of every arm (None: to be checked)
         self._no_reward = pack_reward()
         self._fresh_totals = np.zeros(METRICS.size)
         self._fresh_totals[METRICS.h_min] = np.inf
@@ -256,7 +270,7 @@ class Engine:
         qd: ArrayLike,
         path: Path,
         plant: PumaParams,
-        controller: ComputedTorqueController,
+        controller: Controller,
         torque_factor: float = math.inf,
         max_error: float = math.inf,
         reward: Array | None = None,
@@ -285,17 +299,37 @@ class Engine:
             hit = (
                 controller,
                 pack_controller(controller, torque_factor, max_error, plant.joint_limits, servo),
+                pack_adaptation(controller),
             )
             self._ctrl_rows[key] = hit
         ctrl = hit[1]
         self.ctrl[i] = ctrl
+        self.adapt[i] = hit[2]
+        self.cstate[i] = controller.initial_state()
+        mode = int(ctrl[CTRL.mode])
+        if mode != self._modes[i] or self._mode is None:
+            self._modes[i] = mode
+            self._mode = None
         self.reward[i] = self._no_reward if reward is None else reward
         self.totals[i] = self._fresh_totals
         if self._kernels is not None:
             b, j = divmod(i, self._kernels.BLOCK)
             self._blk_view[b, :, j] = np.concatenate(
-                (self.plant_rows[i], self.model_rows[i], ctrl, self.path[i], self.reward[i])
+                (self.plant_rows[i], self.model_rows[i], ctrl, self.path[i], self.reward[i], self.adapt[i])
             )
+
+    @property
+    def mode(self) -> int:
+        """The torque law of every arm (:class:`~redundant_env.layout.ControlMode`);
+        :class:`ValueError` when the arms were placed with different laws."""
+        if self._mode is None:
+            modes = np.unique(self._modes)
+            if len(modes) > 1:
+                raise ValueError(
+                    f"one engine runs one torque law for all its arms; placed: {sorted(modes.tolist())}"
+                )
+            self._mode = int(modes[0])
+        return self._mode
 
     def step(
         self,
@@ -319,6 +353,7 @@ class Engine:
         kind, lp = (0, _NO_LAW) if law is None else law
         if kind not in (0, 1, 2):
             raise ValueError(f"law kind must be 0, 1 or 2, got {kind!r}")
+        mode = self.mode
         self.s[:] = speed
         act = np.ones(self.n, dtype=bool) if active is None else active
         self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept
@@ -328,7 +363,7 @@ class Engine:
             fn = c.step_parallel if self.n >= self.parallel_threshold else c.step
             args = (
                 self.q, self.qd, self.t, self.s, self._blk, self.n_sub, self.dt, act, nz, self.obs_scale,
-                self.totals, self.out, self.obs, self.status, kind, lp,
+                self.totals, self.out, self.obs, self.status, kind, lp, mode, self.cstate,
             )  # fmt: skip
             name = "step_parallel" if fn is c.step_parallel else "step"
             if name in _WARM:

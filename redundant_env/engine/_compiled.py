@@ -4,8 +4,11 @@ of the resolved-rate start construction.
 One call of :func:`step` advances ``K`` independent arms by ``n_sub`` control steps of ``dt``;
 per control step, in this order (the order of :mod:`._numpy`, the reference):
 
-1. the controller (:func:`._scalar.control`) at the state; a non-finite command ends the arm's
-   call (status ``NONFINITE``) before any metric counts;
+1. the controller at the state: computed torque (:func:`._scalar.control`, inside the step's
+   loop) or, in a loop of its own before it, computed torque with integral action or the
+   adaptive law (:func:`._adaptive.adaptive_control`), which also advance the controller's
+   state (the error integral, the estimate) where the command is finite; a non-finite command
+   ends the arm's call (status ``NONFINITE``) before any metric counts;
 2. the step's metrics are accumulated (state before the step, torque during it);
 3. a commanded torque beyond ``torque_factor`` times a limit (``TORQUE``) or a tracking error
    beyond ``max_error`` (``TRACKING``) ends it without integrating;
@@ -29,7 +32,21 @@ import math
 
 import numpy as np
 
-from ..layout import CTRL, METRIC_MAXES, METRIC_SUMS, METRICS, OBS_V1, PARAMS, PATH, REWARD, STEP, indices
+from ..layout import (
+    ADAPT,
+    CSTATE,
+    CTRL,
+    METRIC_MAXES,
+    METRIC_SUMS,
+    METRICS,
+    OBS_V1,
+    PARAMS,
+    PATH,
+    REWARD,
+    STEP,
+    indices,
+)
+from ._adaptive import adaptive_control
 from ._jit import ijit, pjit, prange, vjit
 from ._scalar import (
     anfis_speed,
@@ -49,13 +66,15 @@ from ._scalar import (
 
 BLOCK = 32
 NP, NC, NT, NR, NM, NO = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size, OBS_V1.size
+NA, NX = ADAPT.size, CSTATE.size
 # parameter rows of a block (stride BLOCK), kept by the engine between calls (:data:`PARAM_ROWS`)
 _BP = 0  # plant row
 _BMD = _BP + NP  # controller's model row
 _BC = _BMD + NP  # controller row
 _BTK = _BC + NC  # path row
 _BRW = _BTK + NT  # reward row
-PARAM_ROWS = _BRW + NR
+_BAD = _BRW + NR  # adaptation row (box and gains of the adaptive law)
+PARAM_ROWS = _BAD + NA
 # scratch rows of a block (stride BLOCK), per call
 _RQ = 0  # q (3)
 _RV = 3  # q̇ (3)
@@ -66,11 +85,16 @@ _RM = 9  # metric sums of this call
 _RPR = _RM + NM  # the last control step: τ (3), τ_cmd (3), x (2), x_d (2), h
 _RNZ = _RPR + 11  # measurement noise of the observation: q (3), q̇ (3)
 _ROB = _RNZ + 6  # the observation's SI features (NO)
-_NROWS = _ROB + NO
+_RX = _ROB + NO  # the controller's state (CSTATE): error integral (2), estimate θ̂ (11)
+_RCO = _RX + NX  # a separate control loop's outputs: τ_cmd (3), e (2), h, x (2), x_d (2)
+_NROWS = _RCO + 10
 
 
 # named indices (compile-time constants)
 _SAT, _TF, _ME = CTRL.saturate, CTRL.torque_factor, CTRL.max_error
+_KI, _IMAX, _KN = CTRL.ki, CTRL.i_max, CTRL.kn
+_XI, _XT, _XSF = CSTATE.start("integral"), CSTATE.start("theta"), CSTATE.s_ref
+_ALO, _AHI, _AG = ADAPT.start("lo"), ADAPT.start("hi"), ADAPT.start("gamma")
 _QLO, _QHI = CTRL.start("q_lo"), CTRL.start("q_hi")
 _TLIM = PARAMS.start("torque_limit")
 _M_TAU, _M_TN, _M_PK, _M_SAT = (
@@ -125,118 +149,237 @@ def _ld_ctrl(W, o):
     return (
         W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
         W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
-        W[o + 13 * b],
+        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b], W[o + 16 * b], W[o + 17 * b], W[o + 18 * b],
+    )  # fmt: skip
+
+
+@ijit
+def _ld_estimate(W, o):
+    """The estimate ``θ̂`` (11) from block scratch column ``o``, as a tuple."""
+    b = BLOCK
+    return (
+        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
+        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b],
     )  # fmt: skip
 
 
 @vjit
 def _block_step(W, Pb, nb, dt):
-    """One control step of the arms ``0 .. nb-1`` of a block (scratch ``W``, parameters ``Pb``),
-    masked per arm by its status; branch-free so that it vectorises."""
+    """One control step of computed torque for the arms ``0 .. nb-1`` of a block (scratch
+    ``W``, parameters ``Pb``), masked per arm by its status; branch-free so that it vectorises."""
     B = BLOCK
-    hd = 0.5 * dt
-    s6 = dt / 6.0
     for j in range(nb):
-        st = W[_RST * B + j]
-        alive = st == 0.0
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
         ti = W[_RT * B + j]
-        P = _ld_params(Pb, _BP * B + j)
         M = _ld_params(Pb, _BMD * B + j)
         C = _ld_ctrl(Pb, _BC * B + j)
         T = _ld_path(Pb, _BTK * B + j)
-        L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
         C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
         tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz = control(
-            C1, S1, C2, S2, C3, S3, v1, v2, v3, ti, T, M, C, W[_RS * B + j]
+            C1, S1, C2, S2, C3, S3, v1, v2, v3, ti, T, M, C, W[_RS * B + j], 0.0, 0.0
         )
-        fin_tc = finite(tc1) & finite(tc2) & finite(tc3)
-        sat = C[_SAT] > 0.5
-        ta1 = min(max(tc1, -L1), L1) if sat else tc1
-        ta2 = min(max(tc2, -L2), L2) if sat else tc2
-        ta3 = min(max(tc3, -L3), L3) if sat else tc3
-        e2 = ex * ex + ez * ez
-        acc = alive & fin_tc  # this control step runs: its metrics count
-        f = C[_TF]
-        over_tau = (abs(tc1) > f * L1) | (abs(tc2) > f * L2) | (abs(tc3) > f * L3)
-        over_e = e2 > C[_ME] * C[_ME]
-        integ = acc & (not over_tau) & (not over_e)
-        # RK4 with the torque held (computed in every lane, kept where ``integ``)
-        k1a, k1b, k1c = forward_dynamics(C1, S1, C2, S2, C3, S3, v1, v2, v3, ta1, ta2, ta3, P)
-        va1, va2, va3 = v1 + hd * k1a, v2 + hd * k1b, v3 + hd * k1c
-        r = trig(q1 + hd * v1, q2 + hd * v2, q3 + hd * v3)
-        k2a, k2b, k2c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], va1, va2, va3, ta1, ta2, ta3, P)
-        vb1, vb2, vb3 = v1 + hd * k2a, v2 + hd * k2b, v3 + hd * k2c
-        r = trig(q1 + hd * va1, q2 + hd * va2, q3 + hd * va3)
-        k3a, k3b, k3c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], vb1, vb2, vb3, ta1, ta2, ta3, P)
-        vc1, vc2, vc3 = v1 + dt * k3a, v2 + dt * k3b, v3 + dt * k3c
-        r = trig(q1 + dt * vb1, q2 + dt * vb2, q3 + dt * vb3)
-        k4a, k4b, k4c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], vc1, vc2, vc3, ta1, ta2, ta3, P)
-        n1 = q1 + s6 * (v1 + 2.0 * va1 + 2.0 * vb1 + vc1)
-        n2 = q2 + s6 * (v2 + 2.0 * va2 + 2.0 * vb2 + vc2)
-        n3 = q3 + s6 * (v3 + 2.0 * va3 + 2.0 * vb3 + vc3)
-        u1 = v1 + s6 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
-        u2 = v2 + s6 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
-        u3 = v3 + s6 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
-        fin_n = finite(n1) & finite(n2) & finite(n3) & finite(u1) & finite(u2) & finite(u3)
-        upd = integ & fin_n
-        out_lim = (n1 < C[_QLO]) | (n2 < C[_QLO + 1]) | (n3 < C[_QLO + 2])
-        out_lim = out_lim | (n1 > C[_QHI]) | (n2 > C[_QHI + 1]) | (n3 > C[_QHI + 2])
-        # status of this step (the first failing check wins; codes of layout.Status)
-        new = 0.0
-        new = 4.0 if out_lim else new
-        new = 3.0 if not fin_n else new
-        new = 2.0 if over_e else new
-        new = 1.0 if over_tau else new
-        new = 3.0 if not fin_tc else new
-        W[_RST * B + j] = new if alive else st
-        W[_RQ * B + j] = n1 if upd else q1
-        W[(_RQ + 1) * B + j] = n2 if upd else q2
-        W[(_RQ + 2) * B + j] = n3 if upd else q3
-        W[_RV * B + j] = u1 if upd else v1
-        W[(_RV + 1) * B + j] = u2 if upd else v2
-        W[(_RV + 2) * B + j] = u3 if upd else v3
-        W[_RT * B + j] = ti + dt if upd else ti
-        # metrics of this control step (state before the step, torque during it)
-        o = _RM * B + j
-        one = 1.0 if acc else 0.0
-        W[o + _M_TAU * B] += one * abs(ta1)
-        W[o + (_M_TAU + 1) * B] += one * abs(ta2)
-        W[o + (_M_TAU + 2) * B] += one * abs(ta3)
-        w1, w2, w3 = ta1 / L1, ta2 / L2, ta3 / L3
-        W[o + _M_TN * B] += one * ((w1 * w1 + w2 * w2 + w3 * w3) / 3.0)
-        W[o + _M_PK * B] = max(W[o + _M_PK * B], abs(tc1)) if acc else W[o + _M_PK * B]
-        W[o + (_M_PK + 1) * B] = max(W[o + (_M_PK + 1) * B], abs(tc2)) if acc else W[o + (_M_PK + 1) * B]
-        W[o + (_M_PK + 2) * B] = max(W[o + (_M_PK + 2) * B], abs(tc3)) if acc else W[o + (_M_PK + 2) * B]
-        W[o + _M_SAT * B] += one if (ta1 != tc1) | (ta2 != tc2) | (ta3 != tc3) else 0.0
-        W[o + _M_E * B] += one * abs(ex)
-        W[o + (_M_E + 1) * B] += one * abs(ez)
-        W[o + _M_E2 * B] += one * e2
-        W[o + _M_EMAX * B] = max(W[o + _M_EMAX * B], math.sqrt(e2)) if acc else W[o + _M_EMAX * B]
-        W[o + _M_H * B] = min(W[o + _M_H * B], h) if acc else W[o + _M_H * B]
-        W[o + _M_N * B] += one
-        # the v1 score's per-step terms: torque beyond the plant's gravity load, joint-limit barrier
-        g1, g2, g3 = gravity(C1, S1, C2, S2, C3, S3, P)
-        y1, y2, y3 = (ta1 - g1) / L1, (ta2 - g2) / L2, (ta3 - g3) / L3
-        W[o + _M_TD * B] += one * ((y1 * y1 + y2 * y2 + y3 * y3) / 3.0)
-        ls = Pb[(_BRW + _W_LS) * B + j]
-        b1 = barrier(joint_range(q1, C[_QLO], C[_QHI]), ls)
-        b2 = barrier(joint_range(q2, C[_QLO + 1], C[_QHI + 1]), ls)
-        b3 = barrier(joint_range(q3, C[_QLO + 2], C[_QHI + 2]), ls)
-        W[o + _M_LIM * B] += one * ((b1 + b2 + b3) / 3.0)
-        p = _RPR * B + j
-        W[p + 0 * B] = ta1 if acc else W[p + 0 * B]
-        W[p + 1 * B] = ta2 if acc else W[p + 1 * B]
-        W[p + 2 * B] = ta3 if acc else W[p + 2 * B]
-        W[p + 3 * B] = tc1 if acc else W[p + 3 * B]
-        W[p + 4 * B] = tc2 if acc else W[p + 4 * B]
-        W[p + 5 * B] = tc3 if acc else W[p + 5 * B]
-        W[p + 6 * B] = x if acc else W[p + 6 * B]
-        W[p + 7 * B] = z if acc else W[p + 7 * B]
-        W[p + 8 * B] = xdx if acc else W[p + 8 * B]
-        W[p + 9 * B] = xdz if acc else W[p + 9 * B]
-        W[p + 10 * B] = h if acc else W[p + 10 * B]
+        _advance_arm(
+            W, Pb, j, dt, q1, q2, q3, v1, v2, v3, ti, C1, S1, C2, S2, C3, S3, tc1, tc2, tc3, ex, ez, h, x, z,
+            xdx, xdz,
+        )  # fmt: skip
+
+
+@vjit
+def _block_step_given(W, Pb, nb, dt):
+    """:func:`_block_step` with the command of a separate control loop (scratch rows ``_RCO``)."""
+    B = BLOCK
+    for j in range(nb):
+        q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
+        v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
+        C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
+        o = _RCO * B + j
+        _advance_arm(
+            W, Pb, j, dt, q1, q2, q3, v1, v2, v3, W[_RT * B + j], C1, S1, C2, S2, C3, S3, W[o], W[o + B],
+            W[o + 2 * B], W[o + 3 * B], W[o + 4 * B], W[o + 5 * B], W[o + 6 * B], W[o + 7 * B], W[o + 8 * B],
+            W[o + 9 * B],
+        )  # fmt: skip
+
+
+@vjit
+def _control_integral(W, Pb, nb, dt):
+    """Computed torque with integral action for the running arms of a block: the command into
+    the rows ``_RCO`` and the error integral advanced (held while the torque saturates,
+    clipped at ``±i_max``) where the command is finite."""
+    B = BLOCK
+    for j in range(nb):
+        alive = W[_RST * B + j] == 0.0
+        q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
+        v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
+        M = _ld_params(Pb, _BMD * B + j)
+        C = _ld_ctrl(Pb, _BC * B + j)
+        C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
+        ix, iz = W[(_RX + _XI) * B + j], W[(_RX + _XI + 1) * B + j]
+        ki = C[_KI]
+        tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz = control(
+            C1, S1, C2, S2, C3, S3, v1, v2, v3, W[_RT * B + j], _ld_path(Pb, _BTK * B + j), M, C,
+            W[_RS * B + j], ki * ix, ki * iz,
+        )  # fmt: skip
+        L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
+        held = (abs(tc1) > L1) | (abs(tc2) > L2) | (abs(tc3) > L3)
+        held = held & (C[_SAT] > 0.5)
+        keep = alive & finite(tc1) & finite(tc2) & finite(tc3)
+        im = C[_IMAX]
+        nx = min(max(ix + (0.0 if held else dt * ex), -im), im)
+        nz = min(max(iz + (0.0 if held else dt * ez), -im), im)
+        W[(_RX + _XI) * B + j] = nx if keep else ix
+        W[(_RX + _XI + 1) * B + j] = nz if keep else iz
+        _put_command(W, j, tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz)
+
+
+@vjit
+def _control_adaptive(W, Pb, nb, dt):
+    """The adaptive law for the running arms of a block: the command into the rows ``_RCO`` and
+    the estimate advanced by one projected Euler step where the command is finite."""
+    B = BLOCK
+    for j in range(nb):
+        alive = W[_RST * B + j] == 0.0
+        q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
+        v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
+        C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
+        ot = (_RX + _XT) * B + j
+        osf = (_RX + _XSF) * B + j
+        th = _ld_estimate(W, ot)
+        C = _ld_ctrl(Pb, _BC * B + j)
+        sp, sf = W[_RS * B + j], W[osf]
+        r = adaptive_control(
+            C1, S1, C2, S2, C3, S3, v1, v2, v3, W[_RT * B + j], _ld_path(Pb, _BTK * B + j),
+            _ld_params(Pb, _BMD * B + j), C, sp, th, sf,
+        )  # fmt: skip
+        keep = alive & finite(r[0]) & finite(r[1]) & finite(r[2])
+        nsf = sf + min(dt * C[_KN], 1.0) * (sp - sf)  # the self-motion filter, one Euler step
+        W[osf] = nsf if keep else sf
+        oa = _BAD * B + j
+        for k in range(11):
+            lo, hi, gk = Pb[oa + (_ALO + k) * B], Pb[oa + (_AHI + k) * B], Pb[oa + (_AG + k) * B]
+            nk = min(max(th[k] - dt * gk * r[10 + k], lo), hi)
+            W[ot + k * B] = nk if keep else th[k]
+        _put_command(W, j, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9])
+
+
+@ijit
+def _put_command(W, j, tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz):
+    """A control loop's outputs into the scratch rows ``_RCO`` of arm ``j``."""
+    B = BLOCK
+    o = _RCO * B + j
+    W[o] = tc1
+    W[o + B] = tc2
+    W[o + 2 * B] = tc3
+    W[o + 3 * B] = ex
+    W[o + 4 * B] = ez
+    W[o + 5 * B] = h
+    W[o + 6 * B] = x
+    W[o + 7 * B] = z
+    W[o + 8 * B] = xdx
+    W[o + 9 * B] = xdz
+
+
+@ijit
+def _advance_arm(
+    W, Pb, j, dt, q1, q2, q3, v1, v2, v3, ti, C1, S1, C2, S2, C3, S3, tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz
+):
+    """The rest of a control step of arm ``j`` given its command: saturation, termination
+    checks, RK4 with the torque held, status and metrics (masked by the arm's status)."""
+    B = BLOCK
+    hd = 0.5 * dt
+    s6 = dt / 6.0
+    st = W[_RST * B + j]
+    alive = st == 0.0
+    P = _ld_params(Pb, _BP * B + j)
+    M = _ld_params(Pb, _BMD * B + j)
+    C = _ld_ctrl(Pb, _BC * B + j)
+    L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
+    fin_tc = finite(tc1) & finite(tc2) & finite(tc3)
+    sat = C[_SAT] > 0.5
+    ta1 = min(max(tc1, -L1), L1) if sat else tc1
+    ta2 = min(max(tc2, -L2), L2) if sat else tc2
+    ta3 = min(max(tc3, -L3), L3) if sat else tc3
+    e2 = ex * ex + ez * ez
+    acc = alive & fin_tc  # this control step runs: its metrics count
+    f = C[_TF]
+    over_tau = (abs(tc1) > f * L1) | (abs(tc2) > f * L2) | (abs(tc3) > f * L3)
+    over_e = e2 > C[_ME] * C[_ME]
+    integ = acc & (not over_tau) & (not over_e)
+    # RK4 with the torque held (computed in every lane, kept where ``integ``)
+    k1a, k1b, k1c = forward_dynamics(C1, S1, C2, S2, C3, S3, v1, v2, v3, ta1, ta2, ta3, P)
+    va1, va2, va3 = v1 + hd * k1a, v2 + hd * k1b, v3 + hd * k1c
+    r = trig(q1 + hd * v1, q2 + hd * v2, q3 + hd * v3)
+    k2a, k2b, k2c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], va1, va2, va3, ta1, ta2, ta3, P)
+    vb1, vb2, vb3 = v1 + hd * k2a, v2 + hd * k2b, v3 + hd * k2c
+    r = trig(q1 + hd * va1, q2 + hd * va2, q3 + hd * va3)
+    k3a, k3b, k3c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], vb1, vb2, vb3, ta1, ta2, ta3, P)
+    vc1, vc2, vc3 = v1 + dt * k3a, v2 + dt * k3b, v3 + dt * k3c
+    r = trig(q1 + dt * vb1, q2 + dt * vb2, q3 + dt * vb3)
+    k4a, k4b, k4c = forward_dynamics(r[0], r[1], r[2], r[3], r[4], r[5], vc1, vc2, vc3, ta1, ta2, ta3, P)
+    n1 = q1 + s6 * (v1 + 2.0 * va1 + 2.0 * vb1 + vc1)
+    n2 = q2 + s6 * (v2 + 2.0 * va2 + 2.0 * vb2 + vc2)
+    n3 = q3 + s6 * (v3 + 2.0 * va3 + 2.0 * vb3 + vc3)
+    u1 = v1 + s6 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+    u2 = v2 + s6 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+    u3 = v3 + s6 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
+    fin_n = finite(n1) & finite(n2) & finite(n3) & finite(u1) & finite(u2) & finite(u3)
+    upd = integ & fin_n
+    out_lim = (n1 < C[_QLO]) | (n2 < C[_QLO + 1]) | (n3 < C[_QLO + 2])
+    out_lim = out_lim | (n1 > C[_QHI]) | (n2 > C[_QHI + 1]) | (n3 > C[_QHI + 2])
+    # status of this step (the first failing check wins; codes of layout.Status)
+    new = 0.0
+    new = 4.0 if out_lim else new
+    new = 3.0 if not fin_n else new
+    new = 2.0 if over_e else new
+    new = 1.0 if over_tau else new
+    new = 3.0 if not fin_tc else new
+    W[_RST * B + j] = new if alive else st
+    W[_RQ * B + j] = n1 if upd else q1
+    W[(_RQ + 1) * B + j] = n2 if upd else q2
+    W[(_RQ + 2) * B + j] = n3 if upd else q3
+    W[_RV * B + j] = u1 if upd else v1
+    W[(_RV + 1) * B + j] = u2 if upd else v2
+    W[(_RV + 2) * B + j] = u3 if upd else v3
+    W[_RT * B + j] = ti + dt if upd else ti
+    # metrics of this control step (state before the step, torque during it)
+    o = _RM * B + j
+    one = 1.0 if acc else 0.0
+    W[o + _M_TAU * B] += one * abs(ta1)
+    W[o + (_M_TAU + 1) * B] += one * abs(ta2)
+    W[o + (_M_TAU + 2) * B] += one * abs(ta3)
+    w1, w2, w3 = ta1 / L1, ta2 / L2, ta3 / L3
+    W[o + _M_TN * B] += one * ((w1 * w1 + w2 * w2 + w3 * w3) / 3.0)
+    W[o + _M_PK * B] = max(W[o + _M_PK * B], abs(tc1)) if acc else W[o + _M_PK * B]
+    W[o + (_M_PK + 1) * B] = max(W[o + (_M_PK + 1) * B], abs(tc2)) if acc else W[o + (_M_PK + 1) * B]
+    W[o + (_M_PK + 2) * B] = max(W[o + (_M_PK + 2) * B], abs(tc3)) if acc else W[o + (_M_PK + 2) * B]
+    W[o + _M_SAT * B] += one if (ta1 != tc1) | (ta2 != tc2) | (ta3 != tc3) else 0.0
+    W[o + _M_E * B] += one * abs(ex)
+    W[o + (_M_E + 1) * B] += one * abs(ez)
+    W[o + _M_E2 * B] += one * e2
+    W[o + _M_EMAX * B] = max(W[o + _M_EMAX * B], math.sqrt(e2)) if acc else W[o + _M_EMAX * B]
+    W[o + _M_H * B] = min(W[o + _M_H * B], h) if acc else W[o + _M_H * B]
+    W[o + _M_N * B] += one
+    # the v1 score's per-step terms: torque beyond the plant's gravity load, joint-limit barrier
+    g1, g2, g3 = gravity(C1, S1, C2, S2, C3, S3, P)
+    y1, y2, y3 = (ta1 - g1) / L1, (ta2 - g2) / L2, (ta3 - g3) / L3
+    W[o + _M_TD * B] += one * ((y1 * y1 + y2 * y2 + y3 * y3) / 3.0)
+    ls = Pb[(_BRW + _W_LS) * B + j]
+    b1 = barrier(joint_range(q1, C[_QLO], C[_QHI]), ls)
+    b2 = barrier(joint_range(q2, C[_QLO + 1], C[_QHI + 1]), ls)
+    b3 = barrier(joint_range(q3, C[_QLO + 2], C[_QHI + 2]), ls)
+    W[o + _M_LIM * B] += one * ((b1 + b2 + b3) / 3.0)
+    p = _RPR * B + j
+    W[p + 0 * B] = ta1 if acc else W[p + 0 * B]
+    W[p + 1 * B] = ta2 if acc else W[p + 1 * B]
+    W[p + 2 * B] = ta3 if acc else W[p + 2 * B]
+    W[p + 3 * B] = tc1 if acc else W[p + 3 * B]
+    W[p + 4 * B] = tc2 if acc else W[p + 4 * B]
+    W[p + 5 * B] = tc3 if acc else W[p + 5 * B]
+    W[p + 6 * B] = x if acc else W[p + 6 * B]
+    W[p + 7 * B] = z if acc else W[p + 7 * B]
+    W[p + 8 * B] = xdx if acc else W[p + 8 * B]
+    W[p + 9 * B] = xdz if acc else W[p + 9 * B]
+    W[p + 10 * B] = h if acc else W[p + 10 * B]
 
 
 @vjit
@@ -318,10 +461,11 @@ _S_TD, _S_LIM, _S_EF = STEP.tau_dyn_sq, STEP.limit, STEP.effort
 
 @vjit
 def _advance_block(
-    b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP
+    b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs
 ):
     """Advance the arms of block ``b`` (``nb <= BLOCK`` of them) through a scratch, then write
-    their results, totals and observations."""
+    their results, totals, controller states and observations. ``mode``: the torque law
+    (:class:`~redundant_env.layout.ControlMode`) of every arm."""
     B = BLOCK
     i0 = b * B
     Pb = blk[b]
@@ -342,10 +486,19 @@ def _advance_block(
         W[_RST * B + j] = 0.0 if active[i] else -1.0
         for k in range(6):
             W[(_RNZ + k) * B + j] = noise[i, k]
+        for k in range(NX):
+            W[(_RX + k) * B + j] = cs[i, k]
     for _ in range(n_sub):
         if law != 0:
             _law_speeds(W, Pb, nb, law, LP, S)
-        _block_step(W, Pb, nb, dt)
+        if mode == 0:
+            _block_step(W, Pb, nb, dt)
+        else:
+            if mode == 1:
+                _control_integral(W, Pb, nb, dt)
+            else:
+                _control_adaptive(W, Pb, nb, dt)
+            _block_step_given(W, Pb, nb, dt)
     for j in range(nb):
         i = i0 + j
         o = out[i]
@@ -354,6 +507,8 @@ def _advance_block(
                 q[i, k] = W[(_RQ + k) * B + j]
                 qd[i, k] = W[(_RV + k) * B + j]
             t[i] = W[_RT * B + j]
+            for k in range(NX):
+                cs[i, k] = W[(_RX + k) * B + j]
             m = W[(_RM + _M_N) * B + j]
             nn = m + (m == 0.0)
             for k in range(3):
@@ -414,26 +569,31 @@ def _advance_block(
 
 
 @vjit
-def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP):
+def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs):
     """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
     ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows), ``status`` (active arms)
-    and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (kept by the engine)."""
+    and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (kept by the engine);
+    ``cs``: the controller states (:data:`~redundant_env.layout.CSTATE`), advanced in place."""
     n = q.shape[0]
     for b in range((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
-            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP
+            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP,
+            mode, cs,
         )  # fmt: skip
 
 
 @pjit
-def step_parallel(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP):
+def step_parallel(
+    q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs
+):
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
     n = q.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
-            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP
+            b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP,
+            mode, cs,
         )  # fmt: skip
 
 

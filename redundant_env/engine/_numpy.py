@@ -104,6 +104,7 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
         lim = np.array(ctrl.model.torque_limits)
         lstart = eng.reward[idx, REWARD.lim_start][:, None]
         q, qd, t = eng.q[idx].copy(), eng.qd[idx].copy(), eng.t[idx].copy()
+        cs = eng.cstate[idx].copy()
         s, rows = eng.s[idx].copy(), eng.path[idx]
         s_max = eng.reward[idx, REWARD.s_max]
         m = np.zeros((len(idx), METRICS.size))
@@ -120,11 +121,13 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
                 assert lp is not None
                 s[a] = law_speed(law, lp, q[a], ctrl.model, lo, hi)
                 m[a, METRICS.effort] += (s[a] / s_max[a]) ** 2
-            out = ctrl.command(q[a], qd[a], x_d, v_d, a_d, s[a] if servo else None)
+            out = ctrl.command(q[a], qd[a], x_d, v_d, a_d, s[a] if servo else None, cstate=cs[a], dt=dt)
             tc, ta = out.tau_cmd, out.tau
             fin = np.all(np.isfinite(tc), axis=1)
             st[a[~fin]] = Status.NONFINITE
             alive[a[~fin]] = False
+            assert out.cstate is not None
+            cs[a[fin]] = out.cstate[fin]  # the controller's state advances with each step that counts
             a, tc, ta = a[fin], tc[fin], ta[fin]
             x, x_d = out.state.x[fin], x_d[fin]
             e = x_d - x
@@ -162,6 +165,7 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
             st[a[outside]] = Status.JOINT_LIMIT
             alive[a[outside]] = False
         eng.q[idx], eng.qd[idx], eng.t[idx] = q, qd, t
+        eng.cstate[idx] = cs
         eng.status[idx] = st
         _results(eng, idx, m, st, probe, s if law != 0 else None)
     eng.obs[:] = features(eng, eng.q + noise[:, :3], eng.qd + noise[:, 3:])

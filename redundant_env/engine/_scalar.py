@@ -231,17 +231,18 @@ def solve_rows(j11, j12, j13, j21, j22, j23, lam2, wx, wz):
 
 
 @ijit
-def control(C1, S1, C2, S2, C3, S3, v1, v2, v3, t, T, M, C, s):
+def control(C1, S1, C2, S2, C3, S3, v1, v2, v3, t, T, M, C, s, wix, wiz):
     """Computed torque with the null-space servo for one arm (trig of the absolute angles in),
-    branch-free: ``(τ_cmd (3), e (2), h, x (2), x_d (2))`` with the model ``M``'s geometry."""
+    branch-free: ``(τ_cmd (3), e (2), h, x (2), x_d (2))`` with the model ``M``'s geometry;
+    ``(wix, wiz)`` is added to ``w`` (the integral term ``K_i ∫e``, m/s²; 0 without one)."""
     (x, z, xd, zd, j11, j12, j13, j21, j22, j23, jdx, jdz, cx, cy, cz, _t2x, _t2z, _t3x, _t3z) = kin(
         C1, S1, C2, S2, C3, S3, v1, v2, v3, M
     )
     h = math.sqrt(cx * cx + cy * cy + cz * cz)
     xdx, xdz, vdx, vdz, adx, adz, _c, _s = path(T, t)
     ex, ez = xdx - x, xdz - z
-    wx = adx + C[_KV] * (vdx - xd) + C[_KP] * ex - jdx
-    wz = adz + C[_KV] * (vdz - zd) + C[_KP] * ez - jdz
+    wx = adx + C[_KV] * (vdx - xd) + C[_KP] * ex + wix - jdx
+    wz = adz + C[_KV] * (vdz - zd) + C[_KP] * ez + wiz - jdz
     # damped least squares below h_t: λ² = λ²_max (1 - h/h_t)²
     u = 1.0 - h / C[_DLS_H]
     lam2 = C[_DLS_L2] * u * u if h < C[_DLS_H] else 0.0
