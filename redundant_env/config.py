@@ -245,6 +245,12 @@ class EnvConfig:
     kp: float = 400.0
     kv: float = 40.0
     null_space_gain: float = 20.0
+    ki: float = INTEGRAL_GAIN
+    integral_limit: float = INTEGRAL_LIMIT
+    adaptive_lambda: float = ADAPTIVE_LAMBDA
+    adaptive_kd: float = ADAPTIVE_KD
+    adaptation_gain: float = ADAPTATION_GAIN
+    payload_bound: float = PAYLOAD_BOUND
     max_self_motion_speed: float = MAX_SELF_MOTION_SPEED
     control_dt: float = 1e-3
     frame_skip: int = 10
@@ -262,12 +268,6 @@ class EnvConfig:
     reward_self_motion: float = 0.0
     reward_joint_limits: float = 0.0
     limit_margin: float = 0.5
-    ki: float = INTEGRAL_GAIN
-    integral_limit: float = INTEGRAL_LIMIT
-    adaptive_lambda: float = ADAPTIVE_LAMBDA
-    adaptive_kd: float = ADAPTIVE_KD
-    adaptation_gain: float = ADAPTATION_GAIN
-    payload_bound: float = PAYLOAD_BOUND
     version: int = 0
 
     def __post_init__(self) -> None:
