@@ -1,12 +1,15 @@
 """Environment throughput, side by side with Gymnasium's MuJoCo ``Reacher-v5``.
 
     python benchmarks/env_speed.py [--seconds 3] [--rounds 5] [--backend auto|numba|numpy]
+                                   [--controllers]
 
 Measures, in one run: env steps per second of ``RedundantPuma-v0`` (``env.unwrapped``, random
 actions, resets included) and of ``Reacher-v5``; env-steps per second of the native vector env at
 K = 1, 16, 256 and of ``make_vec("Reacher-v5", 16, "sync")``; prints the ratios. MuJoCo is a
 benchmark-only dependency (``pip install -e ".[bench]"``); without it the Reacher rows are
-skipped.
+skipped. ``--controllers`` adds the torque laws (``controller="pid"``, ``"adaptive"``) in the single
+env and the vector env at K = 256, with their ratios to computed torque (``"pinv"``) measured in
+the same rounds.
 
 Timings are wall-clock on a shared machine whose speed drifts by 2× within minutes, so the
 measurements are interleaved: ``--rounds`` rounds each measure every environment for
@@ -70,6 +73,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=3.0, help="time per environment (s), over all rounds")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
     ap.add_argument("--backend", default="auto", choices=["auto", "numba", "numpy"])
+    ap.add_argument("--controllers", action="store_true", help="also measure controller='pid', 'adaptive'")
     args = ap.parse_args()
     print(
         f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
@@ -88,6 +92,14 @@ def main() -> None:
     for k in (1, 16, 256):
         env = gym.make_vec("RedundantPuma-v0", num_envs=k, backend=args.backend)
         envs[f"RedundantPuma-v0 vector env, K = {k}"] = (env, _rate_vector)
+    laws = ("pid", "adaptive") if args.controllers else ()
+    for law in laws:
+        envs[f"RedundantPuma-v0 single env, {law}"] = (
+            gym.make("RedundantPuma-v0", backend=args.backend, controller=law).unwrapped,
+            _rate_single,
+        )
+        env = gym.make_vec("RedundantPuma-v0", num_envs=256, backend=args.backend, controller=law)
+        envs[f"RedundantPuma-v0 vector env, K = 256, {law}"] = (env, _rate_vector)
     if "Reacher-v5 single env" in envs:
         envs["Reacher-v5 sync vector env, K = 16"] = (
             gym.make_vec("Reacher-v5", num_envs=16, vectorization_mode="sync"),
@@ -117,6 +129,10 @@ def main() -> None:
         print(f"  vector K=16 / Reacher-v5 sync K=16:    {ratio(vec16, reacher16)}")
     print(f"  vector K=256 / single env:             {ratio('RedundantPuma-v0 vector env, K = 256', single)}")
     print(f"  vector K=16 / single env:              {ratio('RedundantPuma-v0 vector env, K = 16', single)}")
+    for law in laws:
+        print(f"  {law} / pinv, single env:   {ratio(f'{single}, {law}', single)}")
+        k256 = "RedundantPuma-v0 vector env, K = 256"
+        print(f"  {law} / pinv, vector K=256: {ratio(f'{k256}, {law}', k256)}")
 
 
 if __name__ == "__main__":
