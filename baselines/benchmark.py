@@ -2,7 +2,7 @@
 leaderboard of the test split.
 
     python -m baselines.benchmark sweep      [--episodes 32]   # train seeds 0 … N-1
-    python -m baselines.benchmark evaluate   [--perturbed]     # test seeds, two disjoint sets
+    python -m baselines.benchmark evaluate   [--perturbed] [--controller pinv|pid|adaptive]
 
 Every row runs its episodes in one vector env (``gym.make_vec``, one engine call per step for
 all of them); the tasks are given by seed (``reset(options={"task_seeds": …})``), so each row
@@ -12,6 +12,10 @@ of the returns with its 95 % percentile-bootstrap CI (:func:`baselines.metrics.b
 ``scipy.stats.bootstrap``), the success fraction, and the probability of improvement over
 ``analytic-gradient``, ``P(X > Y) + ½ P(X = Y)`` over pairs of episodes, the Mann–Whitney ``U``
 divided by ``n m`` (``scipy.stats.mannwhitneyu``).
+
+``--controller`` picks the tracking controller under every row (default: computed torque,
+``pinv``); a table under another controller is ``RedundantPuma-v1[-perturbed]-<controller>`` and
+has no ``damped-least-squares`` row (that row is a controller of its own: it replaces ``J⁺``).
 
 The parameters of each classical row (:data:`SETTINGS`) are the best of the sweep on the train
 split, ``leaderboards/RedundantPuma-v1-sweep.json`` (a test checks that they agree); the test
@@ -38,6 +42,7 @@ from redundant_env.layout import H_MAX
 from redundant_env.provenance import git_commit, versions
 from redundant_env.suite import SPLITS
 
+from .leaderboard import CONTROLLER_TEXT
 from .metrics import bootstrap_iqm, wilson_interval
 from .pareto import draw_pareto
 from .policies import (
@@ -50,7 +55,10 @@ from .policies import (
     RandomPolicy,
 )
 
-__all__ = ["SETTINGS", "V1_ID", "classical_rows", "main", "rollout", "summarize_row"]
+#: The ``controller`` options a table can run under.
+CONTROLLERS = tuple(CONTROLLER_TEXT)
+
+__all__ = ["CONTROLLERS", "SETTINGS", "V1_ID", "classical_rows", "main", "rollout", "summarize_row"]
 
 V1_ID = "RedundantPuma-v1"
 #: Success: the episode runs to its end and ``min h`` stays above this fraction of ``h_max``.
@@ -84,11 +92,12 @@ TEST_SETS = {
 }
 
 
-def classical_rows() -> list[Policy]:
-    """The classical rows of the v1 leaderboard at their swept settings."""
+def classical_rows(controller: str = "pinv") -> list[Policy]:
+    """The classical rows of the v1 leaderboard at their swept settings (under a ``controller``
+    other than ``pinv``: without ``damped-least-squares``, a controller of its own)."""
     rows: list[Policy] = [NoAvoidancePolicy(), RandomPolicy()]
     rows += [_MAKERS[name](**kw) for name, kw in SETTINGS.items()]
-    return rows
+    return [p for p in rows if controller == "pinv" or "controller" not in p.env_kwargs]
 
 
 def learned_rows() -> list[Policy]:
@@ -229,21 +238,29 @@ def sweep(episodes: int, out: Path) -> dict[str, Any]:
     return result
 
 
-def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
+def evaluate(out: Path, perturbed: bool = False, controller: str = "pinv") -> dict[str, Any]:
+    """The test-split leaderboard (both seed sets) under the tracking ``controller``, written to
+    ``out`` as one group with its Pareto figure; returns the results."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
     t0 = time.perf_counter()
+    kw: dict[str, Any] = {"perturbed": perturbed}
+    if controller != "pinv":  # under pinv the damped-least-squares row keeps its own controller
+        kw["controller"] = controller
     result: dict[str, Any] = {
         "env": V1_ID,
         "split": "test",
         "perturbed": perturbed,
+        "controller": controller,
         "sets": {},
         "settings": SETTINGS,
     }
     classical_seconds = 0.0
     for set_name, seeds in TEST_SETS.items():
         t_set = time.perf_counter()
-        eps = {p.name: rollout(p, seeds, perturbed=perturbed) for p in classical_rows()}
+        eps = {p.name: rollout(p, seeds, **kw) for p in classical_rows(controller)}
         classical_seconds += time.perf_counter() - t_set
-        eps.update({p.name: rollout(p, seeds, perturbed=perturbed) for p in learned_rows()})
+        eps.update({p.name: rollout(p, seeds, **kw) for p in learned_rows()})
         ref = eps["analytic-gradient"]
         rows = {name: summarize_row(e, ref) for name, e in eps.items()}
         result["sets"][set_name] = {"task_seeds": seeds, "rows": rows, "episodes": eps}
@@ -258,20 +275,22 @@ def evaluate(out: Path, perturbed: bool = False) -> dict[str, Any]:
     # the swept rows' grids on the same test tasks, for the figure only (chosen on train)
     seeds = TEST_SETS["A"] + TEST_SETS["B"]
     curves = {
-        name: [
-            {"setting": kw, **summarize_row(rollout(_MAKERS[name](**kw), seeds, perturbed=perturbed), None)}
-            for kw in grid
-        ]
+        name: [{"setting": g, **summarize_row(rollout(_MAKERS[name](**g), seeds, **kw), None)} for g in grid]
         for name, grid in GRIDS.items()
+        if name in result["rows"]
     }
     result["curves"] = curves
-    stem = f"{V1_ID}{'-perturbed' if perturbed else ''}"
+    suffix = "" if controller == "pinv" else f"-{controller}"
+    stem = f"{V1_ID}{'-perturbed' if perturbed else ''}{suffix}"
     cmd = "python -m baselines.benchmark evaluate" + (" --perturbed" if perturbed else "")
+    cmd += f" --controller {controller}" if suffix else ""
     md = [
         f"# {stem}: classical rows on the test split",
         "",
         f"Generated by `{cmd}`; {len(TEST_SETS['A']) + len(TEST_SETS['B'])} test tasks per row "
-        f"(seeds {TEST_SETS['A'][0]}–{TEST_SETS['B'][-1]}). Settings: the best of the train-split sweep.",
+        f"(seeds {TEST_SETS['A'][0]}–{TEST_SETS['B'][-1]}). Settings: the best of the train-split sweep. "
+        f"Tracking controller: `{controller}` ({CONTROLLER_TEXT[controller]}); plant: "
+        + ("perturbed (masses and inertias × U(0.9, 1.1), payload U(0, 1) kg)." if perturbed else "nominal."),
         "",
     ]
     md += _table(result["rows"], "All 60 test tasks")
@@ -323,12 +342,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("command", choices=["sweep", "evaluate"])
     ap.add_argument("--episodes", type=int, default=32, help="train tasks per sweep setting")
     ap.add_argument("--perturbed", action="store_true", help="evaluate on the perturbed-plant variant")
+    ap.add_argument(
+        "--controller",
+        choices=list(CONTROLLERS),
+        default="pinv",
+        help="the tracking controller under every row",
+    )
     ap.add_argument("--out", type=Path, default=Path("leaderboards"))
     a = ap.parse_args(argv)
     if a.command == "sweep":
         sweep(a.episodes, a.out)
     else:
-        r = evaluate(a.out, a.perturbed)
+        r = evaluate(a.out, a.perturbed, a.controller)
         print(
             f"v1 rows evaluated in {r['wall_seconds']:.1f} s (classical rows {r['classical_seconds']:.1f} s)",
             file=sys.stderr,

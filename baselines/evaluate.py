@@ -3,7 +3,7 @@
     python -m baselines.evaluate [--policies NAME ...] [--episodes 10]
                                  [--task default|random|random-mismatch] [--out leaderboards]
                                  [--agents leaderboards/agents] [--anfis-models anfis/models]
-                                 [--no-figures]
+                                 [--controller pinv|pid|adaptive] [--no-figures]
     python -m baselines.evaluate --env v1 [--task random-mismatch]   # RedundantPuma-v1
 
 ``--env v1`` runs :mod:`baselines.benchmark` (the v1 test split, its own statistics and figure).
@@ -15,7 +15,12 @@ the scores, the plain fraction with a Wilson CI for success, the worst episode f
 and min h). Written as one group (``redundant_env.files.atomic_write_group``): a crash or a kill
 never leaves a half-written leaderboard, nor a new ``.json`` beside an old ``.md``:
 
-* ``<out>/RedundantPuma-v0[-<task>].md`` — the ranked table (reproducible on any machine) and,
+``--controller`` picks the tracking controller under every row (default: the paper's computed
+torque, ``pinv``); ``pid`` and ``adaptive`` write ``RedundantPuma-v0-<task>-<controller>.*``. The
+``damped-least-squares`` row is a controller itself (it replaces ``J⁺``), so it runs only under
+``pinv``.
+
+* ``<out>/RedundantPuma-v0[-<task>][-<controller>].md`` — the ranked table (reproducible on any machine) and,
   apart, the policy time per call (this machine's wall clock);
 * ``<out>/RedundantPuma-v0[-<task>].json`` — every episode's raw metrics, the settings, versions;
 * ``<out>/figures/<task>/<policy>.png`` — the paper's figure set for the first episode, and
@@ -52,11 +57,23 @@ from redundant_env.layout import H_MAX, STEP
 from redundant_env.provenance import git_commit, versions
 
 from .agents import AGENTS
-from .leaderboard import ENV_ID, read_leaderboard, render_figures, render_markdown, stem, write_leaderboard
+from .leaderboard import (
+    CONTROLLER_TEXT,
+    ENV_ID,
+    read_leaderboard,
+    render_figures,
+    render_markdown,
+    stem,
+    write_leaderboard,
+)
 from .metrics import aggregate, episode_metrics
 from .policies import Policy, SB3Policy, classical_policies
 
+#: The ``controller`` options a leaderboard can run under.
+CONTROLLERS = tuple(CONTROLLER_TEXT)
+
 __all__ = [
+    "CONTROLLERS",
     "ENV_ID",
     "AgentTrace",
     "Entry",
@@ -157,17 +174,22 @@ def evaluate(
     progress: bool = True,
     command: str = "",
     env_kwargs: dict[str, Any] | None = None,
+    controller: str = "pinv",
 ) -> dict[str, Any]:
-    """Run the entries and (if ``out``) write the leaderboard files; returns the results."""
+    """Run the entries under the tracking ``controller`` and (if ``out``) write the leaderboard
+    files; returns the results."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
     from tqdm.auto import tqdm
 
-    base_kwargs = {"task": task, **(env_kwargs or {})}
+    base_kwargs = {"task": task, "controller": controller, **(env_kwargs or {})}
     seeds = list(range(episodes))
     results: dict[str, Any] = {
         "env_id": ENV_ID,
         "task": task,
+        "controller": controller,
         "env_kwargs": base_kwargs,
         "episodes": episodes,
         "seeds": seeds,
@@ -188,6 +210,11 @@ def evaluate(
         try:
             for stratum, policy in zip(entry.strata, entry.load(), strict=True):
                 kwargs = {**base_kwargs, **policy.env_kwargs}
+                if controller != "pinv" and kwargs["controller"] != controller:
+                    raise ValueError(
+                        f"this row runs its own controller {kwargs['controller']!r}; it has no row under "
+                        f"{controller!r}"
+                    )
                 row["env_kwargs"] = {k: v for k, v in policy.env_kwargs.items()}
                 env = gym.make(ENV_ID, **kwargs)
                 for seed in seeds:
@@ -211,7 +238,8 @@ def evaluate(
         results["policies"][entry.name] = row
     bar.close()
     if out is not None:
-        pngs = render_figures(traces, setups, f"figures/{task}") if figures and traces else {}
+        where = f"figures/{task}" if controller == "pinv" else f"figures/{task}-{controller}"
+        pngs = render_figures(traces, setups, where) if figures and traces else {}
         write_leaderboard(results, Path(out), pngs)
     return results
 
@@ -313,6 +341,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="default",
         help="the paper's task, or a held-out suite: random circles (with perturbed plants)",
     )
+    parser.add_argument(
+        "--controller",
+        choices=list(CONTROLLERS),
+        default="pinv",
+        help="the tracking controller under every row (default: the paper's computed torque)",
+    )
     parser.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -328,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .benchmark import main as benchmark_main
 
         extra = ["--perturbed"] if args.task == "random-mismatch" else []
-        return benchmark_main(["evaluate", "--out", str(args.out), *extra])
+        return benchmark_main(["evaluate", "--out", str(args.out), "--controller", args.controller, *extra])
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     known = available_entries(args.agents, args.anfis_models)
@@ -339,7 +373,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "policy.safetensors and config.json): the leaderboard has no SB3 rows",
             file=sys.stderr,
         )
-    names = args.policies or list(known)
+    names = args.policies or [n for n in known if args.controller == "pinv" or n != "damped-least-squares"]
     unknown = [n for n in names if n not in known]
     if unknown:
         parser.error(f"unknown policies {unknown}; known: {list(known)}")
@@ -355,9 +389,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         not args.no_figures,
         not args.no_progress,
         command,
+        controller=args.controller,
     )
     print(render_markdown(results))
-    print(f"written: {args.out / stem(args.task)}.md, .json" + ("" if args.no_figures else ", figures/"))
+    written = args.out / stem(args.task, args.controller)
+    print(f"written: {written}.md, .json" + ("" if args.no_figures else ", figures/"))
     print(f"wall time: {time.perf_counter() - t0:.1f} s")
     return 0
 

@@ -316,7 +316,7 @@ INTEGRAL_GAIN = 8000.0
 #: those of computed torque with ``Kp = Λ k_D = 400 s⁻²`` and ``Kv = Λ + k_D = 40 s⁻¹``.
 ADAPTIVE_LAMBDA = 20.0
 ADAPTIVE_KD = 20.0
-INTEGRAL_LIMIT = 0.002
-ADAPTATION_GAIN = 50.0
+INTEGRAL_LIMIT = 0.0005
+ADAPTATION_GAIN = 200.0
 #: The largest unknown payload the adaptive law's estimate may assume, kg.
 PAYLOAD_BOUND = 2.0

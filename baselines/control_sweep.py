@@ -1,0 +1,176 @@
+"""The sweep behind the tracking controllers' gains: ``python -m baselines.control_sweep``.
+
+* ``pid``: the integral gain ``K_i`` ∈ :data:`INTEGRAL_GAINS` (s⁻³) × the anti-windup bound
+  ∈ :data:`INTEGRAL_LIMITS` (m·s), at the computed-torque gains ``Kp = 400 s⁻²``, ``Kv = 40 s⁻¹``
+  (stable for ``K_i < Kp Kv = 16000``);
+* ``adaptive``: the adaptation gain ``γ`` ∈ :data:`ADAPTATION_GAINS` (1/J), at ``Λ = k_D =
+  20 s⁻¹`` (the error dynamics of that computed torque, so only the model knowledge differs).
+
+Every setting drives the ``analytic-gradient`` policy (α = 75) through the perturbed plants of
+``RedundantPuma-v0``'s ``task="random-mismatch"`` at the seeds :data:`SEEDS`, disjoint from the
+leaderboard's seeds 0–9, and is scored by the leaderboard's primary score, the episode return
+(IQM over the episodes; a tie at the table's precision of 0.1, where a setting changes only the
+outer quartiles, goes to the larger mean return). The best of each sweep is the env's default
+(:data:`redundant_env.layout.INTEGRAL_GAIN`, :data:`~redundant_env.layout.INTEGRAL_LIMIT`,
+:data:`~redundant_env.layout.ADAPTATION_GAIN`; a test checks they agree with the committed
+``leaderboards/control-sweep.json``). The table also shows the RMS tracking error and each
+joint's mean torque over that of computed torque (``controller="pinv"``) on the same episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import redundant_env  # noqa: F401
+from redundant_env.files import atomic_write_group
+from redundant_env.provenance import git_commit, versions
+
+from .evaluate import ENV_ID, run_episode
+from .metrics import iqm
+from .policies import AnalyticGradientPolicy
+
+__all__ = ["ADAPTATION_GAINS", "INTEGRAL_GAINS", "INTEGRAL_LIMITS", "SEEDS", "main", "run_sweep"]
+
+INTEGRAL_GAINS = (1000.0, 2000.0, 4000.0, 8000.0, 12000.0)
+INTEGRAL_LIMITS = (0.0002, 0.0005, 0.002)
+ADAPTATION_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
+#: The sweep's episodes: seeds of the random-mismatch suite that no leaderboard uses.
+SEEDS = tuple(range(1000, 1032))
+TASK = "random-mismatch"
+
+
+def _episodes(env_kwargs: dict[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
+    env = gym.make(ENV_ID, task=TASK, **env_kwargs)
+    policy = AnalyticGradientPolicy()
+    out = [run_episode(env, policy, seed)[0] for seed in seeds]
+    env.close()
+    return out
+
+
+def _row(setting: dict[str, Any], eps: list[dict[str, Any]], ref: list[dict[str, Any]]) -> dict[str, Any]:
+    def mean(key: str, e: list[dict[str, Any]]) -> float:
+        return float(np.mean([x[key] for x in e]))
+
+    return {
+        **setting,
+        "return_iqm": iqm([e["return"] for e in eps]),
+        "return_mean": mean("return", eps),
+        "success": mean("success", eps),
+        "rms_error_mm": mean("rms_error_mm", eps),
+        "max_error_mm": float(max(e["max_error_mm"] for e in eps)),
+        "tau_ratio": [mean(f"mean_abs_tau_{j}", eps) / mean(f"mean_abs_tau_{j}", ref) for j in (1, 2, 3)],
+        "returns": [e["return"] for e in eps],
+    }
+
+
+def run_sweep(seeds: Sequence[int] = SEEDS, progress: bool = False) -> dict[str, Any]:
+    """Every setting of both sweeps on the episodes ``seeds``, with computed torque as reference."""
+    from tqdm.auto import tqdm
+
+    settings: list[tuple[str, dict[str, Any]]] = [("pinv", {})]
+    settings += [("pid", {"ki": k, "integral_limit": m}) for k in INTEGRAL_GAINS for m in INTEGRAL_LIMITS]
+    settings += [("adaptive", {"adaptation_gain": g}) for g in ADAPTATION_GAINS]
+    rows: dict[str, list[dict[str, Any]]] = {"pinv": [], "pid": [], "adaptive": []}
+    ref: list[dict[str, Any]] = []
+    for law, kw in tqdm(settings, desc="settings", disable=not progress, leave=False):
+        eps = _episodes({"controller": law, **kw}, seeds)
+        if law == "pinv":
+            ref = eps
+        rows[law].append(_row(kw, eps, ref))
+
+    def rank(r: dict[str, Any]) -> tuple[float, float]:  # IQMs within the table's 0.1 tie
+        return round(r["return_iqm"], 1), r["return_mean"]
+
+    best = {law: max(rows[law], key=rank) for law in ("pid", "adaptive")}
+    return {
+        "env_id": ENV_ID,
+        "task": TASK,
+        "seeds": list(seeds),
+        "policy": "analytic-gradient",
+        "rows": rows,
+        "best": {
+            "ki": best["pid"]["ki"],
+            "integral_limit": best["pid"]["integral_limit"],
+            "adaptation_gain": best["adaptive"]["adaptation_gain"],
+        },
+        "git_commit": git_commit(),
+        "versions": versions(),
+        "command": "python -m baselines.control_sweep",
+    }
+
+
+def render(res: dict[str, Any]) -> str:
+    """The sweep as Markdown."""
+    head = (
+        "| return IQM | return mean | success | RMS error (mm) | worst max error (mm) "
+        "| mean abs τ / pinv (joints 1, 2, 3) |"
+    )
+    sep = "|---|---|---|---|---|---|"
+
+    def cells(r: dict[str, Any]) -> str:
+        ratio = ", ".join(f"{x:.3f}" for x in r["tau_ratio"])
+        return (
+            f"{r['return_iqm']:.1f} | {r['return_mean']:.1f} | {r['success']:.2f} | "
+            f"{r['rms_error_mm']:.4f} | {r['max_error_mm']:.3f} | {ratio} |"
+        )
+
+    b, s = res["best"], res["seeds"]
+    lines = [
+        f"# Tracking-controller gain sweep ({ENV_ID}, task `{res['task']}`)",
+        "",
+        f"Generated by `{res['command']}` at git commit `{res['git_commit']}`. Policy "
+        f"`{res['policy']}` (α = 75) on {len(s)} perturbed plants (seeds {s[0]}–{s[-1]}, none of them "
+        "a leaderboard's), scored by the leaderboard's primary score (IQM of the episode returns); "
+        "RMS error: the mean over the episodes. Chosen: "
+        f"`pid` K_i = {b['ki']:g} s⁻³ with the integral bounded at {b['integral_limit']:g} m·s; "
+        f"`adaptive` γ = {b['adaptation_gain']:g} J⁻¹.",
+        "",
+        "## pinv (computed torque, the reference)",
+        "",
+        head,
+        sep,
+        *["| " + cells(r) for r in res["rows"]["pinv"]],
+        "",
+        "## pid: K_i (s⁻³), integral bound (m·s)",
+        "",
+        "| K_i | bound " + head,
+        "|---|---" + sep,
+        *[f"| {r['ki']:g} | {r['integral_limit']:g} | " + cells(r) for r in res["rows"]["pid"]],
+        "",
+        "## adaptive: γ (1/J), Λ = k_D = 20 s⁻¹",
+        "",
+        "| γ " + head,
+        "|---" + sep,
+        *[f"| {r['adaptation_gain']:g} | " + cells(r) for r in res["rows"]["adaptive"]],
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m baselines.control_sweep", description=__doc__.split("\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    res = run_sweep(progress=not args.no_progress)
+    text = render(res)
+    files: dict[str, bytes | str] = {
+        "control-sweep.json": json.dumps(res, indent=1) + "\n",
+        "control-sweep.md": text,
+    }
+    atomic_write_group(args.out, "control-sweep", files)
+    print(text)
+    print(f"wall time: {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
