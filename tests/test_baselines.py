@@ -252,6 +252,43 @@ def test_a_crash_between_the_md_and_json_renames_is_completed(tmp_path, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["RedundantPuma-v0.json", "RedundantPuma-v0.md"]
 
 
+def test_evaluator_under_another_controller_names_it_and_skips_the_dls_row(tmp_path):
+    from baselines.policies import DampedLeastSquaresPolicy
+
+    entries = [ev.Entry.single(AnalyticGradientPolicy()), ev.Entry.single(DampedLeastSquaresPolicy())]
+    res = ev.evaluate(
+        entries, episodes=1, task="random-mismatch", out=tmp_path, figures=False, progress=False,
+        command="test", env_kwargs={"max_episode_steps": 30}, controller="adaptive",
+    )  # fmt: skip
+    assert res["controller"] == "adaptive" and res["env_kwargs"]["controller"] == "adaptive"
+    dls = res["policies"]["damped-least-squares"]
+    assert dls["status"] == "failed" and "its own controller" in dls["reason"]
+    md = (tmp_path / "RedundantPuma-v0-random-mismatch-adaptive.md").read_text()
+    assert "controller `adaptive`" in md and "Slotine" in md
+    with pytest.raises(ValueError, match="controller"):
+        ev.evaluate(entries, episodes=1, out=None, progress=False, controller="dls")
+
+
+def test_committed_mismatch_leaderboards_rank_as_the_nominal_one_under_adaptive_control():
+    """Under computed torque the mismatch table is upside down (no-avoidance first, every row
+    ~1.4 mm); under the adaptive law it ranks as the nominal plants' table does and tracks to
+    below 0.1 mm with the paper's analytic gradient."""
+
+    def order(name):
+        pol = json.loads((ROOT / "leaderboards" / name).read_text())["policies"]
+        ok = {n: r for n, r in pol.items() if r["status"] == "ok" and n != "damped-least-squares"}
+        return sorted(ok, key=lambda n: -ok[n]["aggregate"]["return"][0]), ok
+
+    pinv, _ = order("RedundantPuma-v0-random-mismatch.json")
+    nominal, _ = order("RedundantPuma-v0-random.json")
+    adaptive, ada = order("RedundantPuma-v0-random-mismatch-adaptive.json")
+    assert pinv[0] == "no-avoidance" and adaptive.index("no-avoidance") > 2
+    assert adaptive[-2:] == nominal[-2:] == ["no-avoidance", "random"]
+    assert set(adaptive[:2]) == set(nominal[:2])  # the top two tie on both (v0's constant-drift tie)
+    assert adaptive[2:] == nominal[2:]
+    assert ada["analytic-gradient"]["aggregate"]["rms_error_mm"][0] < 0.1
+
+
 def test_cli_rejects_unknown_policy(capsys):
     with pytest.raises(SystemExit):
         ev.main(["--policies", "telepathy", "--no-progress"])

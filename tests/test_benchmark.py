@@ -56,3 +56,29 @@ def test_multi_criterion_with_k_zero_is_the_analytic_gradient():
     with pytest.raises(ValueError, match="k"):
         MultiCriterionPolicy(k=-1.0)
     assert ConstantPolicy(0.03).act(obs).shape == (16, 1)
+
+
+def test_other_controllers_have_no_dls_row_and_keep_its_own_under_pinv():
+    from baselines.benchmark import classical_rows
+
+    assert "damped-least-squares" in {p.name for p in classical_rows()}
+    assert "damped-least-squares" not in {p.name for p in classical_rows("adaptive")}
+    dls = next(p for p in classical_rows() if p.name == "damped-least-squares")
+    seeds = [SPLITS["train"][0], SPLITS["train"][0] + 1]
+    # its action is 0: only its own controller (DLS) tells it from no-avoidance
+    a, b = rollout(dls, seeds, split="train"), rollout(NoAvoidancePolicy(), seeds, split="train")
+    assert [e["return"] for e in a] != [e["return"] for e in b]
+
+
+def test_committed_perturbed_table_under_adaptive_control_ranks_as_the_nominal_one():
+    def ranked(name):
+        rows = json.loads((ROOT / "leaderboards" / name).read_text())["rows"]
+        rows = {n: r for n, r in rows.items() if n != "damped-least-squares"}
+        return sorted(rows, key=lambda n: -rows[n]["return_iqm"]), rows
+
+    nominal, _ = ranked(f"{V1_ID}.json")
+    pinv, _ = ranked(f"{V1_ID}-perturbed.json")
+    adaptive, rows = ranked(f"{V1_ID}-perturbed-adaptive.json")
+    assert pinv[0] == "no-avoidance"  # the problem: tracking error decides the perturbed table
+    assert adaptive == nominal
+    assert rows["analytic-gradient"]["rms_error_mm"] < 0.1
