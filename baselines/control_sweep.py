@@ -14,7 +14,10 @@ outer quartiles, goes to the larger mean return). The best of each sweep is the 
 (:data:`redundant_env.layout.INTEGRAL_GAIN`, :data:`~redundant_env.layout.INTEGRAL_LIMIT`,
 :data:`~redundant_env.layout.ADAPTATION_GAIN`; a test checks they agree with the committed
 ``leaderboards/control-sweep.json``). The table also shows the RMS tracking error and each
-joint's mean torque over that of computed torque (``controller="pinv"``) on the same episodes.
+joint's mean torque over that of computed torque (``controller="pinv"``) on the same episodes,
+and one more reference row, ``oracle``: computed torque whose model *is* each episode's perturbed
+plant (``task="random"`` with ``plant_params = model_params`` = that plant: the same circle),
+the torque a right model asks for.
 """
 
 from __future__ import annotations
@@ -55,6 +58,21 @@ def _episodes(env_kwargs: dict[str, Any], seeds: Sequence[int]) -> list[dict[str
     return out
 
 
+def _oracle_episodes(seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """Computed torque with each episode's true plant as its model, on the same circles."""
+    probe = gym.make(ENV_ID, task=TASK)
+    policy = AnalyticGradientPolicy()
+    out = []
+    for seed in seeds:
+        probe.reset(seed=seed)
+        plant = probe.unwrapped.plant  # type: ignore[attr-defined]
+        env = gym.make(ENV_ID, task="random", plant_params=plant, model_params=plant)
+        out.append(run_episode(env, policy, seed)[0])
+        env.close()
+    probe.close()
+    return out
+
+
 def _row(setting: dict[str, Any], eps: list[dict[str, Any]], ref: list[dict[str, Any]]) -> dict[str, Any]:
     def mean(key: str, e: list[dict[str, Any]]) -> float:
         return float(np.mean([x[key] for x in e]))
@@ -78,13 +96,14 @@ def run_sweep(seeds: Sequence[int] = SEEDS, progress: bool = False) -> dict[str,
     settings: list[tuple[str, dict[str, Any]]] = [("pinv", {})]
     settings += [("pid", {"ki": k, "integral_limit": m}) for k in INTEGRAL_GAINS for m in INTEGRAL_LIMITS]
     settings += [("adaptive", {"adaptation_gain": g}) for g in ADAPTATION_GAINS]
-    rows: dict[str, list[dict[str, Any]]] = {"pinv": [], "pid": [], "adaptive": []}
+    rows: dict[str, list[dict[str, Any]]] = {"pinv": [], "oracle": [], "pid": [], "adaptive": []}
     ref: list[dict[str, Any]] = []
     for law, kw in tqdm(settings, desc="settings", disable=not progress, leave=False):
         eps = _episodes({"controller": law, **kw}, seeds)
         if law == "pinv":
             ref = eps
         rows[law].append(_row(kw, eps, ref))
+    rows["oracle"].append(_row({}, _oracle_episodes(seeds), ref))
 
     def rank(r: dict[str, Any]) -> tuple[float, float]:  # IQMs within the table's 0.1 tie
         return round(r["return_iqm"], 1), r["return_mean"]
@@ -133,11 +152,11 @@ def render(res: dict[str, Any]) -> str:
         f"`pid` K_i = {b['ki']:g} s⁻³ with the integral bounded at {b['integral_limit']:g} m·s; "
         f"`adaptive` γ = {b['adaptation_gain']:g} J⁻¹.",
         "",
-        "## pinv (computed torque, the reference)",
+        "## References: computed torque with the nominal model (pinv) and with the true one (oracle)",
         "",
-        head,
-        sep,
-        *["| " + cells(r) for r in res["rows"]["pinv"]],
+        "| controller " + head,
+        "|---" + sep,
+        *[f"| {law} | " + cells(r) for law in ("pinv", "oracle") for r in res["rows"][law]],
         "",
         "## pid: K_i (s⁻³), integral bound (m·s)",
         "",
