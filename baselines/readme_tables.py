@@ -1,9 +1,9 @@
 """Copy the generated leaderboard tables into the README: ``python -m baselines.readme_tables``.
 
 The README embeds each table between ``<!-- table:FILE -->`` and ``<!-- /table -->`` markers,
-``FILE`` being a Markdown file under ``leaderboards/``; this command replaces what stands
-between the markers with the table of that file (from its ``| rank |`` header on), so that the
-README shows exactly what the evaluator wrote. Two more generated blocks reproduce the paper's
+``FILE`` being a Markdown file under ``leaderboards/`` (``FILE#Section``: its section
+``## Section``); this command replaces what stands between the markers with the first table of
+that file or section, so that the README shows exactly what the evaluator wrote. Two more generated blocks reproduce the paper's
 tables: ``paper-table1.md`` (the ANFIS nets, from the metadata that ``python -m anfis.train``
 stores in ``anfis/models/*.json``) and ``paper-table2.md`` (analytic vs ANFIS, from
 ``leaderboards/RedundantPuma-v0.json``); ``env-docstring`` is the env's docstring (its spec:
@@ -109,9 +109,10 @@ def update(readme: Path, leaderboards: Path) -> int:
             if head < 0:
                 raise ValueError(f"no section {m.group('section')!r} in {m.group('file')}")
             source = source[head:]
-        i = source.find("| rank |")
-        if i < 0:
+        first = re.search(r"^\|", source, flags=re.M)  # the first table (of the section)
+        if first is None:
             raise ValueError(f"no table in {m.group('file')}")
+        i = first.start()
         count += 1
         table = source[i:].split("\n\n")[0].strip()
         return f"{m.group(1)}{table}\n{m.group(5)}"

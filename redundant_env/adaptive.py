@@ -1,6 +1,6 @@
 """Adaptive computed torque (Slotine & Li 1987) for the redundant planar arm, numpy reference.
 
-The planar dynamics are linear in eleven base parameters (``docs/dynamics.md`` §5), so for any
+The planar dynamics are linear in eleven base parameters (``docs/dynamics.md`` §4), so for any
 ``(q, q̇)`` and any pair of vectors ``v`` (rad/s) and ``a`` (rad/s²)::
 
     Y(q, q̇, v, a) θ = A(q) a + C(q, q̇) v + g(q)        (C: the Christoffel matrix)
