@@ -18,6 +18,9 @@ joint's mean torque over that of computed torque (``controller="pinv"``) on the 
 and one more reference row, ``oracle``: computed torque whose model *is* each episode's perturbed
 plant (``task="random"`` with ``plant_params = model_params`` = that plant: the same circle),
 the torque a right model asks for.
+
+:func:`lap_errors` is the convergence check: the default circle three times over with a constant
+payload unknown to the model; the file reports each lap's RMS error under each controller.
 """
 
 from __future__ import annotations
@@ -40,7 +43,16 @@ from .evaluate import ENV_ID, run_episode
 from .metrics import iqm
 from .policies import AnalyticGradientPolicy
 
-__all__ = ["ADAPTATION_GAINS", "INTEGRAL_GAINS", "INTEGRAL_LIMITS", "SEEDS", "main", "run_sweep"]
+__all__ = [
+    "ADAPTATION_GAINS",
+    "INTEGRAL_GAINS",
+    "INTEGRAL_LIMITS",
+    "LAP_PAYLOAD",
+    "SEEDS",
+    "lap_errors",
+    "main",
+    "run_sweep",
+]
 
 INTEGRAL_GAINS = (1000.0, 2000.0, 4000.0, 8000.0, 12000.0)
 INTEGRAL_LIMITS = (0.0002, 0.0005, 0.002)
@@ -48,6 +60,27 @@ ADAPTATION_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
 #: The sweep's episodes: seeds of the random-mismatch suite that no leaderboard uses.
 SEEDS = tuple(range(1000, 1032))
 TASK = "random-mismatch"
+#: The convergence check's payload at the flange, unknown to the model, kg.
+LAP_PAYLOAD = 1.0
+
+
+def lap_errors(controller: str, laps: int = 3, payload: float = LAP_PAYLOAD) -> list[float]:
+    """RMS tracking error (mm) of each lap of the default circle, run ``laps`` times over
+    without a reset by ``analytic-gradient`` under ``controller``, with an unknown ``payload``."""
+    lap = 400  # agent steps of one 4 s lap
+    env = gym.make(ENV_ID, controller=controller, payload=payload, max_episode_steps=laps * lap)
+    policy = AnalyticGradientPolicy()
+    obs, _ = env.reset(seed=0)
+    sq = np.zeros(laps)
+    for k in range(laps * lap):
+        obs, _, terminated, _, info = env.step(policy(obs[None])[0])
+        if terminated:
+            raise RuntimeError(
+                f"{controller}: the episode ended at lap {k // lap + 1}: {info['termination']}"
+            )
+        sq[k // lap] += info["e_sq_mean"]
+    env.close()
+    return [float(v) for v in np.sqrt(sq / lap) * 1e3]
 
 
 def _episodes(env_kwargs: dict[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
@@ -109,12 +142,14 @@ def run_sweep(seeds: Sequence[int] = SEEDS, progress: bool = False) -> dict[str,
         return round(r["return_iqm"], 1), r["return_mean"]
 
     best = {law: max(rows[law], key=rank) for law in ("pid", "adaptive")}
+    laps = {law: lap_errors(law) for law in ("pinv", "pid", "adaptive")}
     return {
         "env_id": ENV_ID,
         "task": TASK,
         "seeds": list(seeds),
         "policy": "analytic-gradient",
         "rows": rows,
+        "laps": laps,
         "best": {
             "ki": best["pid"]["ki"],
             "integral_limit": best["pid"]["integral_limit"],
@@ -169,6 +204,15 @@ def render(res: dict[str, Any]) -> str:
         "| γ " + head,
         "|---" + sep,
         *[f"| {r['adaptation_gain']:g} | " + cells(r) for r in res["rows"]["adaptive"]],
+        "",
+        f"## Convergence: three laps of the default circle with an unknown {LAP_PAYLOAD:g} kg payload",
+        "",
+        "| controller | RMS error, lap 1 (mm) | lap 2 | lap 3 | lap 3 / lap 1 |",
+        "|---|---|---|---|---|",
+        *[
+            f"| {law} | {e[0]:.4f} | {e[1]:.4f} | {e[2]:.4f} | {e[2] / e[0]:.3f} |"
+            for law, e in res["laps"].items()
+        ],
     ]
     return "\n".join(lines) + "\n"
 

@@ -3,12 +3,13 @@
 The README embeds each table between ``<!-- table:FILE -->`` and ``<!-- /table -->`` markers,
 ``FILE`` being a Markdown file under ``leaderboards/`` (``FILE#Section``: its section
 ``## Section``); this command replaces what stands between the markers with the first table of
-that file or section, so that the README shows exactly what the evaluator wrote. Two more generated blocks reproduce the paper's
-tables: ``paper-table1.md`` (the ANFIS nets, from the metadata that ``python -m anfis.train``
-stores in ``anfis/models/*.json``) and ``paper-table2.md`` (analytic vs ANFIS, from
-``leaderboards/RedundantPuma-v0.json``); ``env-docstring`` is the env's docstring (its spec:
-description, spaces, rewards, episode end, arguments — generated from the validation —,
-rendering and version history), the one source of the README's env section.
+that file or section, so that the README shows exactly what the evaluator wrote. Two more
+generated blocks reproduce the paper's tables: ``paper-table1.md`` (the ANFIS nets, from the
+metadata that ``python -m anfis.train`` stores in ``anfis/models/*.json``) and
+``paper-table2.md`` (analytic vs ANFIS, from ``leaderboards/RedundantPuma-v0.json``);
+``env-docstring`` is the env's docstring (its spec: description, spaces, rewards, episode end,
+arguments — generated from the validation —, rendering and version history), the one source of
+the README's env section.
 """
 
 from __future__ import annotations

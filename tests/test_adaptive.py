@@ -27,10 +27,10 @@ from redundant_env.control import ComputedTorqueController
 from redundant_env.dynamics import coriolis_matrix, gravity_torque, inertia_matrix
 from redundant_env.engine import Engine, episode_scores, pack_gradient_law
 from redundant_env.kinematics import jacobian
-from redundant_env.layout import CSTATE, H_MAX, N_BASE, STEP
+from redundant_env.layout import CSTATE, H_MAX, N_BASE
 from redundant_env.params import PumaParams
 from redundant_env.paths import evaluate
-from redundant_env.task import TaskConfig, make_task
+from redundant_env.task import make_task
 
 MODEL = PumaParams()
 PLANTS = {
@@ -205,28 +205,15 @@ def test_integral_is_held_while_saturated_and_clipped():
 
 
 def test_three_laps_with_an_unknown_payload_converge():
-    """A constant payload of 1 kg unknown to the model, three laps of the default circle with the
-    analytic self-motion: the last lap's RMS error is below 10 % of the first lap's."""
-    s = make_task()
-    plant = replace(MODEL, payload=1.0)
-    lap = round(TaskConfig().period / 0.01)
-    e = Engine(1, 1e-3, 10)
-    e.place(0, s.q_start, s.qd_start, s.task, plant, AdaptiveController(model=MODEL))
-    law = pack_gradient_law(75.0, H_MAX)
-    sq = np.zeros(3)
-    for k in range(3 * lap):
-        out = e.step(np.zeros(1), law=law)
-        assert out[0, STEP.status] == 0
-        sq[k // lap] += out[0, STEP.e_sq_mean]
-    rms = np.sqrt(sq / lap) * 1e3
-    assert rms[2] < 0.1 * rms[0], rms
-    # the same run under computed torque keeps its error lap after lap
-    e.place(0, s.q_start, s.qd_start, s.task, plant, ComputedTorqueController(model=MODEL))
-    sq[:] = 0.0
-    for k in range(3 * lap):
-        sq[k // lap] += e.step(np.zeros(1), law=law)[0, STEP.e_sq_mean]
-    ct = np.sqrt(sq / lap) * 1e3
-    assert ct[2] > 0.5 * ct[0] and ct[2] > 10 * rms[2], (ct, rms)
+    """A constant 1 kg payload unknown to the model, three laps of the default circle with the
+    analytic self-motion: under the adaptive law the last lap's RMS error is below 10 % of the
+    first lap's; under computed torque it does not shrink."""
+    from baselines.control_sweep import lap_errors
+
+    adaptive = lap_errors("adaptive")
+    assert adaptive[2] < 0.1 * adaptive[0], adaptive
+    pinv = lap_errors("pinv")
+    assert pinv[2] > 0.5 * pinv[0] and pinv[2] > 100 * adaptive[2], (pinv, adaptive)
 
 
 @pytest.mark.parametrize("name, env_id, perturbed", [(c[0], c[1], c[2]) for c in CASES])
