@@ -3,7 +3,7 @@
 ## Description
 The planar 3-DOF arm derived from the PUMA 560 (joints θ2, θ3, θ5; AKB 1986 parameters, motor
 inertia on) tracks a circle in its vertical plane under computed-torque control with the
-Jacobian pseudo-inverse (paper eqs. 6a–6c). The circle touches, from the inside, the image of an
+Jacobian pseudo-inverse (paper eqs. 6a–6c; `controller` picks another tracking law). The circle touches, from the inside, the image of an
 interior singular configuration (the tool folded back on a straight arm), and the arm starts on
 the resolved-rate path that leads into it. The agent owns the one degree of redundancy: it
 commands the self-motion speed along the Jacobian's null space. Doing nothing (action 0) drives
@@ -73,8 +73,10 @@ controller model.
 Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, N·m, applied),
 `tau_cmd_peak` (3, N·m, commanded before saturation), `tau_norm_sq`, `saturated_steps`,
 `e_mean_abs` (2, m), `e_sq_mean` (m²), `e_max` (m), `h_min` (m²), `control_steps`,
-`self_motion` (rad/s), `t` (s), `termination` ("" or the reason). Means are over the step's
-control steps; aggregated over an episode they equal what `simulate.summarize` reports for the
+`self_motion` (rad/s), `t` (s), `termination` ("" or the reason); under `controller="adaptive"`
+also `theta_hat` (11, the estimate of the base parameters of `redundant_env.adaptive`, reset to
+the nominal model at each reset and reported by `reset` too), under `controller="pid"`
+`error_integral` (2, m·s). Means are over the step's control steps; aggregated over an episode they equal what `simulate.summarize` reports for the
 same run (tested). `env.unwrapped` also exposes `state` (true `q, q̇`), `controller`, `plant`,
 `setup` (the episode's task: circle, `q0`, `x0`, start), `episode_totals` (the engine's sums
 over the episode, `redundant_env.layout.METRICS`, which the leaderboard scores) and `last_step`

@@ -60,7 +60,9 @@ task is that of a seed of the split (`split="train"`: seeds {train}; `"test"`: {
 `redundant_env.suite.SPLITS`), drawn from the env's `np_random`, or the seed given as
 `reset(options={"task_seed": k})` (vector env: `options={"task_seeds": [...]}`);
 `info["task_seed"]` reports it. With `perturbed=True` the plant's masses and inertias are ×
-U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same seed.
+U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same seed. The
+controller's model stays nominal; `controller="adaptive"` or `"pid"` track the perturbed plant
+to what the nominal one gets (README: Control).
 
 ## Episode End
 * **Terminated** as on v0 — a commanded torque beyond `torque_limit_factor` (5) times its limit,
@@ -69,7 +71,8 @@ U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same se
 * **Truncated** after `max_episode_steps = 1200` steps (12 s).
 
 ## Info
-v0's keys, and the means over the step of the score's terms: `tau_dyn_sq`, `limit`, `effort`.
+v0's keys (with `theta_hat` or `error_integral` under those controllers), and the means over
+the step of the score's terms: `tau_dyn_sq`, `limit`, `effort`.
 """
 
 from __future__ import annotations
