@@ -13,7 +13,7 @@ from .params import PumaParams
 from .simulate import SimulationRecord, simulate, summarize
 from .task import CircleTask, TaskConfig, make_task
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 
 #: The spec's ``reward_threshold`` of ``RedundantPuma-v0`` (see the env's Rewards section).
 REWARD_THRESHOLD = 390.0

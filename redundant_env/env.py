@@ -3,14 +3,15 @@
 ## Description
 The planar 3-DOF arm derived from the PUMA 560 (joints θ2, θ3, θ5; AKB 1986 parameters, motor
 inertia on) tracks a circle in its vertical plane under computed-torque control with the
-Jacobian pseudo-inverse (paper eqs. 6a–6c; `controller` picks another tracking law). The circle touches, from the inside, the image of an
-interior singular configuration (the tool folded back on a straight arm), and the arm starts on
-the resolved-rate path that leads into it. The agent owns the one degree of redundancy: it
-commands the self-motion speed along the Jacobian's null space. Doing nothing (action 0) drives
-the arm into the singular configuration, where the commanded torques blow up and the episode
-terminates at `t ≈ 1 s`; a good policy keeps `h` away from 0 at little torque and without
-disturbing the tracking. The analytic gradient policy `a = α h_max obs[OBS.n_grad_h] / 8` with `α = 75`
-runs the whole lap with min h at 29 % of `h_max`.
+Jacobian pseudo-inverse (paper eqs. 6a–6c; `controller` picks another tracking law). The circle
+touches, from the inside, the image of an interior singular configuration (the tool folded back
+on a straight arm), and the arm starts on the resolved-rate path that leads into it. The agent
+owns the one degree of redundancy: it commands the self-motion speed along the Jacobian's null
+space. Doing nothing (action 0) drives the arm into the singular configuration, where the
+commanded torques blow up and the episode terminates at `t ≈ 1 s`; a good policy keeps `h` away
+from 0 at little torque and without disturbing the tracking. The analytic gradient policy
+`a = α h_max obs[OBS.n_grad_h] / 8` with `α = 75` runs the whole lap with min h at 29 % of
+`h_max`.
 
 ## Action Space
 `Box(-1, 1, (1,), float32)`: the self-motion speed `s = a · max_self_motion_speed` (default
@@ -76,12 +77,13 @@ Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, N�
 `self_motion` (rad/s), `t` (s), `termination` ("" or the reason); under `controller="adaptive"`
 also `theta_hat` (11, the estimate of the base parameters of `redundant_env.adaptive`, reset to
 the nominal model at each reset and reported by `reset` too), under `controller="pid"`
-`error_integral` (2, m·s). Means are over the step's control steps; aggregated over an episode they equal what `simulate.summarize` reports for the
-same run (tested). `env.unwrapped` also exposes `state` (true `q, q̇`), `controller`, `plant`,
-`setup` (the episode's task: circle, `q0`, `x0`, start), `episode_totals` (the engine's sums
-over the episode, `redundant_env.layout.METRICS`, which the leaderboard scores) and `last_step`
-(the engine's result row, `redundant_env.layout.STEP`, with the last control step's signed
-torques, tool point and target).
+`error_integral` (2, m·s). Means are over the step's control steps; aggregated over an episode
+they equal what `simulate.summarize` reports for the same run (tested). `env.unwrapped` also
+exposes `state` (true `q, q̇`), `controller`, `plant`, `setup` (the episode's task: circle,
+`q0`, `x0`, start), `episode_totals` (the engine's sums over the episode,
+`redundant_env.layout.METRICS`, which the leaderboard scores) and `last_step` (the engine's
+result row, `redundant_env.layout.STEP`, with the last control step's signed torques, tool
+point and target).
 
 ## Rendering
 `render_mode="rgb_array"` returns `uint8` frames of 480 × 480 px drawn with Pillow (about 1,000
@@ -145,6 +147,9 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         "  and `unwrapped.last_step` added.\n"
         "  In 0.4.0: unchanged (the engine's new v1 score terms are zero here); `RedundantPuma-v1`\n"
         "  registered beside it, so Gymnasium's `make` warns that v0 is out of date.\n"
+        "  In 0.5.0: `controller` gains `'pid'` and `'adaptive'` (options `ki`, `integral_limit`,\n"
+        "  `adaptive_lambda`, `adaptive_kd`, `adaptation_gain`, `payload_bound`; `info` keys\n"
+        "  `error_integral`, `theta_hat`); with the default `'pinv'` nothing changed.\n"
     )
 
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),

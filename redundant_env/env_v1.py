@@ -92,7 +92,8 @@ _VERSIONS = (
     "## Version History\n"
     "* v1 (redundant-puma 0.4.0): the benchmark suite — four path families crossing the singular\n"
     "  image at several points, joint ranges with termination, a score of five non-saturating\n"
-    "  terms, train and test splits of task seeds, a perturbed-plant variant.\n"
+    "  terms, train and test splits of task seeds, a perturbed-plant variant. In 0.5.0: the\n"
+    "  `controller` options `'pid'` and `'adaptive'`, as on v0; the default unchanged.\n"
     "* v0: the paper's task (see `RedundantPuma-v0`).\n"
 )
 
