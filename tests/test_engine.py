@@ -11,9 +11,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from redundant_env import engine as E
+from redundant_env.adaptive import AdaptiveController
 from redundant_env.control import ComputedTorqueController
 from redundant_env.engine import Engine, episode_scores, pack_reward
-from redundant_env.layout import H_MAX, METRICS, OBS_V1, STEP, Status
+from redundant_env.layout import CSTATE, H_MAX, METRICS, OBS_V1, STEP, Status
 from redundant_env.params import PumaParams
 from redundant_env.simulate import simulate, summarize
 from redundant_env.task import TaskConfig, make_task
@@ -56,6 +57,7 @@ def _run_both(engines, actions, noise=None):
         _assert_fields_close(kb.out, nb.out, STEP, f"step {step}")
         _assert_fields_close(kb.obs, nb.obs, OBS_V1, f"step {step}", rtol=1e-8, atol=1e-8)
         _assert_fields_close(kb.totals, nb.totals, METRICS, f"step {step}")
+        _assert_fields_close(kb.cstate, nb.cstate, CSTATE, f"step {step}", rtol=1e-7, atol=1e-10)
         if np.all(kb.status != Status.OK):
             break
     return engines
@@ -87,6 +89,38 @@ def test_tracking_termination_and_joint_limit_status():
     assert Status.JOINT_LIMIT in kb.status
 
 
+@pytest.mark.parametrize(
+    "ctrl",
+    [
+        ComputedTorqueController(model=MODEL, integral_gain=8000.0),
+        AdaptiveController(model=MODEL),
+    ],
+    ids=["pid", "adaptive"],
+)
+def test_kernel_equals_numpy_for_the_integral_and_adaptive_laws_until_the_singularity(ctrl):
+    """Mismatch (payload, masses) and varying actions on two circles: the controller states
+    advance alike; then on the nominal plant, action 0 into the singular point of the default
+    task: both backends end it together, by the torque bound."""
+    rng = np.random.default_rng(1)
+    plant = replace(MODEL, payload=0.9, masses=tuple(np.array(MODEL.masses) * 1.08))
+    tasks = [SETUP, make_task(TaskConfig(radius=0.08, direction=-1, q1_singular=0.3, gap=0.002))]
+    kb, _ = _run_both(_pair(2, plant, ctrl, tasks=tasks), [rng.uniform(-3, 3, 2) for _ in range(60)])
+    field = CSTATE.integral if isinstance(ctrl, ComputedTorqueController) else CSTATE.theta
+    assert np.all(np.any(kb.cstate[:, field] != ctrl.initial_state()[field], axis=1))  # it moved
+    kb, _ = _run_both(_pair(1, MODEL, ctrl), [np.zeros(1)] * 150)
+    assert kb.status[0] == Status.TORQUE and kb.t[0] == pytest.approx(1.0, abs=0.03)
+
+
+def test_one_engine_runs_one_torque_law():
+    e = Engine(2, 1e-3, 1, "numpy")
+    e.place(0, SETUP.q_start, SETUP.qd_start, SETUP.task, MODEL, ComputedTorqueController())
+    e.place(1, SETUP.q_start, SETUP.qd_start, SETUP.task, MODEL, AdaptiveController())
+    with pytest.raises(ValueError, match="one torque law"):
+        e.step(np.zeros(2))
+    e.place(1, SETUP.q_start, SETUP.qd_start, SETUP.task, MODEL, ComputedTorqueController())
+    e.step(np.zeros(2))
+
+
 _plants = st.sampled_from(
     [
         MODEL,
@@ -101,6 +135,9 @@ _ctrls = st.sampled_from(
         ComputedTorqueController(model=MODEL),
         ComputedTorqueController(model=MODEL, dls_lambda_max=0.05, dls_threshold=0.02),
         ComputedTorqueController(model=MODEL, kp=100.0, kv=20.0, null_space_gain=5.0, saturate=False),
+        ComputedTorqueController(model=MODEL, integral_gain=8000.0, integral_limit=2e-5),
+        AdaptiveController(model=MODEL),
+        AdaptiveController(model=MODEL, gamma=5000.0, lam=10.0, kd=30.0, null_space_gain=5.0, saturate=False),
     ]
 )
 _tasks = st.builds(
