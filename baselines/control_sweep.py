@@ -112,7 +112,7 @@ def _row(setting: dict[str, Any], eps: list[dict[str, Any]], ref: list[dict[str,
 
     return {
         **setting,
-        "return_iqm": iqm([e["return"] for e in eps]),
+        "return_iqm": float(iqm(np.array([e["return"] for e in eps]))),
         "return_mean": mean("return", eps),
         "success": mean("success", eps),
         "rms_error_mm": mean("rms_error_mm", eps),
