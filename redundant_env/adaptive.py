@@ -24,7 +24,10 @@ even with a right model.
 ``nᵀσ = nᵀq̇ − s_f`` is the self-motion's servo. With ``V = ½ σᵀAσ + ½ θ̃ᵀΓ⁻¹θ̃`` the closed
 loop gives ``V̇ = −σᵀ K_D σ ≤ 0`` (``Ȧ − 2C`` is skew); the projection only makes ``V̇``
 smaller. ``Γ = γ diag(h_i²)`` with ``h_i`` the half-width of parameter ``i``'s box, so ``γ``
-(1/J) acts on every parameter in units of its own uncertainty.
+(1/J) acts on every parameter in units of its own uncertainty. The estimate keeps adapting
+while a torque saturates (holding it there, as the integral law holds its integral, left it at
+a wrong value when recovery needed it: more episodes ended by tracking error under random
+actions); the projection bounds it either way.
 
 The box is the interval hull of the physically admissible parameters: every body's mass and
 inertia scaled by a factor in ``mass_range``, every rotor inertia by one in ``motor_range``, and
