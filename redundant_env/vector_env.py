@@ -135,6 +135,33 @@ class RedundantPumaVectorEnv(VectorEnv):
         info_.update(dict.fromkeys(self._mask_keys, run))
         return obs, rewards, terminated, truncated, info_
 
+    def reset_ended(self) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start, now, the next episode of every sub-env whose episode ended in the last step
+        (the same-step autoreset of stable-baselines3's ``VecEnv``, where Gymnasium's
+        ``NEXT_STEP`` mode would wait for the next call). Returns the first observations of the
+        new episodes, ``(n_ended, obs_dim)`` in sub-env order, and their reset infos (arrays over
+        the ended sub-envs); the next :meth:`step` runs every sub-env as usual. A sub-env draws
+        from its own generator exactly as on an autoreset, so the episodes are the same."""
+        if self._rngs is None:
+            raise ResetNeeded("call reset() before reset_ended()")
+        core = self._core
+        idx = np.flatnonzero(self.prev_done)
+        for i in idx.tolist():
+            self._setups[i] = core.place(i, self._rngs[i])
+        self.steps[idx] = 0
+        self.prev_done[idx] = False
+        noise = np.zeros((self.num_envs, 6))
+        if core.noisy and idx.size:
+            noise[idx] = core.noise([self._rngs[i] for i in idx.tolist()])
+        obs = core.engine.observe(noise)[idx, : core.n_obs].astype(np.float32)
+        info_: dict[str, Any] = {"t": np.zeros(idx.size)}
+        if self.VERSION == 1:
+            info_["task_seed"] = core.task_seeds[idx].copy()
+        if core.state_info is not None:
+            key, f = core.state_info
+            info_[key] = core.engine.cstate[idx, f].copy()
+        return obs, info_
+
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")

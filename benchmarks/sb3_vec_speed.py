@@ -1,0 +1,135 @@
+"""Training throughput through the native-vector adapter against SB3's DummyVecEnv.
+
+    python benchmarks/sb3_vec_speed.py [--seconds 60] [--rounds 3] [--envs 64]
+
+PPO on ``RedundantPuma-v1`` with ``K = --envs`` sub-envs, once through
+:class:`baselines.sb3_vec.NativeVecEnv` (one engine call for all ``K`` arms) and once through
+``DummyVecEnv`` of ``K`` single envs (``K`` Python env objects), both in ``VecMonitor``, the
+same PPO settings and seed. Three rates per side, env-steps per second:
+
+* **training**: ``learn`` called repeatedly (whole rollouts and updates);
+* **rollout**: sampling only, ``model.predict`` and ``env.step`` (what the adapter changes);
+* **env**: ``env.step`` with random actions (the env alone).
+
+A round measures each rate of each side for ``seconds / rounds / 6`` s; a rate is the median
+over rounds, a ratio the median of the per-round ratios (both sides measured within the same
+minute on this shared machine). ``torch`` uses one thread. The PPO settings (``n_steps=64``,
+``batch_size=1024``, ``n_epochs=4``) are provisional until the tuned ones exist; with more
+update work per env-step the training ratio falls towards 1, since the updates cost the same on
+both sides.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import redundant_env  # noqa: F401
+
+
+def _ppo(env, envs: int):
+    from stable_baselines3 import PPO
+
+    # a rollout of 64 steps per sub-env, minibatches of 1024, 4 epochs: SB3's update work per
+    # env-step is then the same on both sides
+    return PPO("MlpPolicy", env, n_steps=64, batch_size=1024, n_epochs=4, seed=0, device="cpu", verbose=0)
+
+
+def _native(envs: int):
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from baselines.sb3_vec import NativeVecEnv
+
+    return VecMonitor(NativeVecEnv("RedundantPuma-v1", envs))
+
+
+def _dummy(envs: int):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    def make():
+        return gym.make("RedundantPuma-v1")
+
+    return VecMonitor(DummyVecEnv([make] * envs))
+
+
+def _rate(model, seconds: float) -> float:
+    steps = 0
+    chunk = model.n_steps * model.env.num_envs
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        model.learn(chunk, reset_num_timesteps=False)
+        steps += chunk
+    return steps / (time.perf_counter() - t0)
+
+
+def _rollout_rate(model, seconds: float) -> float:
+    env = model.env
+    obs = env.reset()
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(16):
+            actions, _ = model.predict(obs, deterministic=False)
+            obs, _, _, _ = env.step(actions)
+            n += env.num_envs
+    return n / (time.perf_counter() - t0)
+
+
+def _env_rate(model, seconds: float) -> float:
+    env = model.env
+    env.reset()
+    rng = np.random.default_rng(0)
+    acts = [rng.uniform(-1, 1, (env.num_envs, 1)).astype(np.float32) for _ in range(16)]
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for a in acts:
+            env.step(a)
+            n += env.num_envs
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="wall time over all rounds and both sides")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--envs", type=int, default=64)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import stable_baselines3
+
+    print(
+        f"python {platform.python_version()}, torch {torch.__version__}, stable-baselines3 "
+        f"{stable_baselines3.__version__}, PPO, K = {args.envs}"
+    )
+    models = {"native": _ppo(_native(args.envs), args.envs), "dummy": _ppo(_dummy(args.envs), args.envs)}
+    for m in models.values():  # warm-up: compilation, first rollout
+        m.learn(m.n_steps * args.envs)
+    share = args.seconds / max(1, args.rounds) / 6
+    kinds = {"training": _rate, "rollout": _rollout_rate, "env": _env_rate}
+    per: dict[tuple[str, str], list[float]] = {(k, s): [] for k in kinds for s in models}
+    for _ in range(args.rounds):
+        for kind, fn in kinds.items():
+            for side, m in models.items():
+                per[kind, side].append(fn(m, share))
+    print(
+        f"\n| PPO, K = {args.envs}, env-steps/s (median of {args.rounds} rounds) "
+        "| NativeVecEnv | DummyVecEnv | ratio (median of rounds) |"
+    )
+    print("|---|---|---|---|")
+    for kind in kinds:
+        a, b = np.array(per[kind, "native"]), np.array(per[kind, "dummy"])
+        r = a / b
+        rounds = ", ".join(f"{x:.2f}" for x in r)
+        print(f"| {kind} | {np.median(a):,.0f} | {np.median(b):,.0f} | {np.median(r):.2f} ({rounds}) |")
+
+
+if __name__ == "__main__":
+    main()
