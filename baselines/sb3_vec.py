@@ -22,7 +22,10 @@ The semantics are SB3's, as ``DummyVecEnv`` of ``K`` single envs has them
 * **seeding**: :meth:`seed` (or SB3's ``set_random_seed``) sets ``seed + i`` for sub-env ``i``,
   used at the next :meth:`reset`, as ``DummyVecEnv`` seeds its envs; ``reset_infos`` hold the
   reset infos (v1: ``task_seed``);
-* **infos**: one dict per sub-env with the env's scalar info values.
+* **infos**: one dict per sub-env with the env's info values, or, with ``info_keys``, only those
+  keys: SB3's algorithms read nothing but ``terminal_observation``, ``TimeLimit.truncated`` and
+  ``episode`` (``VecMonitor``'s), and at K = 64 the full dicts cost more than the engine's step
+  (``benchmarks/sb3_vec_speed.py`` measures both).
 
 Episode statistics (``infos[i]["episode"]``, SB3's logging) come from wrapping it in
 ``VecMonitor``, as above.
@@ -51,12 +54,25 @@ class NativeVecEnv(VecEnv):
     Args:
         env_id: ``"RedundantPuma-v0"`` or ``"RedundantPuma-v1"``.
         num_envs: the number of arms ``K`` (>= 1).
+        info_keys: the env's info keys each sub-env's dict carries (``None``: all of them, as
+            ``DummyVecEnv``; ``()``: none beyond SB3's own).
         env_kwargs: the env's options (and ``max_episode_steps``).
     """
 
-    def __init__(self, env_id: str = "RedundantPuma-v1", num_envs: int = 1, **env_kwargs: Any) -> None:
+    def __init__(
+        self,
+        env_id: str = "RedundantPuma-v1",
+        num_envs: int = 1,
+        info_keys: Sequence[str] | None = None,
+        **env_kwargs: Any,
+    ) -> None:
         if not isinstance(env_id, str) or not env_id.startswith("RedundantPuma-"):
             raise ValueError(f"env_id must be a RedundantPuma env id, got {env_id!r}")
+        if info_keys is not None and (
+            isinstance(info_keys, str) or not all(isinstance(k, str) for k in info_keys)
+        ):
+            raise ValueError(f"info_keys must be None or a sequence of info key names, got {info_keys!r}")
+        self.info_keys = None if info_keys is None else tuple(info_keys)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)  # v0's "out of date" notice
             self.venv = gym.make_vec(
@@ -161,7 +177,9 @@ class NativeVecEnv(VecEnv):
         Python scalars, and rows of the multi-valued fields as arrays (each step's info arrays are
         new, so the rows are never overwritten). Built column by column (``tolist``): at K = 64
         this is a tenth of the cost of converting each value."""
-        keys = [k for k in info if not k.startswith("_")]
+        keys = [k for k in info if not k.startswith("_") and (self.info_keys is None or k in self.info_keys)]
+        if not keys:
+            return [{} for _ in range(self.num_envs)]
         cols = [info[k].tolist() if np.ndim(info[k]) == 1 else list(np.asarray(info[k])) for k in keys]
         return [dict(zip(keys, vals, strict=True)) for vals in zip(*cols, strict=True)]
 

@@ -1,6 +1,6 @@
 """Training throughput through the native-vector adapter against SB3's DummyVecEnv.
 
-    python benchmarks/sb3_vec_speed.py [--seconds 60] [--rounds 3] [--envs 64]
+    python benchmarks/sb3_vec_speed.py [--seconds 60] [--rounds 3] [--envs 64] [--info-keys all|minimal]
 
 PPO on ``RedundantPuma-v1`` with ``K = --envs`` sub-envs, once through
 :class:`baselines.sb3_vec.NativeVecEnv` (one engine call for all ``K`` arms) and once through
@@ -32,6 +32,9 @@ import torch
 
 import redundant_env  # noqa: F401
 
+#: ``--info-keys minimal``: the adapter's per-sub-env info dicts carry only SB3's own keys
+INFO_KEYS: tuple[str, ...] | None = None
+
 
 def _ppo(env, envs: int):
     from stable_baselines3 import PPO
@@ -46,7 +49,7 @@ def _native(envs: int):
 
     from baselines.sb3_vec import NativeVecEnv
 
-    return VecMonitor(NativeVecEnv("RedundantPuma-v1", envs))
+    return VecMonitor(NativeVecEnv("RedundantPuma-v1", envs, info_keys=INFO_KEYS))
 
 
 def _dummy(envs: int):
@@ -100,14 +103,22 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0, help="wall time over all rounds and both sides")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--envs", type=int, default=64)
+    ap.add_argument(
+        "--info-keys",
+        choices=["all", "minimal"],
+        default="all",
+        help="the adapter's info dicts: every env key (as DummyVecEnv) or SB3's own only",
+    )
     args = ap.parse_args()
+    global INFO_KEYS
+    INFO_KEYS = None if args.info_keys == "all" else ()
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", DeprecationWarning)
     import stable_baselines3
 
     print(
         f"python {platform.python_version()}, torch {torch.__version__}, stable-baselines3 "
-        f"{stable_baselines3.__version__}, PPO, K = {args.envs}"
+        f"{stable_baselines3.__version__}, PPO, K = {args.envs}, adapter infos: {args.info_keys}"
     )
     models = {"native": _ppo(_native(args.envs), args.envs), "dummy": _ppo(_dummy(args.envs), args.envs)}
     for m in models.values():  # warm-up: compilation, first rollout

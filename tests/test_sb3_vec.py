@@ -84,3 +84,21 @@ def test_the_adapter_trains_with_sb3_and_logs_episodes():
         env.set_attr("x", 1)
     with pytest.raises(ValueError, match="env id"):
         NativeVecEnv("CartPole-v1", 2)
+
+
+def test_minimal_infos_keep_what_sb3_reads():
+    n = 4
+    full = NativeVecEnv("RedundantPuma-v1", n, max_episode_steps=5)
+    lean = NativeVecEnv("RedundantPuma-v1", n, info_keys=(), max_episode_steps=5)
+    for v in (full, lean):
+        v.seed(0)
+        v.reset()
+    a = np.zeros((n, 1), np.float32)
+    for _ in range(5):
+        f, m = full.step(a), lean.step(a)
+        np.testing.assert_array_equal(f[0], m[0])
+    assert set(m[3][0]) == {"TimeLimit.truncated", "terminal_observation"}
+    np.testing.assert_array_equal(f[3][0]["terminal_observation"], m[3][0]["terminal_observation"])
+    assert "e_sq_mean" in f[3][0]
+    with pytest.raises(ValueError, match="info_keys"):
+        NativeVecEnv("RedundantPuma-v1", 2, info_keys="termination")
