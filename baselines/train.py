@@ -37,6 +37,7 @@ runs in parallel use the two cores better.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import shutil
 import sys
@@ -226,7 +227,7 @@ def train(
             device="cpu",
             verbose=0,
             tensorboard_log=str(run_dir / "tb"),
-            **HYPERPARAMS[algo],
+            **copy.deepcopy(HYPERPARAMS[algo]),  # SB3 writes into policy_kwargs (use_sde)
         )
     if eval_freq > timesteps:
         print(f"eval_freq {eval_freq} > timesteps {timesteps}: evaluating once, at the end", file=sys.stderr)

@@ -51,3 +51,14 @@ def test_rl_zoo3_trains_from_the_shipped_file(tmp_path):
     assert len(zips) == 1
     model = SAC.load(zips[0], device="cpu")  # our own run's zip: loading it here is fine
     assert model.num_timesteps == 300 and model.policy.net_arch == [64, 64]
+
+
+def test_training_leaves_the_settings_table_alone(tmp_path):
+    """SB3 writes ``use_sde`` into the ``policy_kwargs`` it is given: training must pass a copy."""
+    import copy
+
+    from baselines.train import train
+
+    before = copy.deepcopy(HYPERPARAMS)
+    train("td3", 64, seed=0, run_dir=tmp_path / "run", eval_freq=64, checkpoint_freq=10_000, progress=False)
+    assert before == HYPERPARAMS
