@@ -60,5 +60,5 @@ def test_training_leaves_the_settings_table_alone(tmp_path):
     from baselines.train import train
 
     before = copy.deepcopy(HYPERPARAMS)
-    train("td3", 64, seed=0, run_dir=tmp_path / "run", eval_freq=64, checkpoint_freq=10_000, progress=False)
+    train("sac", 64, seed=0, run_dir=tmp_path / "run", eval_freq=64, checkpoint_freq=10_000, progress=False)
     assert before == HYPERPARAMS
