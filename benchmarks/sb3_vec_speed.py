@@ -1,8 +1,10 @@
 """Training throughput through the native-vector adapter against SB3's DummyVecEnv.
 
     python benchmarks/sb3_vec_speed.py [--seconds 60] [--rounds 3] [--envs 64] [--info-keys all|minimal]
+                                       [--algo ppo|sac]
 
-PPO on ``RedundantPuma-v1`` with ``K = --envs`` sub-envs, once through
+PPO (or SAC, ``--algo sac``, with the settings of :data:`baselines.train.HYPERPARAMS`) on
+``RedundantPuma-v1`` with ``K = --envs`` sub-envs, once through
 :class:`baselines.sb3_vec.NativeVecEnv` (one engine call for all ``K`` arms) and once through
 ``DummyVecEnv`` of ``K`` single envs (``K`` Python env objects), both in ``VecMonitor``, the
 same PPO settings and seed. Three rates per side, env-steps per second:
@@ -36,9 +38,20 @@ import redundant_env  # noqa: F401
 INFO_KEYS: tuple[str, ...] | None = None
 
 
-def _ppo(env, envs: int):
-    from stable_baselines3 import PPO
+#: ``--algo``
+ALGO = "ppo"
 
+
+def _model(env, envs: int):
+    import copy
+
+    from stable_baselines3 import PPO, SAC
+
+    from baselines.train import HYPERPARAMS
+
+    if ALGO == "sac":  # the shipped agents' settings; learning starts at once
+        kw = {**copy.deepcopy(HYPERPARAMS["sac"]), "learning_starts": 0}
+        return SAC("MlpPolicy", env, seed=0, device="cpu", verbose=0, **kw)
     # a rollout of 64 steps per sub-env, minibatches of 1024, 4 epochs: SB3's update work per
     # env-step is then the same on both sides
     return PPO("MlpPolicy", env, n_steps=64, batch_size=1024, n_epochs=4, seed=0, device="cpu", verbose=0)
@@ -61,9 +74,13 @@ def _dummy(envs: int):
     return VecMonitor(DummyVecEnv([make] * envs))
 
 
+def _chunk(model) -> int:
+    return getattr(model, "n_steps", 64) * model.env.num_envs
+
+
 def _rate(model, seconds: float) -> float:
     steps = 0
-    chunk = model.n_steps * model.env.num_envs
+    chunk = _chunk(model)
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         model.learn(chunk, reset_num_timesteps=False)
@@ -103,6 +120,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0, help="wall time over all rounds and both sides")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--envs", type=int, default=64)
+    ap.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
     ap.add_argument(
         "--info-keys",
         choices=["all", "minimal"],
@@ -110,19 +128,21 @@ def main() -> None:
         help="the adapter's info dicts: every env key (as DummyVecEnv) or SB3's own only",
     )
     args = ap.parse_args()
-    global INFO_KEYS
+    global INFO_KEYS, ALGO
     INFO_KEYS = None if args.info_keys == "all" else ()
+    ALGO = args.algo
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", DeprecationWarning)
     import stable_baselines3
 
     print(
         f"python {platform.python_version()}, torch {torch.__version__}, stable-baselines3 "
-        f"{stable_baselines3.__version__}, PPO, K = {args.envs}, adapter infos: {args.info_keys}"
+        f"{stable_baselines3.__version__}, {args.algo.upper()}, K = {args.envs}, "
+        f"adapter infos: {args.info_keys}"
     )
-    models = {"native": _ppo(_native(args.envs), args.envs), "dummy": _ppo(_dummy(args.envs), args.envs)}
+    models = {"native": _model(_native(args.envs), args.envs), "dummy": _model(_dummy(args.envs), args.envs)}
     for m in models.values():  # warm-up: compilation, first rollout
-        m.learn(m.n_steps * args.envs)
+        m.learn(_chunk(m))
     share = args.seconds / max(1, args.rounds) / 6
     kinds = {"training": _rate, "rollout": _rollout_rate, "env": _env_rate}
     per: dict[tuple[str, str], list[float]] = {(k, s): [] for k in kinds for s in models}
@@ -131,7 +151,7 @@ def main() -> None:
             for side, m in models.items():
                 per[kind, side].append(fn(m, share))
     print(
-        f"\n| PPO, K = {args.envs}, env-steps/s (median of {args.rounds} rounds) "
+        f"\n| {args.algo.upper()}, K = {args.envs}, env-steps/s (median of {args.rounds} rounds) "
         "| NativeVecEnv | DummyVecEnv | ratio (median of rounds) |"
     )
     print("|---|---|---|---|")
