@@ -41,7 +41,7 @@ import copy
 import json
 import shutil
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +51,7 @@ import numpy as np
 import redundant_env  # noqa: F401
 from redundant_env.files import atomic_path, atomic_write_text
 from redundant_env.provenance import git_commit, versions
+from redundant_env.suite import SPLITS
 
 from .agents import (
     AGENTS,
@@ -60,9 +61,11 @@ from .agents import (
     policy_settings,
     save_policy,
 )
+from .benchmark import V1_ID, rollout
 from .checkpoints import BEST_RECORD, Checkpoints, Clock, forget_best_after
 from .curves import plot_learning_curves
 from .evaluate import ENV_ID, run_episode
+from .metrics import iqm
 from .policies import SB3Policy
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
@@ -95,6 +98,25 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
         "policy_kwargs": {"net_arch": [64, 64]},
     },
 }
+#: The settings on ``RedundantPuma-v1`` (the train split), before the sweep: v0's, with PPO's
+#: rollout per env for :data:`V1_NUM_ENVS` arms of the native vector env.
+HYPERPARAMS_V1: dict[str, dict[str, Any]] = {
+    "sac": dict(_OFF_POLICY),
+    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
+    "ppo": {**HYPERPARAMS["ppo"], "n_steps": 256, "batch_size": 256},
+}
+#: The settings of each env id.
+SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
+    ENV_ID: HYPERPARAMS,
+    V1_ID: HYPERPARAMS_V1,
+}
+#: Env-steps of each algorithm's v1 agents (``python -m baselines.ray_sweep run``).
+V1_TIMESTEPS = {"ppo": 500_000, "sac": 40_000, "td3": 40_000}
+#: Default number of training arms on v1 per algorithm (one compiled vector env).
+V1_NUM_ENVS = {"sac": 1, "td3": 1, "ppo": 16}
+#: The v1 train tasks the evaluation callback scores (IQM of their returns); the classical
+#: rows were tuned on train tasks 0–31 (``python -m baselines.benchmark sweep``).
+V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
 
 
 def _algo_class(algo: str):
@@ -106,6 +128,42 @@ def _algo_class(algo: str):
     return classes[algo]
 
 
+_V1_TERMS = ("min_h", "rms_error_mm", "limit", "effort")
+
+
+def _evaluator(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
+    """The evaluation of the callback: ``model -> metrics`` (``"return"``: the primary score).
+
+    v0: one episode of the default task (reset with seed 0), the leaderboard's episode metrics.
+    v1: one episode on each of :data:`V1_EVAL_SEEDS` (train split) in one vector env; the IQM of
+    their returns, the mean return, the success fraction and the means of the terms.
+    """
+    if env_id == V1_ID:
+
+        def score_v1(model: Any) -> dict[str, Any]:
+            eps = rollout(SB3Policy(model, "agent"), V1_EVAL_SEEDS, split="train", **env_kwargs)
+            x = np.array([e["return"] for e in eps])
+            return {
+                "return": float(iqm(x)),
+                "return_mean": float(x.mean()),
+                "success": float(np.mean([e["success"] for e in eps])),
+                **{
+                    k: float(np.mean([e[k] for e in eps]))
+                    for k in ("min_h", "rms_error_mm", "limit", "effort")
+                },
+            }
+
+        return score_v1
+    env = gym.make(env_id, **env_kwargs)
+
+    def score_v0(model: Any) -> dict[str, Any]:
+        m, _ = run_episode(env, SB3Policy(model, "agent"), seed=0)
+        keys = ("return", "success", "min_h_frac", "rms_error_mm", "peak_abs_tau_cmd", "mean_abs_tau_1")
+        return {k: m[k] for k in keys}
+
+    return score_v0
+
+
 def _make_callbacks(
     run_dir: Path,
     eval_freq: int,
@@ -114,34 +172,27 @@ def _make_callbacks(
     clock: Clock,
     checkpoints: Checkpoints,
     no_best: bool = False,
+    score: Callable[[Any], dict[str, Any]] | None = None,
+    on_eval: Callable[[dict[str, Any]], None] | None = None,
 ):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
+    evaluate_model = score or _evaluator(ENV_ID, {})
+
     class LeaderboardEval(BaseCallback):
-        """Every ``eval_freq`` steps: one episode of the default task with the leaderboard's
+        """Every ``eval_freq`` steps: the evaluation of :func:`_evaluator` with the leaderboard's
         metrics; logs them and keeps the best model by the primary score (the return)."""
 
         def __init__(self) -> None:
             super().__init__()
-            self.env = gym.make(ENV_ID)
             self.best = -np.inf if no_best else max((h["return"] for h in history), default=-np.inf)
             self.next_eval = (history[-1]["timesteps"] if history else 0) + eval_freq
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_eval:
                 self.next_eval += eval_freq
-                m, _ = run_episode(self.env, SB3Policy(self.model, "agent"), seed=0)
-                row = {"timesteps": int(self.num_timesteps), "wall_s": clock()} | {
-                    k: m[k]
-                    for k in (
-                        "return",
-                        "success",
-                        "min_h_frac",
-                        "rms_error_mm",
-                        "peak_abs_tau_cmd",
-                        "mean_abs_tau_1",
-                    )
-                }
+                m = evaluate_model(self.model)
+                row = {"timesteps": int(self.num_timesteps), "wall_s": clock()} | m
                 history.append(row)
                 for k, v in row.items():
                     self.logger.record(f"leaderboard/{k}", v)
@@ -154,6 +205,8 @@ def _make_callbacks(
                     best = {"timesteps": int(self.num_timesteps), "return": m["return"]}
                     atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
                 atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
+                if on_eval is not None:
+                    on_eval(row)
             return True
 
     class Periodic(BaseCallback):
@@ -175,6 +228,10 @@ def _make_callbacks(
     return CallbackList([LeaderboardEval(), Periodic()])
 
 
+def _default_run_dir(algo: str, seed: int, env_id: str) -> Path:
+    return RUNS / ("" if env_id == ENV_ID else "v1") / f"{algo}-seed{seed}"
+
+
 def train(
     algo: str = "sac",
     timesteps: int = 50_000,
@@ -186,16 +243,31 @@ def train(
     resume: bool = False,
     progress: bool = True,
     allow_empty_buffer: bool = False,
+    env_id: str = ENV_ID,
+    hyperparams: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    command: str | None = None,
+    on_eval: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Train (or resume) one agent; returns its config (also written to ``run_dir``).
 
-    A checkpoint is written every ``checkpoint_freq`` steps, at the end and on
+    ``env_id``: ``RedundantPuma-v0`` (``num_envs`` single envs, ``make_vec_env``) or
+    ``RedundantPuma-v1`` (the train split, ``num_envs`` arms of the native vector env,
+    :class:`baselines.sb3_vec.NativeVecEnv`). ``hyperparams``: SB3 keyword arguments over the
+    env's defaults (:data:`SETTINGS_BY_ENV`); ``env_kwargs``: the env's options, for training
+    and evaluation; ``on_eval``: called with each evaluation's row (a sweep's report). A
+    checkpoint is written every ``checkpoint_freq`` steps, at the end and on
     :class:`KeyboardInterrupt` (which is then re-raised); see the module docs for ``resume``.
     """
     import torch
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
 
     cls = _algo_class(algo)
+    if env_id not in SETTINGS_BY_ENV:
+        raise ValueError(f"env_id must be one of {sorted(SETTINGS_BY_ENV)}, got {env_id!r}")
+    settings = {**copy.deepcopy(SETTINGS_BY_ENV[env_id][algo]), **copy.deepcopy(hyperparams or {})}
+    env_kwargs = dict(env_kwargs or {})
     for name, v in (
         ("timesteps", timesteps),
         ("num_envs", num_envs),
@@ -205,10 +277,16 @@ def train(
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise ValueError(f"{name} must be an int >= 1, got {v!r}")
     torch.set_num_threads(1)
-    run_dir = Path(run_dir or RUNS / f"{algo}-seed{seed}")
+    run_dir = Path(run_dir or _default_run_dir(algo, seed, env_id))
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = Checkpoints(run_dir / "checkpoints")
-    env = make_vec_env(ENV_ID, n_envs=num_envs, seed=seed)
+    if env_id == V1_ID:
+        from .sb3_vec import NativeVecEnv
+
+        env = VecMonitor(NativeVecEnv(env_id, num_envs, info_keys=(), **{"split": "train", **env_kwargs}))
+        env.seed(seed)
+    else:
+        env = make_vec_env(env_id, n_envs=num_envs, seed=seed, env_kwargs=env_kwargs)
     history: list[dict[str, Any]] = []
     clock = Clock()
     if resume:
@@ -227,19 +305,22 @@ def train(
             device="cpu",
             verbose=0,
             tensorboard_log=str(run_dir / "tb"),
-            **copy.deepcopy(HYPERPARAMS[algo]),  # SB3 writes into policy_kwargs (use_sde)
+            **copy.deepcopy(settings),  # SB3 writes into policy_kwargs (use_sde)
         )
     if eval_freq > timesteps:
         print(f"eval_freq {eval_freq} > timesteps {timesteps}: evaluating once, at the end", file=sys.stderr)
         eval_freq = timesteps
-    starts = HYPERPARAMS[algo].get("learning_starts", 0)
+    starts = settings.get("learning_starts", 0)
     if timesteps <= starts:
         print(
             f"warning: timesteps {timesteps} <= learning_starts {starts} of {algo}: no gradient step will "
             "run, the agent stays at its initialisation (a smoke run)",
             file=sys.stderr,
         )
-    callbacks = _make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best)
+    score = _evaluator(env_id, env_kwargs)
+    callbacks = _make_callbacks(
+        run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best, score, on_eval
+    )
     remaining = max(timesteps - done, 0)
     try:
         if remaining:
@@ -269,21 +350,27 @@ def train(
         atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
     config = {
         "algo": algo,
-        "env_id": ENV_ID,
-        "env_kwargs": {},
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
         "timesteps": int(model.num_timesteps),
         "seed": seed,
         "env_seeds": [seed + i for i in range(num_envs)],
-        "eval_env_seed": 0,
+        **(
+            {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train"}
+            if env_id == V1_ID
+            else {"eval_env_seed": 0}
+        ),
         "num_envs": num_envs,
-        "hyperparams": HYPERPARAMS[algo],
+        "hyperparams": settings,
         "policy": policy_settings(model.policy),
         "eval_freq": eval_freq,
         "wall_time_s": clock(),
         "torch_threads": 1,
         "best_return": max((h["return"] for h in history), default=None),
-        "command": f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} "
-        f"--num-envs {num_envs}",
+        "command": command
+        or f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} "
+        f"--num-envs {num_envs}"
+        + ("" if env_id == ENV_ID else f" --env {env_id}"),
         "git_commit": git_commit(),
         "versions": versions(),
     }
@@ -309,7 +396,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--algo", default="sac", choices=sorted(HYPERPARAMS))
     ap.add_argument("--timesteps", type=int, default=50_000)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--num-envs", type=int, default=1)
+    ap.add_argument("--env", default=ENV_ID, choices=sorted(SETTINGS_BY_ENV), help="the env id to train on")
+    ap.add_argument(
+        "--num-envs", type=int, default=None, help=f"training envs (default: 1 on v0, {V1_NUM_ENVS} on v1)"
+    )
     ap.add_argument("--run-dir", type=Path, default=None, help="default: runs/<algo>-seed<S>")
     ap.add_argument("--eval-freq", type=int, default=2_000, help="steps between evaluations")
     ap.add_argument("--checkpoint-freq", type=int, default=10_000, help="steps between checkpoints")
@@ -335,6 +425,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.plot:
         print(f"figure: {plot_learning_curves()}")
         return 0
+    if args.num_envs is None:
+        args.num_envs = V1_NUM_ENVS[args.algo] if args.env == V1_ID else 1
     if args.timesteps < 1 or args.num_envs < 1:
         ap.error("--timesteps and --num-envs must be >= 1")
     try:
@@ -349,6 +441,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.resume,
             not args.no_progress,
             args.allow_empty_buffer,
+            env_id=args.env,
         )
     except FileNotFoundError as exc:
         if not args.resume:
@@ -362,7 +455,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"best return {cfg['best_return']}"
     )
     if args.ship is not None:
-        run_dir = Path(args.run_dir or RUNS / f"{args.algo}-seed{args.seed}")
+        run_dir = Path(args.run_dir or _default_run_dir(args.algo, args.seed, args.env))
         print(f"shipped to {ship(run_dir, args.ship)}")
     return 0
 
