@@ -551,11 +551,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--out", type=Path, default=V1_AGENTS)
     r.add_argument("--runs", type=Path, default=Path("runs") / "ray", help="training runs (on the workers)")
     r.add_argument("--retries", type=int, default=1)
-    for p in (r,):
-        p.add_argument(
-            "--address", default=None, help="a Ray cluster (auto, ray://host:10001); default: local"
-        )
-        p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray instance")
     s = sub.add_parser("search", help="tune one algorithm on the train split (Ray Tune)")
     s.add_argument("--algo", required=True, choices=sorted(SPACES))
     s.add_argument("--samples", type=int, default=8)
