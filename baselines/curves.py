@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from redundant_env.files import atomic_savefig, read_consistent
 
 from .agents import AGENTS, LEADERBOARDS
 from .leaderboard import ENV_ID
 
-__all__ = ["plot_learning_curves"]
+__all__ = ["plot_learning_curves", "plot_v1_learning_curves", "v1_learning_curves"]
 
 
 def plot_learning_curves(
@@ -63,3 +66,70 @@ def plot_learning_curves(
     fig.tight_layout()
     atomic_savefig(fig, out)
     return out
+
+
+def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
+    """The v1 agents' learning curves: per algorithm, at each evaluation, the IQM over training
+    seeds of their score (the IQM of the returns on the train tasks of
+    :data:`baselines.train.V1_EVAL_SEEDS`) with its 95 % bootstrap CI over seeds; and the
+    classical rows' and the ANFIS's score on the same train tasks (their horizontal lines)."""
+    from .agents import discover, read_json
+    from .benchmark import _MAKERS, SETTINGS, learned_rows, rollout
+    from .metrics import bootstrap_iqm, iqm
+    from .train import V1_EVAL_SEEDS
+
+    root = Path(agents) if agents is not None else AGENTS / "v1"
+    curves: dict[str, Any] = {}
+    for algo, runs in discover(root).items():
+        hists = {int(s): read_json(f / "history.json", 16 * 1024 * 1024) for s, f in runs}
+        steps = sorted(set.intersection(*[{h["timesteps"] for h in hist} for hist in hists.values()]))
+        points = []
+        for t in steps:
+            vals = [next(h["return"] for h in hist if h["timesteps"] == t) for hist in hists.values()]
+            mid, lo, hi = bootstrap_iqm([vals])
+            points.append({"timesteps": t, "iqm": mid, "ci": [lo, hi], "seeds": vals})
+        walls = [hist[-1]["wall_s"] for hist in hists.values() if hist]
+        curves[algo] = {"seeds": sorted(hists), "points": points, "wall_s": walls}
+    lines = {}
+    for name in ("analytic-gradient", "multi-criterion"):
+        eps = rollout(_MAKERS[name](**SETTINGS[name]), V1_EVAL_SEEDS, split="train")
+        lines[name] = float(iqm(np.array([e["return"] for e in eps])))
+    for p in learned_rows():
+        lines[p.name] = float(iqm(np.array([e["return"] for e in rollout(p, V1_EVAL_SEEDS, split="train")])))
+    return {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train", "curves": curves, "lines": lines}
+
+
+def plot_v1_learning_curves(data: dict[str, Any], title: str):
+    """The figure of :func:`v1_learning_curves`: IQM over seeds with its 95 % CI band per
+    algorithm, the classical rows as horizontal lines; a full and a zoomed panel."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
+    colors = {"ppo": "C0", "sac": "C1", "td3": "C2"}
+    styles = {"analytic-gradient": ("k", "--"), "multi-criterion": ("m", "-."), "anfis-v1": ("r", ":")}
+    for ax in axes:
+        for algo, c in data["curves"].items():
+            t = np.array([p["timesteps"] for p in c["points"]])
+            mid = np.array([p["iqm"] for p in c["points"]])
+            lo = np.array([p["ci"][0] for p in c["points"]])
+            hi = np.array([p["ci"][1] for p in c["points"]])
+            color = colors.get(algo, None)
+            label = f"{algo} (IQM of {len(c['seeds'])} seeds)"
+            ax.plot(t, mid, "-o", ms=2.5, lw=1.2, color=color, label=label)
+            ax.fill_between(t, lo, hi, color=color, alpha=0.2, lw=0)
+        for name, value in data["lines"].items():
+            color, ls = styles.get(name, ("0.5", "-"))
+            ax.axhline(value, color=color, ls=ls, lw=1.2, label=name)
+        ax.set_xscale("log")
+        ax.set_xlabel("training env-steps")
+    axes[0].set_ylabel("IQM of the returns on 16 train tasks")
+    axes[0].set_title(title, fontsize=10)
+    top = max(data["lines"].values())
+    axes[1].set_ylim(top - 150, top + 50)
+    axes[1].set_title("the same, zoomed on the top rows", fontsize=10)
+    axes[1].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig

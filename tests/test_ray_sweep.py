@@ -1,0 +1,86 @@
+"""``baselines.ray_sweep``: a local Ray sweep gathers its trials, skips them when rerun, records
+and retries failures, and refuses to overwrite another trial's folder."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+pytest.importorskip("ray", reason='the Ray sweep needs the tune extra: pip install "redundant-puma[tune]"')
+
+from baselines.agents import CONFIG_FILE, HISTORY_FILE, POLICY_FILE, load_policy  # noqa: E402
+from baselines.ray_sweep import SPACES, _parse_grid, plan, run_trials, split_setting, trial_key  # noqa: E402
+from baselines.train import HYPERPARAMS_V1  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_two_trial_sweep_gathers_and_skips(tmp_path, ray_local):
+    out, runs = tmp_path / "agents", tmp_path / "runs"
+    trials = plan(["sac"], [0, 1], {"sac": 300}, eval_freq={"sac": 300})
+    assert [t["folder"] for t in trials] == ["sac-seed0", "sac-seed1"]
+    t0 = time.perf_counter()
+    rec = run_trials(trials, out, runs, retries=0)
+    seconds = time.perf_counter() - t0
+    assert seconds < 60, f"the 2-trial sweep took {seconds:.0f} s"
+    for t in trials:
+        folder = out / t["folder"]
+        assert sorted(p.name for p in folder.iterdir()) == sorted([CONFIG_FILE, HISTORY_FILE, POLICY_FILE])
+        cfg = json.loads((folder / CONFIG_FILE).read_text())
+        assert cfg["env_id"] == "RedundantPuma-v1" and cfg["split"] == "train"
+        assert cfg["seed"] == t["seed"] and cfg["timesteps"] == 300 and cfg["trial"] == trial_key(t)
+        assert cfg["hyperparams"] == HYPERPARAMS_V1["sac"]
+        hist = json.loads((folder / HISTORY_FILE).read_text())
+        assert [h["timesteps"] for h in hist] == [300] and "return_mean" in hist[0]
+        policy, _ = load_policy(folder, out)  # the safe format: weights + settings, no pickle
+        assert policy.observation_space.shape == (24,)
+        assert rec["trials"][t["folder"]]["status"] == "finished"
+    # different seeds: different agents
+    w = [(out / t["folder"] / POLICY_FILE).read_bytes() for t in trials]
+    assert w[0] != w[1]
+    # rerun: nothing to train, no Ray call, the record of the run that made them kept
+    before = [(out / t["folder"] / CONFIG_FILE).stat().st_mtime_ns for t in trials]
+    rec2 = run_trials(trials, out, runs, retries=0)
+    assert [(out / t["folder"] / CONFIG_FILE).stat().st_mtime_ns for t in trials] == before
+    assert all(rec2["trials"][t["folder"]]["status"] == "finished" for t in trials)
+    # another trial aimed at a finished folder is refused, before anything runs
+    other = plan(["sac"], [0], {"sac": 400}, eval_freq={"sac": 400})
+    with pytest.raises(ValueError, match="holds another trial"):
+        run_trials(other, out, runs, retries=0)
+
+
+def test_failed_trial_is_recorded_and_rerun(tmp_path, ray_local):
+    out, runs = tmp_path / "agents", tmp_path / "runs"
+    bad = plan(["sac"], [0], {"sac": 100}, grid=[{"learning_rate": -1.0}], eval_freq={"sac": 100})
+    bad[0]["hyperparams"]["no_such_argument"] = 1  # SB3's constructor raises TypeError
+    rec = run_trials(bad, out, runs, retries=0)
+    (entry,) = rec["trials"].values()
+    assert entry["status"] == "failed" and "no_such_argument" in entry["error"]
+    assert not (out / bad[0]["folder"]).exists()
+    rec = run_trials(bad, out, runs, retries=0)  # not skipped: tried again
+    assert next(iter(rec["trials"].values()))["status"] == "failed"
+
+
+def test_plan_grid_and_settings():
+    grid = _parse_grid(["learning_rate=1e-4,3e-4", "num_envs=1,4"])
+    assert len(grid) == 4 and grid[0] == {"learning_rate": 1e-4, "num_envs": 1}
+    trials = plan(["sac", "td3"], [0, 1, 2], {"sac": 10, "td3": 10}, grid=grid)
+    assert len(trials) == 2 * 4 * 3
+    assert len({t["folder"] for t in trials}) == len(trials)
+    assert len({trial_key(t) for t in trials}) == len(trials)
+    kw, k = split_setting({"net_arch": [128, 128], "num_envs": 32, "n_steps": 128}, "ppo")
+    assert kw == {"n_steps": 128, "policy_kwargs": {"net_arch": [128, 128]}} and k == 32
+    with pytest.raises(ValueError, match="--grid"):
+        _parse_grid(["learning_rate"])
+    with pytest.raises(ValueError, match="algo"):
+        plan(["dqn"], [0], {"dqn": 10})
+    assert set(SPACES) == set(HYPERPARAMS_V1)
