@@ -82,3 +82,35 @@ def test_committed_perturbed_table_under_adaptive_control_ranks_as_the_nominal_o
     assert pinv[0] == "no-avoidance"  # the problem: tracking error decides the perturbed table
     assert adaptive == nominal
     assert rows["analytic-gradient"]["rms_error_mm"] < 0.1
+
+
+def test_v1_agent_rows_and_curves(tmp_path):
+    """An agent trained on v1 (train split) and shipped: its folder becomes a leaderboard row
+    with its seeds as strata, and its history a learning curve."""
+    from baselines.benchmark import agent_rows, rollout_agents, summarize_row
+    from baselines.curves import plot_v1_learning_curves, v1_learning_curves
+    from baselines.train import ship, train
+
+    agents = tmp_path / "v1"
+    for seed in (0, 1):
+        cfg = train("td3", 200, seed, 1, tmp_path / f"run{seed}", eval_freq=100, progress=False,
+                    env_id="RedundantPuma-v1")  # fmt: skip
+        assert cfg["split"] == "train" and cfg["eval_task_seeds"][:2] == [0, 1]
+        ship(tmp_path / f"run{seed}", agents)
+    rows = agent_rows(agents)
+    assert list(rows) == ["td3"] and [s for s, _ in rows["td3"]] == [0, 1]
+    eps = rollout_agents(rows["td3"], [1000000, 1000001])
+    assert [(e["train_seed"], e["task_seed"]) for e in eps] == [
+        (0, 1000000),
+        (0, 1000001),
+        (1, 1000000),
+        (1, 1000001),
+    ]
+    row = summarize_row(eps, eps)
+    assert row["episodes"] == 4 and row["prob_improvement"] == 0.5
+    data = v1_learning_curves(agents)
+    (pts,) = [c["points"] for c in data["curves"].values()]
+    assert [p["timesteps"] for p in pts] == [100, 200] and len(pts[0]["seeds"]) == 2
+    assert pts[0]["ci"][0] <= pts[0]["iqm"] <= pts[0]["ci"][1]
+    assert set(data["lines"]) >= {"analytic-gradient", "multi-criterion"}
+    plot_v1_learning_curves(data, "test")

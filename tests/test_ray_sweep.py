@@ -10,9 +10,9 @@ import pytest
 
 pytest.importorskip("ray", reason='the Ray sweep needs the tune extra: pip install "redundant-puma[tune]"')
 
-from baselines.agents import CONFIG_FILE, HISTORY_FILE, POLICY_FILE, load_policy  # noqa: E402
-from baselines.ray_sweep import SPACES, _parse_grid, plan, run_trials, split_setting, trial_key  # noqa: E402
-from baselines.train import HYPERPARAMS_V1  # noqa: E402
+from baselines.agents import CONFIG_FILE, HISTORY_FILE, POLICY_FILE, load_policy
+from baselines.ray_sweep import SPACES, _parse_grid, plan, run_trials, split_setting, trial_key
+from baselines.train import HYPERPARAMS_V1
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,8 @@ import sys
 import pytest
 import yaml
 
-from baselines.train import HYPERPARAMS
-from baselines.zoo import ENV_IDS, ZOO_DIR, render_yaml
+from baselines.train import HYPERPARAMS, SETTINGS_BY_ENV
+from baselines.zoo import ENV_IDS, ZOO_DIR, budget, render_yaml
 
 
 @pytest.mark.parametrize("algo", sorted(HYPERPARAMS))
@@ -22,15 +22,16 @@ def test_the_shipped_files_are_the_settings_table(algo):
     assert path.read_text() == render_yaml(algo), "run `python -m baselines.zoo --write`"
     data = yaml.safe_load(path.read_text())
     assert set(data) == set(ENV_IDS)
-    for entry in data.values():
+    for env_id, entry in data.items():
         kw = dict(entry)
-        assert kw.pop("policy") == "MlpPolicy" and kw.pop("n_timesteps") > 0
+        assert kw.pop("policy") == "MlpPolicy" and kw.pop("n_timesteps") == budget(env_id, algo)[0]
+        assert kw.pop("n_envs", 1) == budget(env_id, algo)[1]
         pk = kw.pop("policy_kwargs", None)
         if pk is not None:  # rl-zoo3 evaluates the string; it must give the table's dict
             call = ast.parse(pk, mode="eval").body
             assert isinstance(call, ast.Call) and call.func.id == "dict"
             kw["policy_kwargs"] = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
-        assert kw == HYPERPARAMS[algo]
+        assert kw == SETTINGS_BY_ENV[env_id][algo]
 
 
 @pytest.mark.skipif(
