@@ -58,7 +58,7 @@ from redundant_env.provenance import git_commit, versions
 from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
 from .benchmark import V1_ID
 
-__all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search", "trial_key"]
+__all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search", "trial_key", "tuned"]
 
 #: Where the v1 agents are shipped (``python -m baselines.benchmark evaluate`` reads them).
 V1_AGENTS = AGENTS / "v1"
@@ -104,6 +104,15 @@ def _ray():
     except ImportError as exc:  # pragma: no cover - exercised without the extra
         raise SystemExit('baselines.ray_sweep needs Ray Tune: pip install "redundant-puma[tune]"') from exc
     return ray
+
+
+def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
+    """``(SB3 settings, num_envs)`` that a search record's best setting makes: the best over the
+    search's starting point (:data:`baselines.train.SEARCH_BASE_V1`)."""
+    from .train import SEARCH_BASE_V1
+
+    hyper, num_envs = split_setting(record["best"], record["algo"])
+    return {**SEARCH_BASE_V1[record["algo"]], **hyper}, num_envs
 
 
 def split_setting(setting: dict[str, Any], algo: str) -> tuple[dict[str, Any], int]:
@@ -367,10 +376,11 @@ def _search_trainable(config: dict[str, Any]) -> None:
     """A Tune trial: train with the sampled setting, reporting each evaluation."""
     from ray import tune
 
-    from .train import train
+    from .train import SEARCH_BASE_V1, train
 
     algo = config["algo"]
     hyper, num_envs = split_setting(_decode(algo, config), algo)
+    hyper = {**SEARCH_BASE_V1[algo], **hyper}  # the search's own starting point, not the shipped one
     run_dir = Path(tune.get_context().get_trial_dir()) / "run"
 
     def report(row: dict[str, Any]) -> None:

@@ -98,9 +98,26 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
         "policy_kwargs": {"net_arch": [64, 64]},
     },
 }
-#: The settings on ``RedundantPuma-v1`` (the train split), before the sweep: v0's, with PPO's
-#: rollout per env for :data:`V1_NUM_ENVS` arms of the native vector env.
+#: The settings on ``RedundantPuma-v1`` (the train split): the best of each algorithm's search
+#: (``python -m baselines.ray_sweep search``, ``leaderboards/searches/<algo>.json``; a test checks
+#: that they agree) over the search's starting point, v0's settings (PPO: ``n_steps`` 256 and
+#: ``batch_size`` 256 per env of :data:`V1_NUM_ENVS`).
 HYPERPARAMS_V1: dict[str, dict[str, Any]] = {
+    "sac": dict(_OFF_POLICY),
+    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
+    "ppo": {
+        "learning_rate": 0.0009519592150539824,
+        "n_steps": 128,
+        "batch_size": 256,
+        "n_epochs": 5,
+        "gamma": 0.995,
+        "gae_lambda": 0.95,
+        "ent_coef": 0.001,
+        "policy_kwargs": {"net_arch": [128, 128]},
+    },
+}
+#: The settings the searches started from (what a search's sampled values are set over).
+SEARCH_BASE_V1: dict[str, dict[str, Any]] = {
     "sac": dict(_OFF_POLICY),
     "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
     "ppo": {**HYPERPARAMS["ppo"], "n_steps": 256, "batch_size": 256},
