@@ -1,9 +1,9 @@
 """Training throughput through the native-vector adapter against SB3's DummyVecEnv.
 
     python benchmarks/sb3_vec_speed.py [--seconds 60] [--rounds 3] [--envs 64] [--info-keys all|minimal]
-                                       [--algo ppo|sac]
+                                       [--algo ppo|sac] [--settings light|tuned|v0]
 
-PPO (or SAC, ``--algo sac``, with the settings of :data:`baselines.train.HYPERPARAMS`) on
+PPO (or SAC, ``--algo sac``) on
 ``RedundantPuma-v1`` with ``K = --envs`` sub-envs, once through
 :class:`baselines.sb3_vec.NativeVecEnv` (one engine call for all ``K`` arms) and once through
 ``DummyVecEnv`` of ``K`` single envs (``K`` Python env objects), both in ``VecMonitor``, the
@@ -15,10 +15,16 @@ same PPO settings and seed. Three rates per side, env-steps per second:
 
 A round measures each rate of each side for ``seconds / rounds / 6`` s; a rate is the median
 over rounds, a ratio the median of the per-round ratios (both sides measured within the same
-minute on this shared machine). ``torch`` uses one thread. The PPO settings (``n_steps=64``,
-``batch_size=1024``, ``n_epochs=4``) are provisional until the tuned ones exist; with more
-update work per env-step the training ratio falls towards 1, since the updates cost the same on
-both sides.
+minute on this shared machine). ``torch`` uses one thread. Settings (``--settings``):
+
+* ``tuned``: the v1 agents' settings (:data:`baselines.train.HYPERPARAMS_V1`, the best of the
+  search on the train split);
+* ``light`` (PPO only): ``n_steps=64``, ``batch_size=1024``, ``n_epochs=4``, little update work
+  per env-step;
+* ``v0``: the v0 agents' settings (:data:`baselines.train.HYPERPARAMS`).
+
+SAC starts learning at once (``learning_starts=0``). With more update work per env-step the
+training ratio falls towards 1, since the updates cost the same on both sides.
 """
 
 from __future__ import annotations
@@ -40,6 +46,8 @@ INFO_KEYS: tuple[str, ...] | None = None
 
 #: ``--algo``
 ALGO = "ppo"
+#: ``--settings``
+SETTINGS = "tuned"
 
 
 def _model(env, envs: int):
@@ -47,14 +55,17 @@ def _model(env, envs: int):
 
     from stable_baselines3 import PPO, SAC
 
-    from baselines.train import HYPERPARAMS
+    from baselines.train import HYPERPARAMS, HYPERPARAMS_V1
 
-    if ALGO == "sac":  # the shipped agents' settings; learning starts at once
-        kw = {**copy.deepcopy(HYPERPARAMS["sac"]), "learning_starts": 0}
+    table = HYPERPARAMS_V1 if SETTINGS == "tuned" else HYPERPARAMS
+    if ALGO == "sac":
+        kw = {**copy.deepcopy(table["sac"]), "learning_starts": 0}
         return SAC("MlpPolicy", env, seed=0, device="cpu", verbose=0, **kw)
-    # a rollout of 64 steps per sub-env, minibatches of 1024, 4 epochs: SB3's update work per
-    # env-step is then the same on both sides
-    return PPO("MlpPolicy", env, n_steps=64, batch_size=1024, n_epochs=4, seed=0, device="cpu", verbose=0)
+    if SETTINGS == "light":  # a rollout of 64 steps per sub-env, minibatches of 1024, 4 epochs
+        kw = {"n_steps": 64, "batch_size": 1024, "n_epochs": 4}
+    else:
+        kw = copy.deepcopy(table["ppo"])
+    return PPO("MlpPolicy", env, seed=0, device="cpu", verbose=0, **kw)
 
 
 def _native(envs: int):
@@ -127,8 +138,17 @@ def main() -> None:
         default="all",
         help="the adapter's info dicts: every env key (as DummyVecEnv) or SB3's own only",
     )
+    ap.add_argument(
+        "--settings",
+        choices=["tuned", "light", "v0"],
+        default="tuned",
+        help="the algorithm's settings: the v1 agents' (tuned), light PPO updates, or v0's",
+    )
     args = ap.parse_args()
-    global INFO_KEYS, ALGO
+    if args.settings == "light" and args.algo != "ppo":
+        ap.error("--settings light is a PPO setting")
+    global INFO_KEYS, ALGO, SETTINGS
+    SETTINGS = args.settings
     INFO_KEYS = None if args.info_keys == "all" else ()
     ALGO = args.algo
     torch.set_num_threads(1)
@@ -138,7 +158,7 @@ def main() -> None:
     print(
         f"python {platform.python_version()}, torch {torch.__version__}, stable-baselines3 "
         f"{stable_baselines3.__version__}, {args.algo.upper()}, K = {args.envs}, "
-        f"adapter infos: {args.info_keys}"
+        f"adapter infos: {args.info_keys}, settings: {args.settings}"
     )
     models = {"native": _model(_native(args.envs), args.envs), "dummy": _model(_dummy(args.envs), args.envs)}
     for m in models.values():  # warm-up: compilation, first rollout
