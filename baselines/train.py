@@ -103,8 +103,8 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
 #: that they agree) over the search's starting point, v0's settings (PPO: ``n_steps`` 256 and
 #: ``batch_size`` 256 per env of :data:`V1_NUM_ENVS`).
 HYPERPARAMS_V1: dict[str, dict[str, Any]] = {
-    "sac": dict(_OFF_POLICY),
-    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
+    "sac": {**_OFF_POLICY, "learning_rate": 0.0006000075993611759, "gamma": 0.98},
+    "td3": {**_OFF_POLICY, "learning_rate": 0.0008803774642925566, "batch_size": 128, "tau": 0.02},
     "ppo": {
         "learning_rate": 0.0009519592150539824,
         "n_steps": 128,
@@ -128,9 +128,9 @@ SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
     V1_ID: HYPERPARAMS_V1,
 }
 #: Env-steps of each algorithm's v1 agents (``python -m baselines.ray_sweep run``).
-V1_TIMESTEPS = {"ppo": 500_000, "sac": 40_000, "td3": 40_000}
+V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
 #: Default number of training arms on v1 per algorithm (one compiled vector env).
-V1_NUM_ENVS = {"sac": 1, "td3": 1, "ppo": 16}
+V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 #: The v1 train tasks the evaluation callback scores (IQM of their returns); the classical
 #: rows were tuned on train tasks 0–31 (``python -m baselines.benchmark sweep``).
 V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
