@@ -470,29 +470,28 @@ def search(
             run_config=tune.RunConfig(name=name, storage_path=str(storage), verbose=0),
         )
     grid = tuner.fit()
-    trials = []
-    for res in grid:
-        hist = [] if res.metrics_dataframe is None else res.metrics_dataframe
-        curve = (
-            []
-            if len(hist) == 0
-            else [
+    trials: list[dict[str, Any]] = []
+    for i in range(len(grid)):
+        res = grid[i]
+        frame = res.metrics_dataframe
+        curve: list[dict[str, float]] = []
+        if frame is not None and len(frame):
+            curve = [
                 {"timesteps": int(t), "score": float(s)}
-                for t, s in zip(hist["timesteps"], hist["score"], strict=True)
+                for t, s in zip(frame["timesteps"], frame["score"], strict=True)
             ]
-        )
         trials.append(
             {
-                "setting": _decode(algo, res.config),
+                "setting": _decode(algo, res.config or {}),
                 "score_last": curve[-1]["score"] if curve else None,
                 "score_best": max((c["score"] for c in curve), default=None),
-                "timesteps": curve[-1]["timesteps"] if curve else 0,
+                "timesteps": int(curve[-1]["timesteps"]) if curve else 0,
                 "error": None if res.error is None else repr(res.error)[:500],
                 "curve": curve,
             }
         )
-    done = [t for t in trials if t["score_last"] is not None and t["timesteps"] >= timesteps]
-    best = max(done, key=lambda t: t["score_last"]) if done else None
+    done = [t for t in trials if t["score_last"] is not None and int(t["timesteps"]) >= timesteps]
+    best = max(done, key=lambda t: float(t["score_last"])) if done else None
     record = {
         "env": V1_ID,
         "split": "train",

@@ -1,9 +1,18 @@
-"""Train stable-baselines3 agents on ``RedundantPuma-v0`` and ship them to the leaderboard.
+"""Train stable-baselines3 agents on ``RedundantPuma-v0`` or ``-v1`` and ship them to the leaderboard.
 
     python -m baselines.train --algo sac --timesteps 50000 --seed 0 [--num-envs 1]
                               [--run-dir runs/sac-seed0] [--ship leaderboards/agents]
                               [--resume [--allow-empty-buffer]]
-    python -m baselines.train --plot            # the learning-curve figure of the shipped agents
+    python -m baselines.train --env RedundantPuma-v1 --algo ppo --timesteps 500000 --seed 0
+                              [--ship leaderboards/agents/v1]
+    python -m baselines.train --plot            # the learning-curve figure of the shipped v0 agents
+
+On ``RedundantPuma-v1`` a run trains on the train split (tasks drawn at each reset) in
+:class:`baselines.sb3_vec.NativeVecEnv` (``--num-envs`` arms in one compiled call; default
+:data:`V1_NUM_ENVS`), with the settings :data:`HYPERPARAMS_V1` (the best of the searches of
+``python -m baselines.ray_sweep search``), and its evaluation callback scores the IQM of the
+returns on the train tasks :data:`V1_EVAL_SEEDS` (one vector env, deterministic actions); the
+test split is never seen. ``python -m baselines.ray_sweep run`` runs the v1 agents' seeds.
 
 SAC, TD3 and PPO share one code path; their settings are :data:`HYPERPARAMS` (one table, here).
 A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints (``checkpoints/``),
@@ -278,7 +287,7 @@ def train(
     """
     import torch
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecMonitor
+    from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
     cls = _algo_class(algo)
     if env_id not in SETTINGS_BY_ENV:
@@ -297,6 +306,7 @@ def train(
     run_dir = Path(run_dir or _default_run_dir(algo, seed, env_id))
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = Checkpoints(run_dir / "checkpoints")
+    env: VecEnv
     if env_id == V1_ID:
         from .sb3_vec import NativeVecEnv
 

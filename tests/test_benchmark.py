@@ -72,8 +72,13 @@ def test_other_controllers_have_no_dls_row_and_keep_its_own_under_pinv():
 
 def test_committed_perturbed_table_under_adaptive_control_ranks_as_the_nominal_one():
     def ranked(name):
-        rows = json.loads((ROOT / "leaderboards" / name).read_text())["rows"]
-        rows = {n: r for n, r in rows.items() if n != "damped-least-squares"}
+        data = json.loads((ROOT / "leaderboards" / name).read_text())
+        # the classical and ANFIS rows (the agents, trained on nominal plants, are not the claim)
+        rows = {
+            n: r
+            for n, r in data["rows"].items()
+            if n != "damped-least-squares" and n not in data.get("agents", {})
+        }
         return sorted(rows, key=lambda n: -rows[n]["return_iqm"]), rows
 
     nominal, _ = ranked(f"{V1_ID}.json")
