@@ -86,6 +86,9 @@ _MAKERS: dict[str, Callable[..., Policy]] = {
     "constant-drift": ConstantPolicy,
     "damped-least-squares": DampedLeastSquaresPolicy,
 }
+#: The train tasks that an agent's training evaluation scores (IQM of their returns,
+#: ``baselines.train``); the classical rows were tuned on train tasks 0–31.
+V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
 #: Test seeds of the leaderboard: two disjoint sets of 30 (the ranking must agree on both).
 TEST_SETS = {
     "A": list(range(SPLITS["test"][0], SPLITS["test"][0] + 30)),
@@ -361,10 +364,39 @@ def evaluate(out: Path, perturbed: bool = False, controller: str = "pinv") -> di
     return result
 
 
+def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
+    """The v1 agents' learning curves: per algorithm, at each evaluation, the IQM over training
+    seeds of their score (the IQM of the returns on the train tasks of
+    :data:`V1_EVAL_SEEDS`) with its 95 % bootstrap CI over seeds; and the
+    classical rows' and the ANFIS's score on the same train tasks (their horizontal lines)."""
+    from .agents import discover, read_json
+    from .metrics import iqm
+
+    root = Path(agents) if agents is not None else _v1_agents()
+    curves: dict[str, Any] = {}
+    for algo, runs in discover(root).items():
+        hists = {int(s): read_json(f / "history.json", 16 * 1024 * 1024) for s, f in runs}
+        steps = sorted(set.intersection(*[{h["timesteps"] for h in hist} for hist in hists.values()]))
+        points = []
+        for t in steps:
+            vals = [next(h["return"] for h in hist if h["timesteps"] == t) for hist in hists.values()]
+            mid, lo, hi = bootstrap_iqm([vals])
+            points.append({"timesteps": t, "iqm": mid, "ci": [lo, hi], "seeds": vals})
+        walls = [hist[-1]["wall_s"] for hist in hists.values() if hist]
+        curves[algo] = {"seeds": sorted(hists), "points": points, "wall_s": walls}
+    lines = {}
+    for name in ("analytic-gradient", "multi-criterion"):
+        eps = rollout(_MAKERS[name](**SETTINGS[name]), V1_EVAL_SEEDS, split="train")
+        lines[name] = float(iqm(np.array([e["return"] for e in eps])))
+    for p in learned_rows():
+        lines[p.name] = float(iqm(np.array([e["return"] for e in rollout(p, V1_EVAL_SEEDS, split="train")])))
+    return {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train", "curves": curves, "lines": lines}
+
+
 def write_curves(out: Path) -> dict[str, Any]:
     """``python -m baselines.benchmark curves``: the shipped v1 agents' learning curves (IQM over
     seeds, 95 % CIs) against the classical rows on the same train tasks, as JSON and a figure."""
-    from .curves import plot_v1_learning_curves, v1_learning_curves
+    from .curves import plot_v1_learning_curves
 
     data = v1_learning_curves()
     data["versions"], data["commit"] = versions(), git_commit()

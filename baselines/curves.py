@@ -13,7 +13,7 @@ from redundant_env.files import atomic_savefig, read_consistent
 from .agents import AGENTS, LEADERBOARDS
 from .leaderboard import ENV_ID
 
-__all__ = ["plot_learning_curves", "plot_v1_learning_curves", "v1_learning_curves"]
+__all__ = ["plot_learning_curves", "plot_v1_learning_curves"]
 
 
 def plot_learning_curves(
@@ -68,39 +68,8 @@ def plot_learning_curves(
     return out
 
 
-def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
-    """The v1 agents' learning curves: per algorithm, at each evaluation, the IQM over training
-    seeds of their score (the IQM of the returns on the train tasks of
-    :data:`baselines.train.V1_EVAL_SEEDS`) with its 95 % bootstrap CI over seeds; and the
-    classical rows' and the ANFIS's score on the same train tasks (their horizontal lines)."""
-    from .agents import discover, read_json
-    from .benchmark import _MAKERS, SETTINGS, learned_rows, rollout
-    from .metrics import bootstrap_iqm, iqm
-    from .train import V1_EVAL_SEEDS
-
-    root = Path(agents) if agents is not None else AGENTS / "v1"
-    curves: dict[str, Any] = {}
-    for algo, runs in discover(root).items():
-        hists = {int(s): read_json(f / "history.json", 16 * 1024 * 1024) for s, f in runs}
-        steps = sorted(set.intersection(*[{h["timesteps"] for h in hist} for hist in hists.values()]))
-        points = []
-        for t in steps:
-            vals = [next(h["return"] for h in hist if h["timesteps"] == t) for hist in hists.values()]
-            mid, lo, hi = bootstrap_iqm([vals])
-            points.append({"timesteps": t, "iqm": mid, "ci": [lo, hi], "seeds": vals})
-        walls = [hist[-1]["wall_s"] for hist in hists.values() if hist]
-        curves[algo] = {"seeds": sorted(hists), "points": points, "wall_s": walls}
-    lines = {}
-    for name in ("analytic-gradient", "multi-criterion"):
-        eps = rollout(_MAKERS[name](**SETTINGS[name]), V1_EVAL_SEEDS, split="train")
-        lines[name] = float(iqm(np.array([e["return"] for e in eps])))
-    for p in learned_rows():
-        lines[p.name] = float(iqm(np.array([e["return"] for e in rollout(p, V1_EVAL_SEEDS, split="train")])))
-    return {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train", "curves": curves, "lines": lines}
-
-
 def plot_v1_learning_curves(data: dict[str, Any], title: str):
-    """The figure of :func:`v1_learning_curves`: IQM over seeds with its 95 % CI band per
+    """The figure of :func:`baselines.benchmark.v1_learning_curves`: IQM over seeds with its 95 % CI band per
     algorithm, the classical rows as horizontal lines; a full and a zoomed panel."""
     import matplotlib
 

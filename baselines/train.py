@@ -60,7 +60,6 @@ import numpy as np
 import redundant_env  # noqa: F401
 from redundant_env.files import atomic_path, atomic_write_text
 from redundant_env.provenance import git_commit, versions
-from redundant_env.suite import SPLITS
 
 from .agents import (
     AGENTS,
@@ -70,7 +69,7 @@ from .agents import (
     policy_settings,
     save_policy,
 )
-from .benchmark import V1_ID, rollout
+from .benchmark import V1_EVAL_SEEDS, V1_ID, rollout
 from .checkpoints import BEST_RECORD, Checkpoints, Clock, forget_best_after
 from .curves import plot_learning_curves
 from .evaluate import ENV_ID, run_episode
@@ -140,9 +139,6 @@ SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
 V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
 #: Default number of training arms on v1 per algorithm (one compiled vector env).
 V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
-#: The v1 train tasks the evaluation callback scores (IQM of their returns); the classical
-#: rows were tuned on train tasks 0–31 (``python -m baselines.benchmark sweep``).
-V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
 
 
 def _algo_class(algo: str):

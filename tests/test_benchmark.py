@@ -92,8 +92,8 @@ def test_committed_perturbed_table_under_adaptive_control_ranks_as_the_nominal_o
 def test_v1_agent_rows_and_curves(tmp_path):
     """An agent trained on v1 (train split) and shipped: its folder becomes a leaderboard row
     with its seeds as strata, and its history a learning curve."""
-    from baselines.benchmark import agent_rows, rollout_agents, summarize_row
-    from baselines.curves import plot_v1_learning_curves, v1_learning_curves
+    from baselines.benchmark import agent_rows, rollout_agents, summarize_row, v1_learning_curves
+    from baselines.curves import plot_v1_learning_curves
     from baselines.train import ship, train
 
     agents = tmp_path / "v1"
