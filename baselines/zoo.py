@@ -90,7 +90,7 @@ def render_yaml(algo: str) -> str:
         lines.append(f"{env_id}:")
         for k, v in entry.items():
             if isinstance(v, float):
-                text = f"!!float {v:g}"
+                text = f"!!float {v!r}"  # repr: every digit, as the table has it
             elif isinstance(v, str):
                 text = repr(v) if k != "policy_kwargs" else f'"{v}"'
             else:

@@ -3,7 +3,7 @@
 #   python -m rl_zoo3.train --algo ppo --env RedundantPuma-v1 --gym-packages redundant_env \
 #       --conf-file <this file>
 RedundantPuma-v0:
-  n_timesteps: !!float 50000
+  n_timesteps: !!float 50000.0
   policy: 'MlpPolicy'
   learning_rate: !!float 0.0003
   n_steps: 2048
@@ -13,10 +13,10 @@ RedundantPuma-v0:
   gae_lambda: !!float 0.95
   policy_kwargs: "dict(net_arch=[64, 64])"
 RedundantPuma-v1:
-  n_timesteps: !!float 500000
+  n_timesteps: !!float 500000.0
   policy: 'MlpPolicy'
   n_envs: 16
-  learning_rate: !!float 0.000951959
+  learning_rate: !!float 0.0009519592150539824
   n_steps: 128
   batch_size: 256
   n_epochs: 5

@@ -3,7 +3,7 @@
 #   python -m rl_zoo3.train --algo sac --env RedundantPuma-v1 --gym-packages redundant_env \
 #       --conf-file <this file>
 RedundantPuma-v0:
-  n_timesteps: !!float 50000
+  n_timesteps: !!float 50000.0
   policy: 'MlpPolicy'
   learning_rate: !!float 0.0003
   buffer_size: 200000
@@ -15,9 +15,9 @@ RedundantPuma-v0:
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[64, 64])"
 RedundantPuma-v1:
-  n_timesteps: !!float 50000
+  n_timesteps: !!float 50000.0
   policy: 'MlpPolicy'
-  learning_rate: !!float 0.000600008
+  learning_rate: !!float 0.0006000075993611759
   buffer_size: 200000
   batch_size: 256
   learning_starts: 2000

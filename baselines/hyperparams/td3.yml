@@ -3,7 +3,7 @@
 #   python -m rl_zoo3.train --algo td3 --env RedundantPuma-v1 --gym-packages redundant_env \
 #       --conf-file <this file>
 RedundantPuma-v0:
-  n_timesteps: !!float 50000
+  n_timesteps: !!float 50000.0
   policy: 'MlpPolicy'
   learning_rate: !!float 0.001
   buffer_size: 200000
@@ -15,10 +15,10 @@ RedundantPuma-v0:
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[64, 64])"
 RedundantPuma-v1:
-  n_timesteps: !!float 50000
+  n_timesteps: !!float 50000.0
   policy: 'MlpPolicy'
   n_envs: 4
-  learning_rate: !!float 0.000880377
+  learning_rate: !!float 0.0008803774642925566
   buffer_size: 200000
   batch_size: 128
   learning_starts: 2000
