@@ -119,3 +119,19 @@ def test_v1_agent_rows_and_curves(tmp_path):
     assert pts[0]["ci"][0] <= pts[0]["iqm"] <= pts[0]["ci"][1]
     assert set(data["lines"]) >= {"analytic-gradient", "multi-criterion"}
     plot_v1_learning_curves(data, "test")
+
+
+def test_committed_v1_leaderboard_best_agent_beats_the_paper_method():
+    """The claim of the README: the best agent row lies above analytic-gradient on the test split
+    with disjoint 95 % CIs, and both seed sets agree; every agent row has 5 seeds × 60 tasks."""
+    data = json.loads((ROOT / "leaderboards" / f"{V1_ID}.json").read_text())
+    agents = data["agents"]
+    assert sorted(agents) == ["ppo", "sac", "td3"] and all(len(s) >= 5 for s in agents.values())
+    rows = data["rows"]
+    for algo, seeds in agents.items():
+        assert rows[algo]["episodes"] == 60 * len(seeds)
+    best = max(agents, key=lambda a: rows[a]["return_iqm"])
+    assert rows[best]["return_ci"][0] > rows["analytic-gradient"]["return_ci"][1]
+    assert rows[best]["prob_improvement"] > 0.5
+    for s in data["sets"].values():
+        assert s["rows"][best]["return_iqm"] > s["rows"]["analytic-gradient"]["return_iqm"]
