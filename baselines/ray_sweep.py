@@ -64,6 +64,14 @@ __all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search
 V1_AGENTS = AGENTS / "v1"
 #: Where the search results go.
 SEARCHES = AGENTS.parent / "searches"
+#: The off-policy algorithms' space (SAC and TD3 search the same one).
+_OFF_POLICY_SPACE: dict[str, tuple[Any, ...]] = {
+    "learning_rate": ("loguniform", 1e-4, 1e-3),
+    "batch_size": ("choice", [128, 256]),
+    "gamma": ("choice", [0.98, 0.99]),
+    "tau": ("choice", [0.005, 0.02]),
+    "num_envs": ("choice", [1, 4]),
+}
 #: The Tune search space of each algorithm: ``name -> ("loguniform", lo, hi)`` or
 #: ``("choice", [values])``; ``net_arch`` and ``num_envs`` are not SB3 arguments of the
 #: algorithm (they go to ``policy_kwargs`` and to the vector env).
@@ -79,20 +87,8 @@ SPACES: dict[str, dict[str, tuple[Any, ...]]] = {
         "net_arch": ("choice", [[64, 64], [128, 128]]),
         "num_envs": ("choice", [16, 32]),
     },
-    "sac": {
-        "learning_rate": ("loguniform", 1e-4, 1e-3),
-        "batch_size": ("choice", [128, 256]),
-        "gamma": ("choice", [0.98, 0.99]),
-        "tau": ("choice", [0.005, 0.02]),
-        "num_envs": ("choice", [1, 4]),
-    },
-    "td3": {
-        "learning_rate": ("loguniform", 1e-4, 1e-3),
-        "batch_size": ("choice", [128, 256]),
-        "gamma": ("choice", [0.98, 0.99]),
-        "tau": ("choice", [0.005, 0.02]),
-        "num_envs": ("choice", [1, 4]),
-    },
+    "sac": dict(_OFF_POLICY_SPACE),
+    "td3": dict(_OFF_POLICY_SPACE),
 }
 #: Keys of a setting that are not SB3 arguments of the algorithm.
 _NOT_SB3 = ("net_arch", "num_envs")

@@ -167,7 +167,7 @@ def test_a_run_shorter_than_the_evaluation_period_is_still_evaluated(tmp_path, c
 def test_shipped_v1_settings_are_the_committed_searches_best():
     import json
 
-    from baselines.ray_sweep import SEARCHES, tuned
+    from baselines.ray_sweep import SEARCHES, SPACES, tuned
     from baselines.train import HYPERPARAMS_V1, V1_NUM_ENVS
 
     searched = sorted(p.stem for p in SEARCHES.glob("*.json"))
@@ -175,6 +175,7 @@ def test_shipped_v1_settings_are_the_committed_searches_best():
     for algo in searched:
         record = json.loads((SEARCHES / f"{algo}.json").read_text())
         assert record["split"] == "train" and record["best"] is not None
+        assert record["space"] == {k: list(v) for k, v in SPACES[algo].items()}, f"{algo}: another space"
         hyper, num_envs = tuned(record)
         assert HYPERPARAMS_V1[algo] == hyper, f"{algo}: HYPERPARAMS_V1 is not the search's best"
         assert V1_NUM_ENVS[algo] == num_envs
