@@ -169,10 +169,7 @@ def _evaluator(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[
                 "return": float(iqm(x)),
                 "return_mean": float(x.mean()),
                 "success": float(np.mean([e["success"] for e in eps])),
-                **{
-                    k: float(np.mean([e[k] for e in eps]))
-                    for k in ("min_h", "rms_error_mm", "limit", "effort")
-                },
+                **{k: float(np.mean([e[k] for e in eps])) for k in _V1_TERMS},
             }
 
         return score_v1
