@@ -24,8 +24,8 @@ every trial's status.
   the trial's; a folder holding another trial is never overwritten (the command stops first).
 * **Failed trials are retried**: Ray retries a trial that raised or whose worker died
   (``--retries``, 1 by default); a retry resumes from the trial's newest checkpoint when it
-  runs where the first attempt ran; a trial that still fails is recorded as failed, and the
-  next run of the command trains it again.
+  runs where the first attempt ran (``<runs>/<folder>.<trial key>/``, the trial's own); a
+  trial that still fails is recorded as failed, and the next run of the command trains it again.
 
 **search** tunes one algorithm on the train split with Ray Tune: Optuna's TPE sampler
 (``--searcher optuna``; ``random`` samples the same space uniformly) over :data:`SPACES`, with
@@ -199,8 +199,10 @@ def _train_trial(trial: dict[str, Any], runs: str, command: str) -> dict[str, An
     from .checkpoints import Checkpoints
     from .train import train
 
-    run_dir = Path(runs) / trial["folder"]
-    resume = bool(Checkpoints(run_dir / "checkpoints").newest_first())  # a retry on the same node
+    # the run folder is the trial's own (its key in the name): a retry on the same node resumes
+    # from its checkpoints, and another trial aimed at the same output folder never does
+    run_dir = Path(runs) / f"{trial['folder']}.{trial_key(trial)}"
+    resume = bool(Checkpoints(run_dir / "checkpoints").newest_first())
     cfg = train(
         trial["algo"],
         trial["timesteps"],

@@ -84,3 +84,25 @@ def test_plan_grid_and_settings():
     with pytest.raises(ValueError, match="algo"):
         plan(["dqn"], [0], {"dqn": 10})
     assert set(SPACES) == set(HYPERPARAMS_V1)
+
+
+def test_a_retried_trial_resumes_from_its_own_checkpoint(tmp_path):
+    """A retry on the node of the first attempt continues its run (its own run folder, by trial
+    key); a trial with other settings aimed at the same output folder starts afresh."""
+    from baselines.ray_sweep import _train_trial
+    from baselines.train import train
+
+    runs = tmp_path / "runs"
+    (trial,) = plan(["sac"], [0], {"sac": 300}, eval_freq={"sac": 150})
+    first = runs / f"{trial['folder']}.{trial_key(trial)}"
+    # the attempt that died after its checkpoint at 150 steps (evaluated at 100)
+    train("sac", 150, 0, 1, first, 100, progress=False, env_id="RedundantPuma-v1")
+    files = _train_trial(dict(trial), str(runs), "test")
+    assert [h["timesteps"] for h in json.loads(files[HISTORY_FILE])] == [
+        100,
+        250,
+    ]  # resumed (fresh: 150, 300)
+    assert json.loads(files[CONFIG_FILE])["timesteps"] == 300
+    (other,) = plan(["sac"], [0], {"sac": 200}, eval_freq={"sac": 100})
+    files = _train_trial(dict(other), str(runs), "test")
+    assert [h["timesteps"] for h in json.loads(files[HISTORY_FILE])] == [100, 200]  # its own, fresh
