@@ -11,9 +11,12 @@ same PPO settings and seed. Three rates per side, env-steps per second:
 
 * **training**: ``learn`` called repeatedly (whole rollouts and updates);
 * **rollout**: sampling only, ``model.predict`` and ``env.step`` (what the adapter changes);
-* **env**: ``env.step`` with random actions (the env alone).
+* **env**: ``env.step`` with random actions (the env alone);
+* **updates** (PPO): ``model.train()`` on the last rollout alone (the same work on both sides),
+  and from it the most the training ratio could be if the native side's rollouts cost nothing
+  (Amdahl's bound: ``(1/rollout_dummy + 1/updates) / (1/updates)``).
 
-A round measures each rate of each side for ``seconds / rounds / 6`` s; a rate is the median
+A round measures each rate of each side for ``seconds / rounds / (2 × rates)`` s; a rate is the median
 over rounds, a ratio the median of the per-round ratios (both sides measured within the same
 minute on this shared machine). ``torch`` uses one thread. Settings (``--settings``):
 
@@ -112,6 +115,17 @@ def _rollout_rate(model, seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def _update_rate(model, seconds: float) -> float:
+    """PPO's updates alone (``model.train()`` on the last rollout), in env-steps of rollout per s."""
+    chunk = _chunk(model)
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        model.train()
+        n += chunk
+    return n / (time.perf_counter() - t0)
+
+
 def _env_rate(model, seconds: float) -> float:
     env = model.env
     env.reset()
@@ -163,8 +177,10 @@ def main() -> None:
     models = {"native": _model(_native(args.envs), args.envs), "dummy": _model(_dummy(args.envs), args.envs)}
     for m in models.values():  # warm-up: compilation, first rollout
         m.learn(_chunk(m))
-    share = args.seconds / max(1, args.rounds) / 6
     kinds = {"training": _rate, "rollout": _rollout_rate, "env": _env_rate}
+    if args.algo == "ppo":
+        kinds["updates"] = _update_rate
+    share = args.seconds / max(1, args.rounds) / (2 * len(kinds))
     per: dict[tuple[str, str], list[float]] = {(k, s): [] for k in kinds for s in models}
     for _ in range(args.rounds):
         for kind, fn in kinds.items():
@@ -180,6 +196,17 @@ def main() -> None:
         r = a / b
         rounds = ", ".join(f"{x:.2f}" for x in r)
         print(f"| {kind} | {np.median(a):,.0f} | {np.median(b):,.0f} | {np.median(r):.2f} ({rounds}) |")
+    if "updates" in kinds:
+        # Amdahl: a training env-step costs a rollout step plus its share of the updates; with the
+        # native side's rollout free, the ratio could be no more than this
+        u = np.median(per["updates", "native"])
+        d = np.median(per["rollout", "dummy"])
+        bound = (1 / d + 1 / u) / (1 / u)
+        share_u = (1 / u) / (1 / u + 1 / np.median(per["rollout", "native"]))
+        print(
+            f"\nupdates are {share_u:.0%} of a native training step (rollout + updates); the training "
+            f"ratio with a free native rollout would be at most {bound:.2f}"
+        )
 
 
 if __name__ == "__main__":
