@@ -20,8 +20,10 @@ where ``python -m baselines.benchmark evaluate`` finds them. ``sweep.json`` in `
 every trial's status.
 
 * **Rerunning skips finished trials**: a trial is finished when its folder holds a
-  ``config.json`` whose ``trial`` key (algorithm, seed, steps, envs, settings, env options) is
-  the trial's; a folder holding another trial is never overwritten (the command stops first).
+  ``config.json`` whose ``trial`` key (algorithm, seed, steps, envs, all its settings, env
+  options) is the trial's; a folder holding another trial (one trained with other settings,
+  e.g. before a new search changed the shipped ones) is never taken for finished nor
+  overwritten: the command stops first.
 * **Failed trials are retried**: Ray retries a trial that raised or whose worker died
   (``--retries``, 1 by default); a retry resumes from the trial's newest checkpoint when it
   runs where the first attempt ran (``<runs>/<folder>.<trial key>/``, the trial's own); a
@@ -40,6 +42,7 @@ search (a test checks that :data:`baselines.train.HYPERPARAMS_V1` agrees).
 from __future__ import annotations
 
 import argparse
+import copy
 import hashlib
 import itertools
 import json
@@ -123,9 +126,10 @@ def split_setting(setting: dict[str, Any], algo: str) -> tuple[dict[str, Any], i
 
 
 class Trial(dict):
-    """One trial: ``algo``, ``seed``, ``timesteps``, ``num_envs``, ``hyperparams`` (SB3
-    arguments over the shipped ones), ``env_kwargs``, ``eval_freq`` and ``folder`` (relative to
-    the output folder). A ``dict``, so that it travels to a Ray worker as plain data."""
+    """One trial: ``algo``, ``seed``, ``timesteps``, ``num_envs``, ``hyperparams`` (all its SB3
+    arguments: the shipped ones with the grid point's over them), ``env_kwargs``, ``eval_freq``
+    and ``folder`` (relative to the output folder). A ``dict``, so that it travels to a Ray
+    worker as plain data."""
 
 
 def trial_key(trial: dict[str, Any]) -> str:
@@ -176,7 +180,10 @@ def plan(
         if steps < 1:
             raise ValueError(f"timesteps of {algo} must be >= 1, got {steps}")
         for point in grid or [{}]:
-            hyper, num_envs = split_setting(point, algo)
+            over, num_envs = split_setting(point, algo)
+            # the settings in full (the shipped ones with the point over them), so that the trial
+            # key changes when the shipped settings do
+            hyper = {**copy.deepcopy(HYPERPARAMS_V1[algo]), **over}
             for seed in seeds:
                 folder = f"{algo}-seed{seed}" if not point else f"{algo}-{_slug(point)}/{algo}-seed{seed}"
                 out.append(

@@ -179,3 +179,21 @@ def test_shipped_v1_settings_are_the_committed_searches_best():
         hyper, num_envs = tuned(record)
         assert HYPERPARAMS_V1[algo] == hyper, f"{algo}: HYPERPARAMS_V1 is not the search's best"
         assert V1_NUM_ENVS[algo] == num_envs
+
+
+def test_rerunning_the_agents_sweep_retrains_nothing_until_the_settings_change(monkeypatch):
+    """The committed v1 agents are the trials of ``python -m baselines.ray_sweep run``: a rerun
+    finds every one finished; with other shipped settings each folder is another trial."""
+    import pytest
+
+    from baselines import train as train_mod
+    from baselines.ray_sweep import V1_AGENTS, _finished, plan
+    from baselines.train import V1_TIMESTEPS
+
+    trials = plan(["ppo", "sac", "td3"], [0, 1, 2, 3, 4], V1_TIMESTEPS)
+    assert all(_finished(V1_AGENTS, t) for t in trials)
+    changed = {**train_mod.HYPERPARAMS_V1, "sac": {**train_mod.HYPERPARAMS_V1["sac"], "gamma": 0.99}}
+    monkeypatch.setattr(train_mod, "HYPERPARAMS_V1", changed)
+    (sac0,) = plan(["sac"], [0], V1_TIMESTEPS)
+    with pytest.raises(ValueError, match="holds another trial"):
+        _finished(V1_AGENTS, sac0)
