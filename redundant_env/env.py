@@ -120,6 +120,7 @@ from gymnasium.error import ResetNeeded
 
 from .config import EnvConfig, arguments_markdown
 from .episode import INFO_FIELDS, EpisodeCore, info, obs_space, scalar_action
+from .kinematics import as_joint_array
 from .layout import H_MAX, OBS, REASONS, STEP
 from .params import PumaParams
 from .task import TaskSetup
@@ -229,6 +230,19 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         """Copies of the true joint state ``(q, q̇)`` (rad, rad/s)."""
         e = self._core.engine
         return e.q[0].copy(), e.qd[0].copy()
+
+    def set_state(self, q: Any, qd: Any) -> None:
+        """Set the true joint state ``(q, q̇)`` (rad, rad/s, shape ``(3,)``, finite) of the current
+        episode, as MuJoCo envs' ``set_state`` does; time, totals and the controller's state are
+        kept. The next :meth:`step` starts from it and :meth:`render` draws it. ``ValueError``
+        for a malformed state, :class:`~gymnasium.error.ResetNeeded` before :meth:`reset`."""
+        if self.setup is None:
+            raise ResetNeeded("call reset() before set_state()")
+        q_, qd_ = as_joint_array(q, "q"), as_joint_array(qd, "qd")
+        if q_.shape != (3,) or qd_.shape != (3,):
+            raise ValueError(f"q and qd must have shape (3,), got {q_.shape} and {qd_.shape}")
+        e = self._core.engine
+        e.q[0], e.qd[0] = q_, qd_
 
     @property
     def last_step(self) -> np.ndarray:

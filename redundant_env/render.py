@@ -14,6 +14,7 @@ that the arm is drawn where the kinematics put it.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from typing import Any
@@ -130,8 +131,17 @@ class ArmRenderer:
         x0: NDArray[np.float64],
         params: PumaParams,
         h_max: float,
+        h: float | None = None,
     ) -> NDArray[np.uint8]:
-        """Draw the state ``q`` (rad) at time ``t`` (s) and return the frame ``uint8 (H, W, 3)``."""
+        """Draw the state ``q`` (rad) at time ``t`` (s) and return the frame ``uint8 (H, W, 3)``.
+
+        Any finite state is drawn: a singular one (``h = 0``), one at or beyond a joint limit,
+        the last state of an episode that terminated. ``h`` (m²) is the manipulability the gauge
+        shows (default: computed from ``q``); the gauge is clipped to ``[0, h_max]``.
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (3,) or not np.all(np.isfinite(q)) or not math.isfinite(t):
+            raise ValueError(f"draw needs a finite q of shape (3,) and a finite t, got q={q!r}, t={t!r}")
         img = self._static(task, x0).copy()
         d = ImageDraw.Draw(img)
         w = self.size[0]
@@ -145,10 +155,11 @@ class ArmRenderer:
         for k, p in enumerate(pts):
             color = COLORS["tool"] if k == len(pts) - 1 else COLORS["joint"]
             d.ellipse([p[0] - joint_r, p[1] - joint_r, p[0] + joint_r, p[1] + joint_r], fill=color)
-        frac = float(np.clip(float(manipulability(q, params)) / h_max, 0.0, 1.0))
+        h_now = float(manipulability(q, params)) if h is None else float(h)
+        frac = float(np.clip(h_now / h_max, 0.0, 1.0)) if math.isfinite(h_now) else 0.0
         gx0, gy0, gx1, gy1 = self._gauge
-        top = gy1 - frac * (gy1 - gy0)
-        if frac > 0.0:
+        if frac > 0.0:  # at least one pixel row: a nearly singular arm shows a red sliver
+            top = min(gy1 - frac * (gy1 - gy0), gy1 - 1)
             d.rectangle((gx0 + 2, top, gx1 - 2, gy1 - 1), fill=COLORS["gauge_low" if frac < 0.1 else "gauge"])
         d.text(
             (self._plot[0], 2), f"t = {t:5.2f} s   h/h_max = {frac:.3f}", fill=COLORS["text"], font=self._font

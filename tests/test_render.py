@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import math
 import warnings
 
@@ -128,3 +129,70 @@ def test_the_documented_video_recipe(tmp_path, monkeypatch):
     # step, which still makes a frame
     steps = math.ceil(t / 0.01 - 1e-6)
     assert frames in (steps, steps + 1) and seconds == pytest.approx(steps * 0.01, abs=0.0101)
+
+
+# ------------------------------------------------------------------ frames of any finite state
+def _limits(env_id: str) -> np.ndarray:
+    from redundant_env.params import PUMA560_JOINT_LIMITS
+    from redundant_env.suite import JOINT_LIMITS
+
+    return np.array(JOINT_LIMITS if env_id.endswith("v1") else PUMA560_JOINT_LIMITS)
+
+
+@pytest.mark.parametrize("env_id", ["RedundantPuma-v0", "RedundantPuma-v1"])
+def test_a_frame_is_drawn_for_every_finite_state(env_id):
+    """Singular (h = 0 exactly, and the singular family found by the minors), at each joint
+    limit, and the last state of a terminated no-avoidance episode (Fig. 1 of the paper)."""
+    from redundant_env.kinematics import find_singular_configuration
+
+    env = gym.make(env_id, render_mode="rgb_array")
+    options = {"task_seed": 0} if env_id.endswith("v1") else None
+    env.reset(seed=0, options=options)
+    # the paper's failure: no self-motion runs into the singular configuration and terminates
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+    assert terminated, info
+    last = env.render()
+    assert last.shape == (480, 480, 3) and np.any(last != 255)
+    env.reset(seed=0, options=options)
+    u = env.unwrapped
+    q_sing = find_singular_configuration(np.array([0.0, 1.6, 3.1]))
+    assert manipulability(q_sing) < 1e-12
+    states = [q_sing]
+    for j, side in itertools.product(range(3), (0, 1)):  # each joint at each end of its range
+        q = q_sing.copy()
+        q[j] = _limits(env_id)[j, side]
+        states.append(q)
+    for q in states:
+        u.set_state(q, np.zeros(3))
+        frame = env.render()
+        assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8
+    # h = 0 exactly (the gauge's empty end) and h just above 0 (its one-pixel sliver)
+    r = ArmRenderer()
+    for h in (0.0, 1e-300, 5e-4 * H_MAX, 2.0 * H_MAX):
+        frame = r.draw(q_sing, 1.0, u.setup.task, u.setup.x_singular, u.controller.model, H_MAX, h=h)
+        assert frame.shape == (480, 480, 3)
+    env.close()
+
+
+def test_a_nearly_singular_arm_shows_a_red_sliver():
+    """The gauge of h/h_max ≈ 5e-4 (the state that raised ``y1 must be greater than or equal to
+    y0`` in Pillow) fills its bottom pixel row in the low colour."""
+    frame, r, env = _frame_and_renderer(np.array([0.59, 0.66, 3.20]))
+    frame = r.draw(
+        np.array([0.59, 0.66, 3.20]), 1.0, env.setup.task, env.setup.x_singular, env.controller.model,
+        H_MAX, h=5e-4 * H_MAX,
+    )  # fmt: skip
+    gx0, _, gx1, gy1 = r._gauge
+    assert tuple(frame[int(gy1) - 1, (int(gx0) + int(gx1)) // 2]) == COLORS["gauge_low"]
+
+
+def test_set_state_refuses_a_malformed_state():
+    env = gym.make("RedundantPuma-v0").unwrapped
+    with pytest.raises(gym.error.ResetNeeded):
+        env.set_state(np.zeros(3), np.zeros(3))
+    env.reset(seed=0)
+    for q, qd in ((np.zeros(2), np.zeros(3)), (np.full(3, np.nan), np.zeros(3)), (np.zeros(3), "x")):
+        with pytest.raises(ValueError):
+            env.set_state(q, qd)
