@@ -2,6 +2,7 @@
 
     python benchmarks/env_speed.py [--seconds 3] [--rounds 5] [--backend auto|numba|numpy]
                                    [--controllers]
+    python benchmarks/env_speed.py --threads [--load 2] [--seconds 12] [--rounds 6]
 
 Measures, in one run: env steps per second of ``RedundantPuma-v0`` (``env.unwrapped``, random
 actions, resets included) and of ``Reacher-v5``; env-steps per second of the native vector env at
@@ -10,6 +11,12 @@ benchmark-only dependency (``pip install -e ".[bench]"``); without it the Reache
 skipped. ``--controllers`` adds the torque laws (``controller="pid"``, ``"adaptive"``) in the single
 env and the vector env at K = 256, with their ratios to computed torque (``"pinv"``) measured in
 the same rounds.
+
+``--threads``: the compiled step's kernel choice at K = 256 and 1024 (``threads="auto"``, the
+default) against the serial kernel (``threads=1``) and the threaded one (``threads=`` numba's
+pool), each in its own vector env of v0, random actions; ``--load N`` starts ``N`` CPU-bound
+processes beside it for the measurement (and ends them, by their ids). The default should run
+within 0.9× of the better of the two in both conditions.
 
 Timings are wall-clock on a shared machine whose speed drifts by 2× within minutes, so the
 measurements are interleaved: ``--rounds`` rounds each measure every environment for
@@ -68,13 +75,63 @@ def _rate_vector(env, seconds: float, seed: int = 0) -> float:
     return n * env.num_envs / (time.perf_counter() - t0)
 
 
+def _threads(seconds: float, rounds: int, load: int) -> None:
+    """The ``threads`` option at K = 256 and 1024: auto against serial and threaded."""
+    import subprocess
+    import sys
+
+    from redundant_env.engine.threads import pool_size, thread_cap
+
+    width = pool_size()
+    print(f"numba pool {width} threads, thread cap {thread_cap()}, {load} CPU-bound processes beside\n")
+    kinds = {"auto": "auto", "serial": 1, "threaded": width}
+    envs = {
+        (k, kind): gym.make_vec("RedundantPuma-v0", num_envs=k, threads=value)
+        for k in (256, 1024)
+        for kind, value in kinds.items()
+    }
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(load)]
+    try:
+        for env in envs.values():  # warm-up (and the auto kernel's calibration) under the same load
+            _rate_vector(env, 0.3)
+        per_round: dict[tuple[int, str], list[float]] = {key: [] for key in envs}
+        share = seconds / max(1, rounds) / len(envs)
+        for _ in range(rounds):
+            for key, env in envs.items():
+                per_round[key].append(_rate_vector(env, share))
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    print("| K | auto | serial | threaded | auto / better | auto's kernel now (serial, threaded calls) |")
+    print("|---|---|---|---|---|---|")
+    for k in (256, 1024):
+        r = {kind: np.array(per_round[(k, kind)]) for kind in kinds}
+        better = np.maximum(r["serial"], r["threaded"])
+        kt = envs[(k, "auto")].unwrapped.kernel_threads
+        print(
+            f"| {k} | {np.median(r['auto']):,.0f} | {np.median(r['serial']):,.0f} | "
+            f"{np.median(r['threaded']):,.0f} | {np.median(r['auto'] / better):.2f} | "
+            f"{kt.choice} ({kt.counts[0]}, {kt.counts[1]}) |"
+        )
+    for k in (256, 1024):
+        r = {kind: np.array(per_round[(k, kind)]) for kind in kinds}
+        ratios = r["auto"] / np.maximum(r["serial"], r["threaded"])
+        print(f"K = {k}, auto / better per round: {', '.join(f'{v:.2f}' for v in ratios)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="time per environment (s), over all rounds")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
     ap.add_argument("--backend", default="auto", choices=["auto", "numba", "numpy"])
     ap.add_argument("--controllers", action="store_true", help="also measure controller='pid', 'adaptive'")
+    ap.add_argument("--threads", action="store_true", help="the thread choice: auto, serial, threaded")
+    ap.add_argument("--load", type=int, default=0, help="with --threads: CPU-bound processes run beside it")
     args = ap.parse_args()
+    if args.threads:
+        _threads(args.seconds, args.rounds, args.load)
+        return
     print(
         f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
         f"backend {args.backend}, redundant_env from {redundant_env.__file__}"

@@ -20,6 +20,7 @@ import numpy as np
 
 from .adaptive import AdaptiveController, Controller
 from .control import ComputedTorqueController
+from .engine.threads import check_threads
 from .layout import (
     ADAPTATION_GAIN,
     ADAPTIVE_KD,
@@ -183,6 +184,11 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "torque_limit_factor": ("", "", "termination: commanded torque over this many actuator limits"),
     "max_tracking_error": ("m", "", "termination: tracking-error bound"),
     "backend": ("", _choices(BACKENDS), "compiled kernels or the numpy fallback"),
+    "threads": (
+        "",
+        "`'auto'` or an int ≥ 1",
+        "threads of the compiled step: `'auto'` measures whether threads pay here (`1`: serial)",
+    ),
     "split": ("", _choices(SPLIT_NAMES), "the task seeds drawn at reset (`redundant_env.suite.SPLITS`)"),
     "perturbed": ("", "bool", "perturbed plant: masses and inertias × U(0.9, 1.1), payload U(0, 1) kg"),
     "reward_dynamic_torque": ("", "", "weight of the torque beyond gravity compensation"),
@@ -262,6 +268,7 @@ class EnvConfig:
     torque_limit_factor: float = 5.0
     max_tracking_error: float = 0.02
     backend: str = "auto"
+    threads: int | str = "auto"
     split: str = "train"
     perturbed: bool = False
     reward_dynamic_torque: float = 0.0
@@ -316,6 +323,7 @@ class EnvConfig:
             if v is not None and not isinstance(v, PumaParams):
                 raise ValueError(f"{name} must be a PumaParams or None, got {type(v).__name__}")
         set_(self, "joint_limits", self._limits())
+        set_(self, "threads", check_threads(self.threads))
         if self.controller == "pid" and not self.ki < self.kp * self.kv:
             raise ValueError(
                 f"ki must be below kp · kv = {self.kp * self.kv:g} s⁻³ for a stable integral loop "

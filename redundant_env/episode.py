@@ -174,7 +174,7 @@ class EpisodeCore:
             "pid": ("error_integral", CSTATE.integral),
             "adaptive": ("theta_hat", CSTATE.theta),
         }.get(cfg.controller)
-        self.engine = Engine(n, cfg.control_dt, cfg.frame_skip, cfg.backend)
+        self.engine = Engine(n, cfg.control_dt, cfg.frame_skip, cfg.backend, cfg.threads)
         self.s_max = cfg.max_self_motion_speed
         self.reward = pack_reward(
             cfg.reward_manipulability,

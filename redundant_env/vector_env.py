@@ -174,6 +174,18 @@ class RedundantPumaVectorEnv(VectorEnv):
         )
         return frame
 
+    @property
+    def kernel_threads(self):
+        """The compiled step's choice of kernel (:class:`redundant_env.engine.threads.KernelThreads`:
+        ``choice``, ``threads``, ``counts``), set by the ``threads`` option."""
+        return self._core.engine.kernel_threads
+
+    @property
+    def episode_totals(self) -> np.ndarray:
+        """A copy of every arm's totals of its episode so far, ``(num_envs, METRICS.size)``
+        (:data:`redundant_env.layout.METRICS`; :func:`redundant_env.engine.episode_scores`)."""
+        return self._core.engine.totals.copy()
+
     def close(self, **kwargs: Any) -> None:
         if self._renderer is not None:
             self._renderer.close()

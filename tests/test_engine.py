@@ -259,9 +259,13 @@ def test_an_arm_computes_the_same_bits_in_any_lane_and_block(parallel):
     """70 arms span three blocks, SIMD lanes and the scalar remainder loop; each must equal the
     same arm advanced alone, bit for bit (status, state, results, observation, totals), inactive
     arms untouched."""
+    from redundant_env.engine.threads import pool_size
+
+    if parallel and pool_size() < 2:
+        pytest.skip("numba's thread pool has one thread here")
     n = 70
     arms = _random_arms(n, 0)
-    big = Engine(n, 1e-3, 10, "numba", parallel_threshold=1 if parallel else 10**9)
+    big = Engine(n, 1e-3, 10, "numba", threads=2 if parallel else 1)
     for i, (s, p, c, f, _) in enumerate(arms):
         big.place(i, s.q_start, s.qd_start, s.task, p, c, f, 0.02, REWARD)
     speeds = np.array([a[4] for a in arms])

@@ -42,6 +42,7 @@ from .rows import (
     pack_params,
     pack_reward,
 )
+from .threads import KernelThreads
 
 __all__ = [
     "ANNOUNCE_AFTER_S",
@@ -194,7 +195,8 @@ class Engine:
         dt: control and RK4 step, s.
         n_sub: control steps per :meth:`step`.
         backend: ``"auto"``, ``"numba"`` or ``"numpy"``.
-        parallel_threshold: from this many arms the compiled step runs its blocks on threads.
+        threads: the compiled step's threads: ``"auto"`` (serial or threaded, whichever runs
+            faster here and now, :mod:`redundant_env.engine.threads`), 1 (serial) or ``k``.
 
     State (read freely, written by :meth:`place` and :meth:`step`): ``q``, ``qd`` (rad, rad/s),
     ``t`` (s), ``s`` (the last commanded null-space speed, rad/s), ``cstate`` (the controller's
@@ -209,7 +211,7 @@ class Engine:
     """
 
     def __init__(
-        self, n: int, dt: float = 1e-3, n_sub: int = 1, backend: str = "auto", parallel_threshold: int = 64
+        self, n: int, dt: float = 1e-3, n_sub: int = 1, backend: str = "auto", threads: int | str = "auto"
     ) -> None:
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ValueError(f"n must be an int >= 1, got {n!r}")
@@ -219,7 +221,8 @@ class Engine:
             raise ValueError(f"n_sub must be an int >= 1, got {n_sub!r}")
         self.n, self.dt, self.n_sub = int(n), float(dt), int(n_sub)
         self.backend = resolve_backend(backend)
-        self.parallel_threshold = parallel_threshold
+        #: the choice of the compiled step's kernel (serial or threaded)
+        self.kernel_threads = KernelThreads(self.n, threads)
         self.q = np.zeros((n, 3))
         self.qd = np.zeros((n, 3))
         self.t = np.zeros(n)
@@ -359,18 +362,23 @@ class Engine:
         self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept
         nz = self._zero_noise if noise is None else noise
         if self._kernels is not None:
-            c = self._kernels
-            fn = c.step_parallel if self.n >= self.parallel_threshold else c.step
+            c, chooser = self._kernels, self.kernel_threads
+            threaded = chooser.pick()
+            fn, name = (c.step_parallel, "step_parallel") if threaded else (c.step, "step")
             args = (
                 self.q, self.qd, self.t, self.s, self._blk, self.n_sub, self.dt, act, nz, self.obs_scale,
                 self.totals, self.out, self.obs, self.status, kind, lp, mode, self.cstate,
             )  # fmt: skip
-            name = "step_parallel" if fn is c.step_parallel else "step"
-            if name in _WARM:
+            warm = name in _WARM
+            if threaded:
+                c.set_threads(chooser.threads)
+            t0 = time.perf_counter()
+            if warm:
                 fn(*args)
             else:
                 with first_call(name):
                     fn(*args)
+            chooser.record(time.perf_counter() - t0, counted=warm)
         else:
             _numpy.step(self, act, nz, kind, lp)
         return self.out

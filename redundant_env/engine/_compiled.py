@@ -48,6 +48,7 @@ from ..layout import (
 )
 from ._adaptive import adaptive_control
 from ._jit import ijit, pjit, prange, vjit
+from ._jit import set_threads as set_threads  # the engine sets the threaded kernel's width
 from ._scalar import (
     anfis_speed,
     barrier,

@@ -19,3 +19,13 @@ pjit = numba.njit(cache=True, nogil=True, parallel=True, fastmath=_FMV, error_mo
 #: a helper inlined into its callers
 ijit = numba.njit(cache=True, nogil=True, fastmath=_FMV, error_model="numpy", inline="always")
 prange = numba.prange
+
+
+_width = [0]  # the thread count last set (numba's setting is per Python thread; a hint suffices)
+
+
+def set_threads(n: int) -> None:
+    """Threads of the next threaded call (at most numba's pool size); a no-op when unchanged."""
+    if _width[0] != n:
+        numba.set_num_threads(n)
+        _width[0] = n
