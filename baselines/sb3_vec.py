@@ -95,6 +95,10 @@ class NativeVecEnv(VecEnv):
         )
         options = None
         if any(self._options):  # per sub-env {"task_seed": k} (v1), as the single env takes it
+            for o in self._options:
+                extra = sorted(set(o) - {"task_seed"})
+                if extra:
+                    raise ValueError(f"reset options: unknown key(s) {extra}; the one option is 'task_seed'")
             if not all("task_seed" in o for o in self._options):
                 raise ValueError("reset options: every sub-env needs a 'task_seed' (the only option)")
             options = {"task_seeds": [o["task_seed"] for o in self._options]}
@@ -106,7 +110,10 @@ class NativeVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        """Keep ``actions`` as given: the vector env checks them (shape ``(num_envs, 1)``, real
+        and finite) and refuses, with its own message, what a single env would refuse; no cast
+        here drops an imaginary part, turns a string into a number or ``1e300`` into ``inf``."""
+        self._actions = actions
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:

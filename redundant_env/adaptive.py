@@ -51,7 +51,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .control import ComputedTorqueController, ControlOutput, _gain
+from .control import ComputedTorqueController, ControlOutput, _gain, as_self_motion
 from .dynamics import inertia_matrix
 from .kinematics import KinematicState, as_joint_array, as_real_array, jacobian_derivative, kinematic_state
 from .layout import ADAPTATION_GAIN, ADAPTIVE_KD, ADAPTIVE_LAMBDA, CSTATE, N_BASE, PAYLOAD_BOUND
@@ -265,13 +265,13 @@ class AdaptiveController:
         x_d = as_real_array(x_d, "x_d", (2,))
         xd_d = as_real_array(xd_d, "xd_d", (2,))
         xdd_d = as_real_array(xdd_d, "xdd_d", (2,))
-        cs0 = self.initial_state() if cstate is None else np.asarray(cstate, dtype=float)
+        cs0 = self.initial_state() if cstate is None else as_real_array(cstate, "cstate")
         cs = np.broadcast_to(cs0, (*q.shape[:-1], CSTATE.size))
         theta, s_f = cs[..., CSTATE.theta], cs[..., CSTATE.s_ref]
         kn = 0.0 if self_motion is None else self.null_space_gain
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
-        s = np.zeros(q.shape[:-1]) if self_motion is None else as_real_array(self_motion, "self_motion")
+        s = np.zeros(q.shape[:-1]) if self_motion is None else as_self_motion(self_motion)
         s_ref = s_f if kn > 0.0 else np.zeros_like(s_f)
         qd_r, qdd_r, st = self.reference(q, qd, x_d, xd_d, xdd_d, s_ref, kn * (s - s_f))
         sigma = qd - qd_r

@@ -55,9 +55,29 @@ from .kinematics import (
 from .layout import CSTATE, INTEGRAL_LIMIT
 from .params import PumaParams
 
-__all__ = ["ComputedTorqueController", "ControlOutput", "gradient_self_motion"]
+__all__ = [
+    "SELF_MOTION_LIMIT",
+    "ComputedTorqueController",
+    "ControlOutput",
+    "as_self_motion",
+    "gradient_self_motion",
+]
 
 Array = NDArray[np.float64]
+
+#: The largest null-space speed :meth:`ComputedTorqueController.command` takes, rad/s: far
+#: beyond any arm (the env's action tops out at ``max_self_motion_speed`` ≤ 100 rad/s); much
+#: beyond it the servo's torque overflows to ``inf`` and the law to NaN.
+SELF_MOTION_LIMIT = 1e6
+
+
+def as_self_motion(self_motion: ArrayLike) -> Array:
+    """A null-space speed ``s`` (rad/s) as a float array; ``ValueError`` naming ``self_motion``
+    unless real, finite and within ±:data:`SELF_MOTION_LIMIT`."""
+    s = as_real_array(self_motion, "self_motion")
+    if np.any(np.abs(s) > SELF_MOTION_LIMIT):
+        raise ValueError(f"self_motion must be within ±{SELF_MOTION_LIMIT:g} rad/s, got {self_motion!r}")
+    return s
 
 
 def gradient_self_motion(state: KinematicState, alpha: float) -> Array:
@@ -177,7 +197,7 @@ class ComputedTorqueController:
         xdd_d = as_real_array(xdd_d, "xdd_d", (2,))
         e = x_d - state.x
         w = xdd_d + self.kv * (xd_d - state.xd) + self.kp * e
-        cs = np.zeros((*q.shape[:-1], CSTATE.size)) if cstate is None else np.asarray(cstate, dtype=float)
+        cs = np.zeros((*q.shape[:-1], CSTATE.size)) if cstate is None else as_real_array(cstate, "cstate")
         if self.integral_gain > 0.0:
             w = w + self.integral_gain * cs[..., CSTATE.integral]
         J_inv = state.J_pinv
@@ -185,7 +205,7 @@ class ComputedTorqueController:
             J_inv = damped_pseudo_inverse(state.J, self.damping_sq(state.h))
         qdd = np.einsum("...ij,...j->...i", J_inv, w - state.Jdot_qd)
         if self_motion is not None:
-            s = as_real_array(self_motion, "self_motion")
+            s = as_self_motion(self_motion)
             sigma = np.einsum("...i,...i->...", state.n, qd)
             qdd = qdd + state.n * (self.null_space_gain * (s - sigma))[..., None]
         A, bias = dynamics_terms(q, qd, self.model)

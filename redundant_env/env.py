@@ -178,11 +178,9 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # --------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        task_seed = self._core.reset_options(options)  # checked before anything changes
         super().reset(seed=seed)
-        task_seed = None if options is None else options.get("task_seed")
-        if task_seed is not None and self.VERSION == 0:
-            raise ValueError("options['task_seed'] exists on RedundantPuma-v1 only")
-        self.setup = self._core.place(0, self.np_random, task_seed)
+        self.setup = self._core.place(0, self.np_random, task_seed)  # type: ignore[arg-type]
         core = self._core
         obs = core.engine.observe(core.noise([self.np_random]))[0, : core.n_obs].astype(np.float32)
         if self.render_mode == "human":

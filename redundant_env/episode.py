@@ -209,18 +209,53 @@ class EpisodeCore:
 
     def draw_seed(self, rng: np.random.Generator, task_seed: int | None = None) -> int:
         """A v1 task seed of the split: ``task_seed`` (checked) or one drawn from ``rng``."""
-        lo, hi = SPLITS[self.cfg.split]
         if task_seed is None:
+            lo, hi = SPLITS[self.cfg.split]
             return int(lo + rng.integers(hi - lo))
+        return self.check_task_seed(task_seed)
+
+    def check_task_seed(self, task_seed: object, name: str = "task_seed") -> int:
+        """``task_seed`` as an int of the split's range; ``ValueError`` naming ``name`` if not."""
+        lo, hi = SPLITS[self.cfg.split]
         if (
-            isinstance(task_seed, bool)
+            isinstance(task_seed, (bool, np.bool_))
             or not isinstance(task_seed, (int, np.integer))
             or not lo <= task_seed < hi
         ):
             raise ValueError(
-                f"task_seed must be an int in [{lo}, {hi}) for split={self.cfg.split!r}, got {task_seed!r}"
+                f"{name} must be an int in [{lo}, {hi}) for split={self.cfg.split!r}, got {task_seed!r}"
             )
         return int(task_seed)
+
+    def reset_options(self, options: object, vector: int | None = None) -> int | list[int] | None:
+        """The task seed(s) a reset's ``options`` ask for, all checked before anything changes.
+
+        Single env (``vector=None``): ``{"task_seed": k}`` on v1; vector env of ``vector`` arms:
+        ``{"task_seeds": [k, ...]}`` (one per arm). ``None`` or ``{}``: tasks drawn as usual. A
+        non-dict, an unknown key or a value of the wrong type is a ``ValueError`` naming it."""
+        if options is None:
+            return None
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        key = "task_seed" if vector is None else "task_seeds"
+        allowed = (key,) if self.version == 1 else ()
+        unknown = [k for k in options if k not in allowed]
+        if unknown:
+            takes = f"the one option is {key!r}" if allowed else "it takes no options"
+            raise ValueError(f"options: unknown key(s) {unknown!r} of RedundantPuma-v{self.version}; {takes}")
+        value = options.get(key)
+        if value is None:
+            return None
+        if vector is None:
+            return self.check_task_seed(value)
+        if isinstance(value, np.ndarray):
+            value = value.tolist() if value.ndim == 1 else value
+        if not isinstance(value, (list, tuple)) or len(value) != vector:
+            raise ValueError(
+                f"options['task_seeds'] must be a list of {vector} task seeds (one per sub-env), "
+                f"got {value!r}"
+            )
+        return [self.check_task_seed(v, f"options['task_seeds'][{i}]") for i, v in enumerate(value)]
 
     def place(self, i: int, rng: np.random.Generator, task_seed: int | None = None) -> TaskSetup:
         """Start the episode of arm ``i`` (samples the task in the random suites; v1: the task of

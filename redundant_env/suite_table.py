@@ -35,6 +35,8 @@ Array = NDArray[np.float64]
 #: The built tasks of both splits for the nominal model (``python -m redundant_env.suite_table --build``).
 TABLE_PATH = Path(__file__).with_name("data") / "v1_tasks.npz"
 _NOMINAL = PumaParams()
+#: The command that rebuilds the table.
+REBUILD = "python -m redundant_env.suite_table --build"
 _HARMONICS = {"circle": 1, "ellipse": 1, "figure-eight": 2, "fourier": 3}
 #: Columns of the table: name -> width (the coefficient block is 3 harmonics × (a, b) × 2).
 _COLUMNS = {
@@ -79,16 +81,33 @@ def build_table(seeds: list[int] | None = None, workers: int = 2) -> dict[str, A
 
 
 @functools.lru_cache(maxsize=1)
-def load_table(path: Path = TABLE_PATH) -> tuple[dict[int, int], Array, Array] | None:
-    """``(seed -> row index, rows, model row)`` of the table, or ``None`` if it is absent."""
+def load_table(path: Path | None = None) -> tuple[dict[int, int], Array, Array] | None:
+    """``(seed -> row index, rows, model row)`` of the table at ``path`` (default
+    :data:`TABLE_PATH`), or ``None`` if it is absent; ``ValueError`` if it is damaged."""
+    path = TABLE_PATH if path is None else path
     if not path.exists():
         return None
-    with np.load(path, allow_pickle=False) as z:
-        seeds, rows, model = z["seeds"], z["rows"], z["model"]
-    if rows.shape != (seeds.size, sum(_COLUMNS.values())) or not np.all(np.isfinite(rows)):
-        raise ValueError(
-            f"{path}: malformed task table; rebuild it with python -m redundant_env.suite_table --build"
-        )
+    damaged = f"{path}: the v1 task table is damaged ({{}}); rebuild it with {REBUILD}"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            seeds, rows, model = z["seeds"], z["rows"], z["model"]
+    except Exception as exc:  # BadZipFile, EOFError, KeyError, an object array (pickle), ...
+        raise ValueError(damaged.format(f"{type(exc).__name__}: {exc}")) from exc
+    width, model_width = sum(_COLUMNS.values()), pack_params(_NOMINAL).size
+    if (
+        seeds.ndim != 1
+        or seeds.dtype.kind not in "iu"
+        or rows.dtype.kind != "f"
+        or rows.shape != (seeds.size, width)
+        or model.dtype.kind != "f"
+        or model.shape != (model_width,)
+        or np.unique(seeds).size != seeds.size
+        or not (np.all(np.isfinite(rows)) and np.all(np.isfinite(model)))
+    ):
+        raise ValueError(damaged.format("wrong shapes, types or values"))
+    families = rows[:, 0]
+    if not np.all((families >= 0) & (families < len(FAMILIES)) & (families == np.round(families))):
+        raise ValueError(damaged.format("a path family out of range"))
     return {int(s): i for i, s in enumerate(seeds)}, rows, model
 
 

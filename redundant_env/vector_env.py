@@ -74,24 +74,15 @@ class RedundantPumaVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         from gymnasium.utils import seeding
 
-        if seed is None:
-            if self._rngs is None:
-                self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
-        else:
-            seeds = (
-                [seed + i for i in range(self.num_envs)]
-                if isinstance(seed, (int, np.integer))
-                else list(seed)
-            )
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed must be an int or {self.num_envs} ints, got {len(seeds)}")
-            self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
+        # every argument is checked before any state changes: a refused reset changes nothing
+        seeds = self._seeds(seed)
+        seeds_ = self._core.reset_options(options, self.num_envs)
+        assert seeds_ is None or isinstance(seeds_, list)
+        if seeds is not None:
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        elif self._rngs is None:
+            self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._np_random = self._rngs[0]
-        seeds_ = None if options is None else options.get("task_seeds")
-        if seeds_ is not None and (self.VERSION == 0 or len(seeds_) != self.num_envs):
-            raise ValueError(
-                f"options['task_seeds'] must be {self.num_envs} task seeds (RedundantPuma-v1 only)"
-            )
         for i in range(self.num_envs):
             self._setups[i] = self._core.place(i, self._rngs[i], None if seeds_ is None else seeds_[i])
         self.steps[:] = 0
@@ -106,6 +97,25 @@ class RedundantPumaVectorEnv(VectorEnv):
             core.controller_state(info_)
             info_[f"_{core.state_info[0]}"] = info_["_t"]
         return obs, info_
+
+    def _seeds(self, seed: object) -> list[int] | None:
+        """``seed`` (an int ``s``: ``s + i`` for sub-env ``i``, or one int per sub-env) as a list
+        of non-negative ints; ``ValueError`` otherwise."""
+        if seed is None:
+            return None
+
+        def ok(s: object) -> bool:
+            return bool(not isinstance(s, (bool, np.bool_)) and isinstance(s, (int, np.integer)) and s >= 0)
+
+        if ok(seed):
+            return [int(seed) + i for i in range(self.num_envs)]  # type: ignore[call-overload]
+        if isinstance(seed, np.ndarray) and seed.ndim == 1:
+            seed = seed.tolist()
+        if isinstance(seed, (list, tuple)) and len(seed) == self.num_envs and all(ok(s) for s in seed):
+            return [int(s) for s in seed]
+        raise ValueError(
+            f"seed must be None, an int >= 0 or a list of {self.num_envs} ints >= 0, got {seed!r}"
+        )
 
     def step(self, actions: Any):
         if self._rngs is None:

@@ -293,6 +293,8 @@ BAD_KWARGS = [
     ("torque_limit_factor", 0.5),
     ("max_tracking_error", 0.0),
     ("backend", "cuda"),
+    ("threads", 0),
+    ("threads", "many"),
     ("radius", "big"),
     ("offset", "a"),
     ("ki", 0.0),

@@ -56,7 +56,7 @@ def pool_size() -> int:
         from numba import config
     except ImportError:
         return 1
-    return max(1, int(config.NUMBA_NUM_THREADS))
+    return max(1, int(getattr(config, "NUMBA_NUM_THREADS", 1)))
 
 
 def thread_cap() -> int:
