@@ -49,7 +49,20 @@ class MembershipFunction(nn.Module):
             )
         if not torch.all(torch.isfinite(params)):
             raise ValueError(f"{self.matlab_name} params must be finite")
+        bad = self.degenerate(params)
+        if bool(bad.any()):
+            k = int(torch.nonzero(bad)[0, 0])
+            raise ValueError(
+                f"{self.matlab_name} set {k} has a zero or negative width ({params[k].tolist()}): "
+                "its membership is undefined (0/0)"
+            )
         self.params = nn.Parameter(params.clone())
+
+    @staticmethod
+    def degenerate(params: torch.Tensor) -> torch.Tensor:
+        """``(n,)`` bool: the sets whose parameters make the membership undefined (a zero width:
+        a division by zero). None by default."""
+        return torch.zeros(params.shape[0], dtype=torch.bool)
 
     @property
     def n(self) -> int:
@@ -82,6 +95,10 @@ class GBellMF(MembershipFunction):
         c, s = cls._grid(n, lo, hi)
         return cls(torch.stack([torch.full_like(c, s / 2), torch.full_like(c, 2.0), c], dim=1))
 
+    @staticmethod
+    def degenerate(params: torch.Tensor) -> torch.Tensor:
+        return params[:, 0] == 0.0  # the width a
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         a, b, c = self.params[:, 0], self.params[:, 1], self.params[:, 2]
         u = ((x[:, None] - c) / a) ** 2  # |(x-c)/a|^(2b) = (((x-c)/a)^2)^b, smooth in a, b, c
@@ -98,6 +115,10 @@ class GaussMF(MembershipFunction):
     def init_grid(cls, n: int, lo: float = 0.0, hi: float = 1.0) -> GaussMF:
         c, s = cls._grid(n, lo, hi)
         return cls(torch.stack([torch.full_like(c, (s / 2) / math.sqrt(2 * math.log(2))), c], dim=1))
+
+    @staticmethod
+    def degenerate(params: torch.Tensor) -> torch.Tensor:
+        return params[:, 0] == 0.0  # the width σ
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         sigma, c = self.params[:, 0], self.params[:, 1]
@@ -147,6 +168,10 @@ class PiMF(MembershipFunction):
         mid = (a + b) / 2
         y = torch.where(x <= mid, lo, hi)
         return torch.where(x <= a, torch.zeros_like(y), torch.where(x >= b, torch.ones_like(y), y))
+
+    @staticmethod
+    def degenerate(params: torch.Tensor) -> torch.Tensor:
+        return (params[:, 1] <= params[:, 0]) | (params[:, 3] <= params[:, 2])  # the ramps' widths
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         a, b, c, d = (self.params[:, i] for i in range(4))

@@ -214,10 +214,19 @@ class ANFIS(nn.Module):
             net = cls(n, list(m), kind, [tuple(r) for r in ranges.tolist()])
         except ValueError as exc:
             raise ValueError(f"corrupt ANFIS file: {exc}") from exc
+        try:
+            mfs = [type(mf)(torch.from_numpy(p)) for p, mf in zip(prem, net.memberships, strict=True)]
+        except ValueError as exc:  # a zero width: NaN memberships
+            raise ValueError(f"corrupt ANFIS file: {exc}") from exc
         with torch.no_grad():
-            for p, mf in zip(prem, net.memberships, strict=True):
-                mf.params.copy_(torch.from_numpy(p))
+            for mf, checked in zip(net.memberships, mfs, strict=True):
+                mf.params.copy_(checked.params)
             net.consequents.copy_(torch.from_numpy(cons))
+        points = max(2, min(33, int(4096 ** (1.0 / n))))  # a grid of at most about 4,096 inputs
+        axes = [np.linspace(lo, hi, points) for lo, hi in ranges.tolist()]
+        grid = np.stack(np.meshgrid(*axes), axis=-1)
+        if not np.all(np.isfinite(net.predict(grid.reshape(-1, n)))):
+            raise ValueError("corrupt ANFIS file: the net's output is not finite over its input range")
         return net
 
     @classmethod

@@ -36,6 +36,8 @@ import gymnasium as gym
 from redundant_env.files import atomic_path, atomic_write_text
 from redundant_env.files import read_json as _read_json
 
+from .policy_shapes import check_settings, expected_shapes, header_shapes
+
 __all__ = [
     "AGENTS",
     "CONFIG_FILE",
@@ -211,24 +213,47 @@ def load_policy(folder: str | Path, agents: str | Path | None = AGENTS) -> tuple
     env_kwargs = cfg.get("env_kwargs", {})
     if not isinstance(env_kwargs, dict) or not _is_json_value(env_kwargs):
         raise ValueError(f"{where}: env_kwargs must be an object of plain JSON values")
+    m = _FOLDER.match(folder.name)
+    if m and (m["algo"], int(m["seed"])) != (algo, seed):
+        raise ValueError(
+            f"{folder}: the folder's name says {m['algo']} seed {int(m['seed'])}, its {CONFIG_FILE} "
+            f"{algo} seed {seed}; a shipped agent's folder is <algo>-seed<S> of its config"
+        )
     settings = cfg.get("policy")
     cls_module, cls_name = _POLICY_CLASSES[algo]
     if not isinstance(settings, dict) or settings.get("class") != cls_name:
         raise ValueError(f"{where}: 'policy.class' must be {cls_name!r} for {algo}")
     kwargs = _settings_kwargs(settings, where)
-    if weights.stat().st_size > MAX_WEIGHTS_BYTES:
-        raise ValueError(f"{weights}: larger than {MAX_WEIGHTS_BYTES} bytes")
     try:
-        state = load_file(str(weights), device="cpu")
-    except (SafetensorError, OSError, ValueError) as exc:
-        raise ValueError(f"{weights}: not a safetensors file ({exc})") from exc
-
+        check_settings(algo, settings["kwargs"])
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from exc
     try:
         env = gym.make(env_id, **env_kwargs)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: env_kwargs do not make {env_id} ({exc})") from exc
     obs_space, act_space = env.observation_space, env.action_space
     env.close()
+    # the network the settings declare must be the one the file holds, before anything is built
+    size = weights.stat().st_size
+    if size > MAX_WEIGHTS_BYTES:
+        raise ValueError(f"{weights}: larger than {MAX_WEIGHTS_BYTES} bytes")
+    held = header_shapes(weights, size)
+    dims = (obs_space.shape or (0,))[0], (act_space.shape or (0,))[0]
+    want = expected_shapes(algo, settings["kwargs"], int(dims[0]), int(dims[1]))
+    if held != want:
+        diff = sorted(set(held) ^ set(want)) or [k for k in want if held[k] != want[k]]
+        raise ValueError(
+            f"{weights}: the tensors do not match the network of {where} (first differences: {diff[:3]}, "
+            f"e.g. {diff[0]!r}: file {held.get(diff[0])}, settings {want.get(diff[0])})"
+        )
+    try:
+        state = load_file(str(weights), device="cpu")
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise ValueError(f"{weights}: not a safetensors file ({exc})") from exc
+    for name, tensor in state.items():
+        if not bool(tensor.isfinite().all()):
+            raise ValueError(f"{weights}: tensor {name!r} holds non-finite weights (NaN or inf)")
     try:
         policy = _import(cls_module, cls_name)(obs_space, act_space, lambda _: 0.0, **kwargs)
     except (TypeError, ValueError) as exc:

@@ -269,3 +269,18 @@ def test_committed_paper_nets_load_and_match_table_1():
     a = pol(obs)
     assert a.shape == (2, 1) and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1)
     assert MISOPolicy.from_folder()(obs[0]).shape == (1,)
+
+
+@pytest.mark.parametrize("kind,col", [("gbellmf", 0), ("gaussmf", 0), ("pimf", 1)])
+def test_a_net_with_a_zero_premise_width_is_refused(tmp_path, kind, col):
+    """A zero width made every membership 0/0: the net loaded and predicted NaN."""
+    net = ANFIS(1, [3], kind, [(0.0, 1.0)])
+    d = net.to_dict()
+    prem = d["premises"][0]
+    prem[1][col] = prem[1][0] if kind == "pimf" else 0.0  # pimf: b = a, a ramp of zero width
+    path = tmp_path / "net.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(ValueError, match="width"):
+        ANFIS.load(path)
+    with pytest.raises(ValueError, match="width"):
+        make_mf(kind, 3).__class__(torch.tensor(prem))

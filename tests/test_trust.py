@@ -13,6 +13,7 @@ import zipfile
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from baselines import agents as ag
@@ -134,7 +135,7 @@ def test_the_hostile_weights_are_refused_by_the_loader(malicious):
         (lambda c: c.update(env_kwargs={"entry_point": "os:system"}), "env_kwargs"),
         (lambda c: c["policy"]["kwargs"].update(activation_fn="os.system"), "activation_fn"),
         (lambda c: c["policy"]["kwargs"].update(optimizer_class="Adam"), "optimizer_class"),
-        (lambda c: c["policy"]["kwargs"].update(net_arch=[32, 32]), "weights do not fit"),
+        (lambda c: c["policy"]["kwargs"].update(net_arch=[32, 32]), "do not match the network"),
         (lambda c: c["policy"].update({"class": "ActorCriticPolicy"}), "policy.class"),
     ],
 )
@@ -227,3 +228,116 @@ def test_rows_load_only_when_asked_for(tmp_path, monkeypatch):
         [entries["no-avoidance"]], episodes=1, out=None, progress=False, env_kwargs={"max_episode_steps": 5}
     )
     assert calls == []
+
+
+# ------------------------------------------------------------------ declared networks, weights
+V1_SHIPPED = ROOT / "leaderboards" / "agents" / "v1"
+
+
+@pytest.mark.parametrize(
+    "mutate,match",
+    [
+        (lambda k: k.update(net_arch=[30000, 30000]), "net_arch"),  # about 18 GB if built
+        (lambda k: k.update(n_critics=100000), "n_critics"),  # a minute and 2.3 GB if built
+        (lambda k: k.update(net_arch=[-64, 64]), "net_arch"),
+        (lambda k: k.update(net_arch={"pi": "x"}), "net_arch"),
+        (lambda k: k.update(net_arch={"pi": [64, 64], "vf": [64]}), "net_arch"),  # SAC's second net is qf
+        (lambda k: k.update(net_arch=[64] * 9), "net_arch"),
+        (lambda k: k.update(use_sde=True), "use_sde"),
+        (lambda k: k.update(log_std_init=1e300), "log_std_init"),
+        (lambda k: k.update(dropout=0.5), "dropout"),
+        (lambda k: k.update(features_extractor_kwargs={"features_dim": 10**9}), "features_extractor_kwargs"),
+        (lambda k: k.update(net_arch=[64, 65]), "do not match the network"),  # fits the schema, not the file
+        (lambda k: k.update(n_critics=3), "do not match the network"),
+    ],
+)
+def test_a_declared_network_is_checked_before_anything_is_built(tmp_path, monkeypatch, mutate, match):
+    import torch.nn
+
+    built = []
+
+    def no_layers(*args, **kwargs):
+        built.append(args)
+        raise AssertionError("a layer was built")
+
+    monkeypatch.setattr(torch.nn.Linear, "__init__", no_layers)
+    agents = tmp_path / "agents"
+    d = agents / "sac-seed0"
+    shutil.copytree(SHIPPED, d)
+    cfg = json.loads((d / "config.json").read_text())
+    mutate(cfg["policy"]["kwargs"])
+    (d / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ValueError, match=match):
+        ag.load_policy(d, agents)
+    assert built == []
+
+
+def _rewrite_weights(path: Path, edit) -> None:
+    from safetensors.torch import load_file, save_file
+
+    tensors = load_file(str(path))
+    edit(tensors)
+    save_file(tensors, str(path))
+
+
+def test_non_finite_weights_are_refused_at_load(tmp_path):
+    agents = tmp_path / "agents"
+    d = agents / "ppo-seed0"
+    shutil.copytree(V1_SHIPPED / "ppo-seed0", d)
+    _rewrite_weights(d / "policy.safetensors", lambda t: t["action_net.weight"].__setitem__((0, 3), np.nan))
+    with pytest.raises(ValueError, match=r"action_net\.weight.*non-finite"):
+        ag.load_policy(d, agents)
+
+
+def test_a_truncated_or_padded_weights_file_is_refused(tmp_path):
+    agents = tmp_path / "agents"
+    d = agents / "td3-seed0"
+    shutil.copytree(V1_SHIPPED / "td3-seed0", d)
+    w = d / "policy.safetensors"
+    data = w.read_bytes()
+    for damaged in (data[:-4], data + b"\0" * 8, data[:5]):
+        w.write_bytes(damaged)
+        with pytest.raises(ValueError, match=r"safetensors|truncated"):
+            ag.load_policy(d, agents)
+
+
+def test_a_folder_whose_name_and_config_disagree_is_refused(tmp_path):
+    """``evil-seed0`` holding SAC weights was the row ``evil``; ``sac-seed7`` holding seed 0 too."""
+    agents = tmp_path / "agents"
+    for name in ("evil-seed0", "sac-seed7"):
+        shutil.copytree(SHIPPED, agents / name)
+        with pytest.raises(ValueError, match="folder's name"):
+            ag.load_policy(agents / name, agents)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize(
+    "net_arch", [[64, 64], [7], [], {"pi": [5, 6], "qf": [4]}, {"pi": [3], "vf": [8, 2]}], ids=str
+)
+@pytest.mark.parametrize("n_critics", [1, 3])
+def test_the_declared_shapes_are_those_sb3_builds(algo, net_arch, n_critics):
+    from baselines.policy_shapes import check_settings, expected_shapes
+
+    second = "vf" if algo == "ppo" else "qf"
+    if isinstance(net_arch, dict) and second not in net_arch:
+        return
+    env = gym.make("RedundantPuma-v1")
+    kwargs = {"net_arch": net_arch} | ({} if algo == "ppo" else {"n_critics": n_critics})
+    check_settings(algo, kwargs)
+    module, name = ag._POLICY_CLASSES[algo]
+    policy = ag._import(module, name)(env.observation_space, env.action_space, lambda _: 0.0, **kwargs)
+    built = {k: tuple(v.shape) for k, v in policy.state_dict().items()}
+    assert built == expected_shapes(algo, kwargs, 24, 1)
+
+
+def test_every_shipped_agent_declares_the_network_its_file_holds():
+    from baselines.policy_shapes import expected_shapes, header_shapes
+
+    for root, obs_dim in ((ROOT / "leaderboards" / "agents", 21), (V1_SHIPPED, 24)):
+        for algo, runs in ag.discover(root).items():
+            for _, folder in runs:
+                cfg = json.loads((folder / "config.json").read_text())
+                w = folder / "policy.safetensors"
+                assert header_shapes(w, w.stat().st_size) == expected_shapes(
+                    algo, cfg["policy"]["kwargs"], obs_dim, 1
+                )
