@@ -28,8 +28,8 @@ from anfis.policy import MODELS, shape_inputs
 from anfis.train import hybrid_train
 from redundant_env.layout import MAX_SELF_MOTION_SPEED
 
-from .benchmark import SETTINGS
 from .policies import MultiCriterionPolicy
+from .v1_scoring import SETTINGS
 
 __all__ = ["collect", "main", "train"]
 

@@ -1,4 +1,6 @@
-"""The learning-curve figure of the shipped agents, against the classical rows of the leaderboard."""
+"""The learning curves of the shipped agents, against the classical rows of the leaderboard: the
+v0 figure (``python -m baselines.train --plot``) and the v1 curves with their data
+(``python -m baselines.benchmark curves``)."""
 
 from __future__ import annotations
 
@@ -8,12 +10,16 @@ from typing import Any
 
 import numpy as np
 
-from redundant_env.files import atomic_savefig, read_consistent
+from redundant_env.files import atomic_savefig, atomic_write_group, figure_png, read_consistent
+from redundant_env.provenance import RUN_SUFFIX, run_record
 
 from .agents import AGENTS, LEADERBOARDS
 from .leaderboard import ENV_ID
+from .metrics import bootstrap_iqm
+from .runtime import one_torch_thread
+from .v1_scoring import SETTINGS, V1_EVAL_SEEDS, V1_ID, learned_rows, make_row, rollout, v1_agents_folder
 
-__all__ = ["plot_learning_curves", "plot_v1_learning_curves"]
+__all__ = ["plot_learning_curves", "plot_v1_learning_curves", "v1_learning_curves", "write_curves"]
 
 
 def plot_learning_curves(
@@ -69,7 +75,7 @@ def plot_learning_curves(
 
 
 def plot_v1_learning_curves(data: dict[str, Any], title: str):
-    """The figure of :func:`baselines.benchmark.v1_learning_curves`: IQM over seeds with its 95 % CI band per
+    """The figure of :func:`v1_learning_curves`: IQM over seeds with its 95 % CI band per
     algorithm, the classical rows as horizontal lines; a full and a zoomed panel."""
     import matplotlib
 
@@ -102,3 +108,54 @@ def plot_v1_learning_curves(data: dict[str, Any], title: str):
     axes[1].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return fig
+
+
+def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
+    """The v1 agents' learning curves: per algorithm, at each evaluation, the IQM over training
+    seeds of their score (the IQM of the returns on the train tasks of
+    :data:`V1_EVAL_SEEDS`) with its 95 % bootstrap CI over seeds; and the
+    classical rows' and the ANFIS's score on the same train tasks (their horizontal lines)."""
+    from .agents import discover, read_json
+    from .metrics import iqm
+
+    root = Path(agents) if agents is not None else v1_agents_folder()
+    one_torch_thread()
+    curves: dict[str, Any] = {}
+    for algo, runs in discover(root).items():
+        hists = {int(s): read_json(f / "history.json", 16 * 1024 * 1024) for s, f in runs}
+        steps = sorted(set.intersection(*[{h["timesteps"] for h in hist} for hist in hists.values()]))
+        points = []
+        for t in steps:
+            vals = [next(h["return"] for h in hist if h["timesteps"] == t) for hist in hists.values()]
+            mid, lo, hi = bootstrap_iqm([vals])
+            points.append({"timesteps": t, "iqm": mid, "ci": [lo, hi], "seeds": vals})
+        walls = [hist[-1]["wall_s"] for hist in hists.values() if hist]
+        curves[algo] = {"seeds": sorted(hists), "points": points, "wall_s": walls}
+    lines = {}
+    for name in ("analytic-gradient", "multi-criterion"):
+        eps = rollout(make_row(name, SETTINGS[name]), V1_EVAL_SEEDS, split="train")
+        lines[name] = float(iqm(np.array([e["return"] for e in eps])))
+    for p in learned_rows():
+        lines[p.name] = float(iqm(np.array([e["return"] for e in rollout(p, V1_EVAL_SEEDS, split="train")])))
+    return {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train", "curves": curves, "lines": lines}
+
+
+def write_curves(out: Path) -> dict[str, Any]:
+    """``python -m baselines.benchmark curves``: the shipped v1 agents' learning curves (IQM over
+    seeds, 95 % CIs) against the classical rows on the same train tasks, as JSON and a figure."""
+    from .curves import plot_v1_learning_curves
+
+    data = v1_learning_curves()
+    data["command"] = "python -m baselines.benchmark curves"
+    stem = f"{V1_ID}-learning-curves"
+    fig = plot_v1_learning_curves(data, f"{V1_ID}: agents (train split) against the classical rows")
+    atomic_write_group(
+        out,
+        stem,
+        {
+            f"{stem}.json": json.dumps(data, indent=1) + "\n",
+            f"figures/v1/{stem}.png": figure_png(fig),
+            f"{stem}{RUN_SUFFIX}": json.dumps(run_record(data["command"]), indent=1) + "\n",
+        },
+    )
+    return data

@@ -44,7 +44,6 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -54,12 +53,14 @@ import numpy as np
 import redundant_env  # noqa: F401  (registers the env)
 from redundant_env.env import RedundantPumaEnv
 from redundant_env.layout import H_MAX, STEP
-from redundant_env.provenance import git_commit, versions
+from redundant_env.provenance import run_record
 
 from .agents import AGENTS
 from .leaderboard import (
     CONTROLLER_TEXT,
     ENV_ID,
+    machine_part,
+    policy_time_markdown,
     read_leaderboard,
     render_figures,
     render_markdown,
@@ -68,6 +69,7 @@ from .leaderboard import (
 )
 from .metrics import aggregate, episode_metrics
 from .policies import Policy, SB3Policy, classical_policies
+from .runtime import Progress, one_torch_thread
 
 #: The ``controller`` options a leaderboard can run under.
 CONTROLLERS = tuple(CONTROLLER_TEXT)
@@ -182,8 +184,7 @@ def evaluate(
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
-    from tqdm.auto import tqdm
-
+    t0 = time.perf_counter()
     base_kwargs = {"task": task, "controller": controller, **(env_kwargs or {})}
     seeds = list(range(episodes))
     results: dict[str, Any] = {
@@ -195,20 +196,19 @@ def evaluate(
         "seeds": seeds,
         "primary_score": "return",
         "command": command,
-        "git_commit": git_commit(),
-        "versions": versions(),
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "h_max": H_MAX,
         "policies": {},
     }
     traces: dict[str, AgentTrace] = {}
     setups: dict[str, Any] = {}
     total = sum(len(e.strata) for e in entries) * episodes
-    bar = tqdm(total=total, desc="episodes", disable=not progress, leave=False)
+    bar = Progress(f"{stem(task, controller)} leaderboard", total, len(entries), progress)
     for entry in entries:
         row: dict[str, Any] = {"status": "ok", "reason": "", "note": entry.note, "episodes": []}
         try:
-            for stratum, policy in zip(entry.strata, entry.load(), strict=True):
+            policies = entry.load()
+            one_torch_thread(if_imported=True)  # a learned row's network: one thread, as in training
+            for stratum, policy in zip(entry.strata, policies, strict=True):
                 kwargs = {**base_kwargs, **policy.env_kwargs}
                 if controller != "pinv" and kwargs["controller"] != controller:
                     raise ValueError(
@@ -225,7 +225,7 @@ def evaluate(
                     if rec is not None:
                         traces[entry.name] = rec
                         setups[entry.name] = _puma(env).setup
-                    bar.update(1)
+                    bar.add(1)
                 env.close()
             row["aggregate"] = {k: list(v) for k, v in aggregate(row["episodes"]).items()}
         except Exception as exc:  # a failing policy becomes a failed row; the others go on
@@ -235,12 +235,16 @@ def evaluate(
                 "note": entry.note,
                 "episodes": row["episodes"],
             }
+        skipped = len(entry.strata) * episodes - len(row["episodes"])
+        bar.row_done(entry.name, row["reason"], skipped if row["status"] == "failed" else 0)
         results["policies"][entry.name] = row
     bar.close()
+    pure, times = machine_part(results)
+    results["run"] = run_record(command, wall_seconds=time.perf_counter() - t0, policy_us=times)
     if out is not None:
         where = f"figures/{task}" if controller == "pinv" else f"figures/{task}-{controller}"
         pngs = render_figures(traces, setups, where) if figures and traces else {}
-        write_leaderboard(results, Path(out), pngs)
+        write_leaderboard(pure, Path(out), pngs, results["run"])
     return results
 
 
@@ -311,7 +315,7 @@ def available_entries(agents: Path = AGENTS, models: Path | None = None) -> dict
     return entries
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m baselines.evaluate", description=__doc__.split("\n")[0])
     parser.add_argument(
         "--policies",
@@ -320,13 +324,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="NAME",
         help="rows to evaluate (default: all): the classical baselines "
         f"({', '.join(p.name for p in classical_policies())}), anfis, anfis-miso and one row per "
-        "algorithm of the shipped agents",
+        "algorithm of the shipped agents (v1: its own rows, `python -m baselines.benchmark`)",
     )
     parser.add_argument(
         "--agents",
         type=Path,
-        default=AGENTS,
-        help="folder of shipped SB3 agents (default: leaderboards/agents); only the safe format is read",
+        default=None,
+        help="folder of shipped SB3 agents (default: leaderboards/agents, v1: leaderboards/agents/v1); "
+        "only the safe format is read",
     )
     parser.add_argument(
         "--anfis-models",
@@ -334,12 +339,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
         help="folder of the ANFIS nets (default: anfis/models, as `python -m anfis.train` writes them)",
     )
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per policy (seeds 0…N-1)")
+    parser.add_argument(
+        "--episodes", type=int, default=None, help="v0: episodes per policy (seeds 0…N-1; default 10)"
+    )
     parser.add_argument(
         "--task",
         choices=["default", "random", "random-mismatch"],
         default="default",
-        help="the paper's task, or a held-out suite: random circles (with perturbed plants)",
+        help="the paper's task, or a held-out suite: random circles (with perturbed plants); "
+        "v1: random-mismatch is its perturbed variant",
     )
     parser.add_argument(
         "--controller",
@@ -349,7 +357,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     parser.add_argument(
         "--env",
         choices=["v0", "v1"],
@@ -357,19 +365,61 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="v0: the paper's task (this evaluator); v1: the benchmark's test split, as "
         "`python -m baselines.benchmark evaluate` (--task random-mismatch: its perturbed variant)",
     )
+    return parser
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command that rewrites this leaderboard: its options that change what it holds (not
+    ``--out``, ``--no-progress``), so the file is the same whichever way it was asked for."""
+    cmd = ["python -m baselines.evaluate"]
+    if args.task != "default":
+        cmd.append(f"--task {args.task}")
+    if args.controller != "pinv":
+        cmd.append(f"--controller {args.controller}")
+    if args.episodes not in (None, 10):
+        cmd.append(f"--episodes {args.episodes}")
+    if args.policies:
+        cmd.append("--policies " + " ".join(args.policies))
+    for flag, path in (("--agents", args.agents), ("--anfis-models", args.anfis_models)):
+        if path is not None:
+            cmd.append(f"{flag} {_shown(path)}")
+    if args.no_figures:
+        cmd.append("--no-figures")
+    return " ".join(cmd)
+
+
+def _main_v1(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """``--env v1``: the v1 leaderboard with every flag that applies to it; the others refused."""
+    if args.episodes is not None:
+        parser.error("--episodes applies to v0: the v1 leaderboard scores its fixed 60 test tasks")
+    if args.task == "random":
+        parser.error("--task random is a v0 suite; v1's variant is --task random-mismatch (perturbed plants)")
+    from .benchmark import main as benchmark_main
+
+    argv = ["evaluate", "--out", str(args.out), "--controller", args.controller]
+    argv += ["--perturbed"] if args.task == "random-mismatch" else []
+    argv += ["--policies", *args.policies] if args.policies else []
+    argv += ["--agents", str(args.agents)] if args.agents is not None else []
+    argv += ["--anfis-models", str(args.anfis_models)] if args.anfis_models is not None else []
+    argv += ["--no-figures"] if args.no_figures else []
+    argv += ["--no-progress"] if args.no_progress else []
+    return benchmark_main(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _parser()
     args = parser.parse_args(argv)
     if args.env == "v1":
-        from .benchmark import main as benchmark_main
-
-        extra = ["--perturbed"] if args.task == "random-mismatch" else []
-        return benchmark_main(["evaluate", "--out", str(args.out), "--controller", args.controller, *extra])
-    if args.episodes < 1:
+        return _main_v1(parser, args)
+    episodes = 10 if args.episodes is None else args.episodes
+    if episodes < 1:
         parser.error("--episodes must be >= 1")
-    known = available_entries(args.agents, args.anfis_models)
+    agents = AGENTS if args.agents is None else args.agents
+    known = available_entries(agents, args.anfis_models)
     classical = {p.name for p in classical_policies()} | {"anfis", "anfis-miso"}
     if not set(known) - classical:
         print(
-            f"warning: no shipped SB3 agents in {args.agents} (folders <algo>-seed<S>/ with "
+            f"warning: no shipped SB3 agents in {agents} (folders <algo>-seed<S>/ with "
             "policy.safetensors and config.json): the leaderboard has no SB3 rows",
             file=sys.stderr,
         )
@@ -377,24 +427,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [n for n in names if n not in known]
     if unknown:
         parser.error(f"unknown policies {unknown}; known: {list(known)}")
-    command = "python -m baselines.evaluate" + (
-        "" if argv is None and len(sys.argv) <= 1 else " " + " ".join(sys.argv[1:] if argv is None else argv)
-    )
-    t0 = time.perf_counter()
     results = evaluate(
         [known[n] for n in names],
-        args.episodes,
+        episodes,
         args.task,
         args.out,
         not args.no_figures,
         not args.no_progress,
-        command,
+        _command(args),
         controller=args.controller,
     )
-    print(render_markdown(results))
+    print(render_markdown(machine_part(results)[0]))
+    print("Policy time per call on this machine (µs, IQM [95 % CI]; compare rows of one run only):\n")
+    print(policy_time_markdown(results))
     written = args.out / stem(args.task, args.controller)
-    print(f"written: {written}.md, .json" + ("" if args.no_figures else ", figures/"))
-    print(f"wall time: {time.perf_counter() - t0:.1f} s")
+    print(f"written: {written}.md, .json, .run.json" + ("" if args.no_figures else ", figures/"))
+    print(f"wall time: {results['run']['wall_seconds']:.1f} s")
     return 0
 
 

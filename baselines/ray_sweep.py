@@ -59,7 +59,7 @@ from redundant_env.files import atomic_write_group, atomic_write_text
 from redundant_env.provenance import git_commit, versions
 
 from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
-from .benchmark import V1_ID
+from .v1_scoring import V1_ID
 
 __all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search", "trial_key", "tuned"]
 

@@ -69,12 +69,12 @@ from .agents import (
     policy_settings,
     save_policy,
 )
-from .benchmark import V1_EVAL_SEEDS, V1_ID, rollout
 from .checkpoints import BEST_RECORD, Checkpoints, Clock, forget_best_after
 from .curves import plot_learning_curves
 from .evaluate import ENV_ID, run_episode
 from .metrics import iqm
 from .policies import SB3Policy
+from .v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 

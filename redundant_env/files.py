@@ -93,12 +93,13 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 
 def figure_png(fig, dpi: int = 90) -> bytes:
-    """A matplotlib figure as PNG bytes; the figure is closed (even on failure)."""
+    """A matplotlib figure as PNG bytes, without the ``Software`` tag that names matplotlib's
+    version (the bytes depend on the figure alone); the figure is closed (even on failure)."""
     import matplotlib.pyplot as plt
 
     try:
         buf = io.BytesIO()
-        fig.savefig(buf, dpi=dpi, format="png")
+        fig.savefig(buf, dpi=dpi, format="png", metadata={"Software": None})
         return buf.getvalue()
     finally:
         plt.close(fig)

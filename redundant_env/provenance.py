@@ -1,7 +1,12 @@
 """Where a result came from: the package versions and the git commit of the checkout.
 
-Every artefact the project writes (leaderboards, sweeps, training runs) records both, so a number
-can be traced back to the code and the libraries that produced it.
+A committed artefact (a leaderboard, a sweep, a figure) is a pure function of the code and the
+seeds: rerunning its command on any machine rewrites it byte for byte, so ``git status`` stays
+clean and anyone can verify it. What a run knows beyond that — its commit, its date, the package
+versions it ran with, its wall times and the policies' time per call — goes to the run's record
+(:func:`run_record`), written beside the artefact as ``<stem>.run.json`` (:data:`RUN_SUFFIX`),
+which git ignores. Training runs, whose results are not reproducible bit for bit, record both in
+their own ``config.json``.
 """
 
 from __future__ import annotations
@@ -9,9 +14,14 @@ from __future__ import annotations
 import importlib.metadata as md
 import platform
 import subprocess
+from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
-__all__ = ["PACKAGES", "git_commit", "versions"]
+__all__ = ["PACKAGES", "RUN_SUFFIX", "git_commit", "run_record", "versions"]
+
+#: The suffix of a run's record beside its artefact ``<stem>`` (ignored by git).
+RUN_SUFFIX = ".run.json"
 
 #: The distributions whose versions a result records.
 PACKAGES = ("numpy", "scipy", "gymnasium", "numba", "torch", "stable-baselines3", "redundant-puma")
@@ -46,3 +56,15 @@ def git_commit() -> str:
         return head + (" +uncommitted" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def run_record(command: str, **extra: Any) -> dict[str, Any]:
+    """The machine-dependent record of a run of ``command``: the commit, the date (UTC), the
+    package versions and ``extra`` (wall times, policy times), for ``<stem>.run.json``."""
+    return {
+        "command": command,
+        "git_commit": git_commit(),
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "versions": versions(),
+        **extra,
+    }

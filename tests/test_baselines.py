@@ -193,6 +193,15 @@ def test_evaluator_smoke_with_failing_policies(tmp_path):
     for name in ("no-avoidance", "analytic-gradient", "comparison"):
         assert (tmp_path / "figures" / "default" / f"{name}.png").stat().st_size > 10_000
     assert not [p for p in tmp_path.rglob("*") if p.name.startswith(".")]  # no temporary files left
+    # what depends on the machine is in the run's record only (git ignores it)
+    text = (tmp_path / "RedundantPuma-v0.json").read_text() + md
+    for word in ('"git_commit"', '"created"', '"versions"', "policy_us", "policy time per call (µs)"):
+        assert word not in text, word
+    run = json.loads((tmp_path / "RedundantPuma-v0.run.json").read_text())
+    assert {"git_commit", "created", "versions", "wall_seconds"} <= set(run)
+    assert set(run["policy_us"]) == {"no-avoidance", "analytic-gradient"}
+    png = (tmp_path / "figures" / "default" / "comparison.png").read_bytes()
+    assert b"Software" not in png and b"atplotlib" not in png  # no version-dependent tag
 
 
 def test_a_crash_while_writing_keeps_the_old_leaderboard(tmp_path, monkeypatch):

@@ -92,8 +92,8 @@ def test_committed_perturbed_table_under_adaptive_control_ranks_as_the_nominal_o
 def test_v1_agent_rows_and_curves(tmp_path):
     """An agent trained on v1 (train split) and shipped: its folder becomes a leaderboard row
     with its seeds as strata, and its history a learning curve."""
-    from baselines.benchmark import agent_rows, rollout_agents, summarize_row, v1_learning_curves
-    from baselines.curves import plot_v1_learning_curves
+    from baselines.benchmark import agent_rows, rollout_agents, summarize_row
+    from baselines.curves import plot_v1_learning_curves, v1_learning_curves
     from baselines.train import ship, train
 
     agents = tmp_path / "v1"
@@ -135,3 +135,99 @@ def test_committed_v1_leaderboard_best_agent_beats_the_paper_method():
     assert rows[best]["prob_improvement"] > 0.5
     for s in data["sets"].values():
         assert s["rows"][best]["return_iqm"] > s["rows"]["analytic-gradient"]["return_iqm"]
+
+
+# ------------------------------------------------------------------ faults stay in their rows
+def _planted(tmp_path: Path) -> Path:
+    """A copy of the shipped v1 agents with one truncated and one NaN-weight agent."""
+    import shutil
+
+    from safetensors.torch import load_file, save_file
+
+    agents = tmp_path / "agents"
+    shutil.copytree(ROOT / "leaderboards" / "agents" / "v1", agents)
+    w = agents / "ppo-seed2" / "policy.safetensors"
+    w.write_bytes(w.read_bytes()[: w.stat().st_size // 2])
+    w = agents / "sac-seed3" / "policy.safetensors"
+    tensors = load_file(str(w))
+    tensors["actor.mu.weight"][0, 0] = float("nan")
+    save_file(tensors, str(w))
+    return agents
+
+
+def test_one_bad_agent_fails_only_its_row(tmp_path, monkeypatch):
+    """A truncated agent and a NaN-weight agent fail their rows with the reason; a policy that
+    raises mid-episode fails its row; a damaged v1 ANFIS too; every other row is written."""
+    from baselines import benchmark, v1_scoring
+    from baselines.policies import CallablePolicy
+
+    def explode(obs):
+        raise RuntimeError("boom")
+
+    rows = v1_scoring.classical_rows
+    monkeypatch.setattr(
+        v1_scoring, "classical_rows", lambda c="pinv": [*rows(c)[:3], CallablePolicy(explode, "exploding")]
+    )
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "v1.json").write_text('{"format": "redundant-puma/anfis/v1", "n_inputs": 2')
+    out = tmp_path / "out"
+    rows_ = ["no-avoidance", "analytic-gradient", "exploding", "anfis-v1", "ppo", "sac"]
+    res = benchmark.evaluate(
+        out, agents=_planted(tmp_path), models=models, figures=False, progress=False, rows=rows_
+    )
+    assert set(res["failed"]) == {"exploding", "anfis-v1", "ppo", "sac"}
+    assert "truncated" in res["failed"]["ppo"] and "ppo-seed2" in res["failed"]["ppo"]
+    assert "non-finite" in res["failed"]["sac"] and "sac-seed3" in res["failed"]["sac"]
+    assert "boom" in res["failed"]["exploding"] and "v1.json" in res["failed"]["anfis-v1"]
+    written = json.loads((out / f"{V1_ID}.json").read_text())
+    assert set(written["rows"]) == {"no-avoidance", "analytic-gradient"}
+    assert set(written["failed"]) == set(res["failed"])
+    md = (out / f"{V1_ID}.md").read_text()
+    assert "Failed rows" in md and "`ppo`: ValueError" in md and "| analytic-gradient |" in md
+
+
+def test_the_evaluator_cli_honours_or_refuses_each_flag_on_v1(tmp_path):
+    from baselines import evaluate as ev
+
+    out = tmp_path / "out"
+    args = ["--env", "v1", "--out", str(out), "--no-progress", "--no-figures"]
+    assert ev.main([*args, "--policies", "constant-drift", "no-avoidance"]) == 0
+    written = json.loads((out / f"{V1_ID}.json").read_text())
+    assert set(written["rows"]) == {"constant-drift", "no-avoidance"}
+    assert written["command"] == (
+        "python -m baselines.benchmark evaluate --policies constant-drift no-avoidance --no-figures"
+    )
+    assert not (out / "figures").exists()
+    for bad in (["--episodes", "3"], ["--task", "random"], ["--policies", "nonexistent"]):
+        with pytest.raises(SystemExit):
+            ev.main([*args, *bad])
+    assert ev.main([*args, "--agents", str(tmp_path / "none"), "--policies", "no-avoidance"]) == 0
+
+
+def _keys(obj) -> set[str]:
+    if isinstance(obj, dict):
+        return set(obj) | {k for v in obj.values() for k in _keys(v)}
+    if isinstance(obj, list):
+        return {k for v in obj for k in _keys(v)}
+    return set()
+
+
+#: What depends on the machine or the moment: never in a committed file.
+MACHINE_KEYS = {"commit", "git_commit", "created", "versions", "wall_seconds", "classical_seconds",
+                "policy_us", "policy_us_per_step"}  # fmt: skip
+
+
+def test_a_written_table_holds_nothing_that_depends_on_the_machine(tmp_path):
+    """The committed files are a pure function of the code and the seeds: no commit, date,
+    versions or timings (those go to ``<stem>.run.json``, which git ignores)."""
+    import re
+
+    from baselines import benchmark
+
+    benchmark.evaluate(tmp_path, rows=["constant-drift"], figures=False, progress=False)
+    assert not _keys(json.loads((tmp_path / f"{V1_ID}.json").read_text())) & MACHINE_KEYS
+    md = (tmp_path / f"{V1_ID}.md").read_text()
+    assert not re.search(r"[0-9a-f]{40}|\d{4}-\d\d-\d\dT|\d+(\.\d+)? s\b", md)
+    run = json.loads((tmp_path / f"{V1_ID}.run.json").read_text())
+    assert {"git_commit", "created", "versions", "wall_seconds", "policy_us_per_step"} <= set(run)

@@ -1,0 +1,296 @@
+"""``RedundantPuma-v1``'s rows and its scorer: what the sweep, the leaderboard, training's
+evaluation and the learning curves share.
+
+The rows: the classical ones at their swept settings (:data:`SETTINGS`, the best of the train
+sweep; the grids :data:`GRIDS`), the v1 ANFIS and the shipped agents — each a loader
+(:func:`v1_rows`) that builds its policies only when the row runs, so a missing or corrupt
+artefact fails its own row. The scorer: :func:`rollout` runs one episode of a policy on the task
+of each seed in one vector env (``gym.make_vec``, one engine call per step for all of them; the
+tasks are given by seed, ``reset(options={"task_seeds": …})``, so every row sees the same
+tasks); per episode the return (the primary score), success (no termination and ``min h >= 5 %``
+of ``h_max``, as the env's ``info["is_success"]``), ``min h``, and the means of the score's
+terms. :func:`summarize_row`: the IQM of the returns with its 95 % percentile-bootstrap CI
+(:func:`baselines.metrics.bootstrap_iqm`, ``scipy.stats.bootstrap``; an agent row's training
+seeds are its strata), the success fraction, and the probability of improvement over
+``analytic-gradient``, ``P(X > Y) + ½ P(X = Y)`` over pairs of episodes (the Mann–Whitney ``U``
+divided by ``n m``, ``scipy.stats.mannwhitneyu``).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from scipy import stats
+
+import redundant_env  # noqa: F401  (registers the env ids)
+from redundant_env.layout import H_MAX, METRICS, SUCCESS_MIN_H_FRACTION
+from redundant_env.suite import SPLITS
+
+from .metrics import bootstrap_iqm, wilson_interval
+from .policies import (
+    AnalyticGradientPolicy,
+    ConstantPolicy,
+    DampedLeastSquaresPolicy,
+    MultiCriterionPolicy,
+    NoAvoidancePolicy,
+    Policy,
+    RandomPolicy,
+)
+
+__all__ = [
+    "GRIDS",
+    "SETTINGS",
+    "SINGULAR_FRACTION",
+    "TEST_SETS",
+    "V1_EVAL_SEEDS",
+    "V1_ID",
+    "RowLoader",
+    "agent_rows",
+    "classical_rows",
+    "learned_rows",
+    "make_row",
+    "rollout",
+    "rollout_agents",
+    "summarize_row",
+    "v1_agents_folder",
+    "v1_rows",
+]
+
+V1_ID = "RedundantPuma-v1"
+#: Success: the episode runs to its end and ``min h`` stays above this fraction of ``h_max``.
+SINGULAR_FRACTION = SUCCESS_MIN_H_FRACTION[1]
+#: The best setting of each swept row on the train split (``python -m baselines.benchmark sweep``).
+SETTINGS: dict[str, dict[str, float]] = {
+    "analytic-gradient": {"alpha": 300.0},
+    "multi-criterion": {"alpha": 150.0, "k": 1.0},
+    "constant-drift": {"value": 0.03},
+    "damped-least-squares": {"lambda_max": 0.01, "threshold": 0.05},
+}
+#: The grids of the sweep.
+GRIDS: dict[str, list[dict[str, float]]] = {
+    "analytic-gradient": [{"alpha": a} for a in (25.0, 50.0, 75.0, 150.0, 300.0)],
+    "multi-criterion": [{"alpha": a, "k": k} for a in (75.0, 150.0, 300.0) for k in (0.3, 1.0, 3.0)],
+    "constant-drift": [{"value": v} for v in (-0.05, -0.03, -0.02, 0.02, 0.03, 0.05)],
+    "damped-least-squares": [
+        {"lambda_max": lm, "threshold": ht} for lm in (0.002, 0.01, 0.05) for ht in (0.002, 0.02, 0.05)
+    ],
+}
+_MAKERS: dict[str, Callable[..., Policy]] = {
+    "analytic-gradient": AnalyticGradientPolicy,
+    "multi-criterion": MultiCriterionPolicy,
+    "constant-drift": ConstantPolicy,
+    "damped-least-squares": DampedLeastSquaresPolicy,
+}
+#: The train tasks that an agent's training evaluation scores (IQM of their returns,
+#: ``baselines.train``); the classical rows were tuned on train tasks 0–31.
+V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
+#: Test seeds of the leaderboard: two disjoint sets of 30 (the ranking must agree on both).
+TEST_SETS = {
+    "A": list(range(SPLITS["test"][0], SPLITS["test"][0] + 30)),
+    "B": list(range(SPLITS["test"][0] + 30, SPLITS["test"][0] + 60)),
+}
+
+
+
+
+def make_row(name: str, setting: dict[str, float]) -> Policy:
+    """The swept row ``name`` (a key of :data:`GRIDS`) at ``setting``."""
+    return _MAKERS[name](**setting)
+
+
+def classical_rows(controller: str = "pinv") -> list[Policy]:
+    """The classical rows of the v1 leaderboard at their swept settings (under a ``controller``
+    other than ``pinv``: without ``damped-least-squares``, a controller of its own)."""
+    rows: list[Policy] = [NoAvoidancePolicy(), RandomPolicy()]
+    rows += [_MAKERS[name](**kw) for name, kw in SETTINGS.items()]
+    return [p for p in rows if controller == "pinv" or "controller" not in p.env_kwargs]
+
+
+def learned_rows(models: Path | None = None) -> list[Policy]:
+    """The learned rows whose files exist: the ANFIS of ``python -m baselines.anfis_v1``."""
+    from anfis.policy import MODELS, V1Policy
+
+    folder = MODELS if models is None else Path(models)
+    return [V1Policy.from_folder(folder)] if (folder / "v1.json").exists() else []
+
+
+def v1_agents_folder() -> Path:
+    """Where the shipped v1 agents are (``python -m baselines.ray_sweep run`` gathers them there)."""
+    from .agents import AGENTS
+
+    return AGENTS / "v1"
+
+
+#: A row of the leaderboard, not yet loaded: ``() -> [(training seed or None, policy), ...]``.
+RowLoader = Callable[[], list[tuple[int | None, Policy]]]
+
+
+def _load_agents(algo: str, runs: list[tuple[str, Path]], root: Path) -> list[tuple[int | None, Policy]]:
+    from .agents import load_policy
+    from .policies import SB3Policy
+
+    out: list[tuple[int | None, Policy]] = []
+    for seed, folder in runs:
+        policy, cfg = load_policy(folder, root)
+        if cfg["env_id"] != V1_ID:
+            raise ValueError(f"{folder}: an agent of {cfg['env_id']}, not {V1_ID}")
+        out.append((int(seed), SB3Policy(policy, algo)))
+    return out
+
+
+def _single(policy: Policy) -> list[tuple[int | None, Policy]]:
+    return [(None, policy)]
+
+
+def _load_anfis(models: Path) -> list[tuple[int | None, Policy]]:
+    from anfis.policy import V1Policy
+
+    return [(None, V1Policy.from_folder(models))]
+
+
+def v1_rows(
+    controller: str = "pinv", agents: Path | None = None, models: Path | None = None
+) -> dict[str, RowLoader]:
+    """Every row of the v1 leaderboard by name, loaded only when it runs (a bad artefact then
+    fails its own row): the classical rows at their swept settings, ``anfis-v1`` if
+    ``models/v1.json`` exists (default ``anfis/models``), one row per agent algorithm in
+    ``agents`` (default ``leaderboards/agents/v1``; folders found by name, nothing opened)."""
+    from .agents import discover
+
+    rows: dict[str, RowLoader] = {p.name: functools.partial(_single, p) for p in classical_rows(controller)}
+    folder = _anfis_models() if models is None else Path(models)
+    if (folder / "v1.json").exists():
+        rows["anfis-v1"] = functools.partial(_load_anfis, folder)
+    root = Path(agents) if agents is not None else v1_agents_folder()
+    for algo, runs in discover(root).items():
+        rows[algo] = functools.partial(_load_agents, algo, runs, root)
+    return rows
+
+
+def _anfis_models() -> Path:
+    import anfis  # the package alone: its nets' folder, without importing torch
+
+    return Path(anfis.__file__).resolve().parent / "models"
+
+
+def agent_rows(agents: Path | None = None) -> dict[str, list[tuple[int, Policy]]]:
+    """``{algo: [(training seed, policy), ...]}`` of the shipped v1 agents (safe format,
+    :func:`baselines.agents.load_policy`), loaded now; one leaderboard row per algorithm."""
+    from .agents import discover
+
+    root = Path(agents) if agents is not None else v1_agents_folder()
+    return {
+        algo: [(int(s), p) for s, p in _load_agents(algo, runs, root)]  # type: ignore[arg-type]
+        for algo, runs in discover(root).items()
+    }
+
+
+def rollout_agents(
+    agents: list[tuple[int, Policy]], seeds: Sequence[int], **env_kwargs: Any
+) -> list[dict[str, Any]]:
+    """Every seed's agent on every task: the episodes of one row, each tagged ``train_seed``."""
+    return [{**e, "train_seed": s} for s, p in agents for e in rollout(p, seeds, **env_kwargs)]
+
+
+def rollout(
+    policy: Policy,
+    seeds: Sequence[int],
+    split: str = "test",
+    timing: dict[str, float] | None = None,
+    **env_kwargs: Any,
+) -> list[dict[str, Any]]:
+    """Run one episode of ``policy`` on the task of each seed (one vector env); per episode its
+    return, termination, ``min h / h_max`` and the means of the score's terms. ``timing``, if
+    given, receives the policy's wall time per step (``policy_us_per_step``, µs: depends on the
+    machine, so it is not an episode's result)."""
+    n = len(seeds)
+    kwargs = {**getattr(policy, "env_kwargs", {}), **env_kwargs}
+    env = gym.make_vec(V1_ID, num_envs=n, vectorization_mode="vector_entry_point", split=split, **kwargs)
+    policy.reset(0)
+    obs, _ = env.reset(seed=0, options={"task_seeds": list(seeds)})
+    u = env.unwrapped
+    ret, done = np.zeros(n), np.zeros(n, bool)
+    term = np.zeros(n, bool)
+    reason = np.full(n, "", dtype=object)
+    totals = np.zeros((n, METRICS.size))
+    sums = np.zeros((n, 4))  # h term, tau_dyn, effort, limit
+    steps = np.zeros(n)
+    seconds = 0.0
+    while not done.all():
+        t0 = time.perf_counter()
+        act = np.asarray(policy(obs), dtype=np.float32).reshape(n, 1)
+        seconds += time.perf_counter() - t0
+        if not np.all(np.isfinite(act)):
+            raise ValueError(f"{policy.name}: non-finite action")
+        obs, r, te, tr, info = env.step(act)
+        live = ~done
+        ret[live] += r[live]
+        sums[live] += np.stack([info["h_min"] / H_MAX, info["tau_dyn_sq"], info["effort"], info["limit"]], 1)[
+            live
+        ]
+        steps[live] += 1
+        end = live & (te | tr)
+        term |= live & te
+        reason[live & te] = info["termination"][live & te]
+        if end.any():
+            totals[end] = u.episode_totals[end]  # type: ignore[attr-defined]
+        done |= te | tr
+    env.close()
+    out = []
+    for i, s in enumerate(seeds):
+        m = totals[i]
+        h_min = float(m[METRICS.h_min]) / H_MAX
+        out.append(
+            {
+                "task_seed": int(s),
+                "return": float(ret[i]),
+                "terminated": bool(term[i]),
+                "termination": str(reason[i]),
+                "success": bool(not term[i] and h_min >= SINGULAR_FRACTION),
+                "min_h": h_min,
+                "mean_h": float(sums[i, 0] / steps[i]),
+                "rms_error_mm": float(np.sqrt(m[METRICS.e_sq] / m[METRICS.steps]) * 1e3),
+                "tau_dyn_sq": float(sums[i, 1] / steps[i]),
+                "effort": float(sums[i, 2] / steps[i]),
+                "limit": float(sums[i, 3] / steps[i]),
+                "steps": int(steps[i]),
+            }
+        )
+    if timing is not None:
+        timing["policy_us_per_step"] = 1e6 * seconds / float(steps.max())
+    return out
+
+
+def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]] | None) -> dict[str, Any]:
+    """IQM of the returns with its 95 % CI, the success fraction, means of the terms and the
+    probability of improvement over ``reference`` (the analytic gradient's episodes)."""
+    x = np.array([e["return"] for e in episodes])
+    strata: dict[Any, list[float]] = {}
+    for e in episodes:  # an agent row: its training seeds are the strata
+        strata.setdefault(e.get("train_seed"), []).append(e["return"])
+    iqm_, lo, hi = bootstrap_iqm(list(strata.values()))
+    k = sum(e["success"] for e in episodes)
+    frac, flo, fhi = wilson_interval(k, len(episodes))
+    row: dict[str, Any] = {
+        "episodes": len(episodes),
+        "return_iqm": iqm_,
+        "return_ci": [lo, hi],
+        "success": frac,
+        "success_ci": [flo, fhi],
+        **{
+            k_: float(np.mean([e[k_] for e in episodes]))
+            for k_ in ("min_h", "mean_h", "rms_error_mm", "tau_dyn_sq", "effort", "limit")
+        },
+        "worst_min_h": float(min(e["min_h"] for e in episodes)),
+    }
+    if reference is not None:
+        y = np.array([e["return"] for e in reference])
+        u = stats.mannwhitneyu(x, y, alternative="two-sided").statistic
+        row["prob_improvement"] = float(u / (len(x) * len(y)))
+    return row
