@@ -185,6 +185,11 @@ class RedundantPumaVectorEnv(VectorEnv):
         return frame
 
     @property
+    def controller(self):
+        """The torque law every arm runs (its nominal ``model`` included), as the single env's."""
+        return self._core.controller
+
+    @property
     def kernel_threads(self):
         """The compiled step's choice of kernel (:class:`redundant_env.engine.threads.KernelThreads`:
         ``choice``, ``threads``, ``counts``), set by the ``threads`` option."""
