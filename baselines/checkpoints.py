@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import json
 import re
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from redundant_env.files import atomic_path, atomic_write_text
+from redundant_env.files import atomic_path, atomic_write_text, recover
 
 from .agents import POLICY_FILE
 
-__all__ = ["BEST_RECORD", "Checkpoints", "Clock", "forget_best_after"]
+__all__ = ["BEST_RECORD", "KEEP", "Checkpoints", "Clock", "forget_best_after"]
 
 
 class Clock:
@@ -36,14 +37,26 @@ class Clock:
 _CKPT = re.compile(r"^ckpt_(?P<steps>[0-9]+)_steps\.zip$")
 
 
+#: Complete checkpoints kept: the newest, and the one :meth:`Checkpoints.load_newest` falls back on
+#: when the newest is unreadable; older ones are deleted after each save (an off-policy
+#: checkpoint carries its replay buffer: 37 MB for SAC's 50,000 transitions).
+KEEP = 2
+
+
 class Checkpoints:
     """The checkpoints of a run folder: ``ckpt_<N>_steps.zip`` (model),
     ``ckpt_replay_buffer_<N>_steps.pkl`` (replay buffer, off-policy only) and
     ``ckpt_<N>_steps.json`` (record: steps, wall time, whether a buffer was saved), the record
-    written last."""
+    written last. The :data:`KEEP` newest complete ones are kept. Opening the folder removes the
+    temporary files that a killed writer left (``.ckpt_*.tmp``; never a live process's)."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, keep: int = KEEP) -> None:
+        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+            raise ValueError(f"keep must be an int >= 1, got {keep!r}")
         self.folder = Path(folder)
+        self.keep = keep
+        for line in recover(self.folder):  # a kill during a save left its temporary files
+            print(f"checkpoints: {line}", file=sys.stderr)
 
     def paths(self, steps: int) -> tuple[Path, Path, Path]:
         f = self.folder
@@ -68,7 +81,26 @@ class Checkpoints:
                 model.save_replay_buffer(tmp)
         record = {"timesteps": steps, "wall_time_s": wall_s, "replay_buffer": has_buffer}
         atomic_write_text(rec, json.dumps(record, indent=1) + "\n")
+        self.prune()
         return zip_path
+
+    def prune(self) -> list[int]:
+        """Delete the complete checkpoints beyond the :attr:`keep` newest (the record first, so
+        a kill midway leaves an incomplete checkpoint, which is ignored); returns their steps.
+        Checkpoints without a record that are older than the newest complete one go too."""
+        complete = self.newest_first()
+        drop = complete[self.keep :]
+        for steps in drop:
+            zip_path, buf, rec = self.paths(steps)
+            for path in (rec, zip_path, buf):
+                path.unlink(missing_ok=True)
+        if complete and self.folder.is_dir():
+            for p in self.folder.iterdir():
+                m = _CKPT.match(p.name)
+                if m and int(m["steps"]) < complete[0] and int(m["steps"]) not in complete[: self.keep]:
+                    for path in self.paths(int(m["steps"])):
+                        path.unlink(missing_ok=True)
+        return drop
 
     def newest_first(self) -> list[int]:
         """Step counts of the complete checkpoints (those with a record), newest first."""

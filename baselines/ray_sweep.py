@@ -55,7 +55,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from redundant_env.files import atomic_write_group, atomic_write_text
+from redundant_env.files import atomic_write_group, atomic_write_text, folder_mode
 from redundant_env.provenance import git_commit, versions
 
 from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
@@ -257,6 +257,7 @@ def _write_folder(out: Path, folder: str, files: dict[str, str | bytes]) -> Path
     dest = out / folder
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    os.chmod(tmp, folder_mode())  # mkdtemp makes 0700: other users of the machine could not read it
     try:
         for name, content in files.items():
             data = content.encode() if isinstance(content, str) else content

@@ -69,7 +69,7 @@ from .agents import (
     policy_settings,
     save_policy,
 )
-from .checkpoints import BEST_RECORD, Checkpoints, Clock, forget_best_after
+from .checkpoints import BEST_RECORD, KEEP, Checkpoints, Clock, forget_best_after
 from .curves import plot_learning_curves
 from .evaluate import ENV_ID, run_episode
 from .metrics import iqm
@@ -422,7 +422,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--run-dir", type=Path, default=None, help="default: runs/<algo>-seed<S>")
     ap.add_argument("--eval-freq", type=int, default=2_000, help="steps between evaluations")
-    ap.add_argument("--checkpoint-freq", type=int, default=10_000, help="steps between checkpoints")
+    ap.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=10_000,
+        help=f"steps between checkpoints; the {KEEP} newest are kept (--resume needs the newest, and "
+        "falls back on the one before when the newest is unreadable)",
+    )
     ap.add_argument(
         "--resume", action="store_true", help="continue from the run's newest readable checkpoint"
     )

@@ -36,6 +36,7 @@ __all__ = [
     "atomic_write_group",
     "atomic_write_text",
     "figure_png",
+    "folder_mode",
     "read_consistent",
     "read_json",
     "recover",
@@ -56,10 +57,19 @@ def _tmp_for(target: Path) -> Path:
     return Path(tmp)
 
 
-def _mode() -> int:
+def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)
-    return 0o666 & ~umask  # mkstemp creates 0600; give the file the usual mode
+    return umask
+
+
+def _mode() -> int:
+    return 0o666 & ~_umask()  # mkstemp creates 0600; give the file the usual mode
+
+
+def folder_mode() -> int:
+    """The mode a new folder gets under the process's umask (``mkdtemp`` makes 0700 instead)."""
+    return 0o777 & ~_umask()
 
 
 def _fsync_dir(folder: Path) -> None:

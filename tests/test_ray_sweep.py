@@ -44,6 +44,10 @@ def test_two_trial_sweep_gathers_and_skips(tmp_path, ray_local):
         policy, _ = load_policy(folder, out)  # the safe format: weights + settings, no pickle
         assert policy.observation_space.shape == (24,)
         assert rec["trials"][t["folder"]]["status"] == "finished"
+    # the gathered folders have the umask's mode (mkdtemp made them 0700: unreadable to others)
+    from redundant_env.files import folder_mode
+
+    assert all((out / t["folder"]).stat().st_mode & 0o777 == folder_mode() for t in trials)
     # different seeds: different agents
     w = [(out / t["folder"] / POLICY_FILE).read_bytes() for t in trials]
     assert w[0] != w[1]
@@ -106,3 +110,14 @@ def test_a_retried_trial_resumes_from_its_own_checkpoint(tmp_path):
     (other,) = plan(["sac"], [0], {"sac": 200}, eval_freq={"sac": 100})
     files = _train_trial(dict(other), str(runs), "test")
     assert [h["timesteps"] for h in json.loads(files[HISTORY_FILE])] == [100, 200]  # its own, fresh
+
+
+def test_a_ray_task_with_one_cpu_runs_serial_kernels(ray_local):
+    """Ray gives a task of ``num_cpus=1`` ``OMP_NUM_THREADS=1``; the engine's thread cap reads it."""
+    from redundant_env.engine.threads import thread_cap
+
+    @ray_local.remote(num_cpus=1)
+    def cap() -> int:
+        return thread_cap()
+
+    assert ray_local.get(cap.remote()) == 1

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -197,3 +199,46 @@ def test_rerunning_the_agents_sweep_retrains_nothing_until_the_settings_change(m
     (sac0,) = plan(["sac"], [0], V1_TIMESTEPS)
     with pytest.raises(ValueError, match="holds another trial"):
         _finished(V1_AGENTS, sac0)
+
+
+def test_checkpoints_keep_the_newest_two_and_clean_what_a_kill_left(tmp_path, capsys):
+    """Each save prunes all but the newest two complete checkpoints (the newest, and the one
+    resume falls back on); opening the folder removes a killed writer's temporary files."""
+    import subprocess
+    import sys
+
+    class Model:
+        replay_buffer = object()
+
+        def __init__(self, steps):
+            self.num_timesteps = steps
+
+        def save(self, path):
+            Path(path).write_bytes(b"zip")
+
+        def save_replay_buffer(self, path):
+            Path(path).write_bytes(b"buffer" * 1000)
+
+    folder = tmp_path / "checkpoints"
+    ckpts = tr.Checkpoints(folder)
+    for steps in (100, 200, 300, 400):
+        ckpts.save(Model(steps), 1.0)
+    assert ckpts.newest_first() == [400, 300]
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        n for s in (300, 400) for n in (f"ckpt_{s}_steps.zip", f"ckpt_replay_buffer_{s}_steps.pkl",
+                                        f"ckpt_{s}_steps.json")
+    )  # fmt: skip
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True).stdout.strip()  # fmt: skip
+    stale = folder / f".ckpt_replay_buffer_500_steps.pkl.{dead}-abc123.tmp"
+    stale.write_bytes(b"x" * 1000)
+    live = folder / f".ckpt_500_steps.zip.{os.getpid()}-def456.tmp"
+    live.write_bytes(b"x")
+    tr.Checkpoints(folder)
+    assert not stale.exists() and live.exists()  # a live writer's file is left alone
+    assert "stale temporary file" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="keep"):
+        tr.Checkpoints(folder, keep=0)
+    with pytest.raises(SystemExit):
+        tr.main(["--help"])
+    assert "the 2 newest are kept" in " ".join(capsys.readouterr().out.split())
