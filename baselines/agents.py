@@ -282,18 +282,45 @@ def discover(agents: str | Path = AGENTS) -> dict[str, list[tuple[str, Path]]]:
     return out
 
 
+def _env_of(obs_shape: tuple[int, ...], env_id: str | None, where: str) -> str:
+    """The RedundantPuma env whose observation has ``obs_shape`` (``env_id``, if given, must
+    be it); ``ValueError`` if none or several."""
+    ids = sorted(k for k in gym.registry if k.startswith("RedundantPuma-"))
+    fits = []
+    for k in ids:
+        env = gym.make(k)
+        if env.observation_space.shape == tuple(obs_shape):
+            fits.append(k)
+        env.close()
+    if env_id is not None:
+        if env_id not in ids:
+            raise ValueError(f"env_id must be one of {ids}, got {env_id!r}")
+        if env_id not in fits:
+            raise ValueError(
+                f"{where}: its observations have shape {tuple(obs_shape)}, not those of {env_id}"
+            )
+        return env_id
+    if len(fits) != 1:
+        raise ValueError(
+            f"{where}: observations of shape {tuple(obs_shape)} fit {fits or 'no env'}; give --env"
+        )
+    return fits[0]
+
+
 def import_sb3_zip(
     zip_path: str | Path,
     dest: str | Path = AGENTS,
     algo: str | None = None,
     seed: int | None = None,
-    env_id: str = "RedundantPuma-v0",
+    env_id: str | None = None,
 ) -> Path:
     """Convert an SB3 ``.zip`` into a shipped agent folder ``dest/<algo>-seed<S>/``.
 
     **Unpickles the zip**: only for files you made or trust. A ``config.json`` beside the zip
-    (as :mod:`baselines.train` writes) supplies ``algo``, ``seed`` and the provenance, and a
-    ``history.json`` beside it is copied.
+    (as :mod:`baselines.train` writes) supplies ``algo``, ``seed``, ``env_id`` and the
+    provenance, and a ``history.json`` beside it is copied. The env is ``env_id`` (checked
+    against the model's observation space), the config's, or the one whose observation space
+    the model's has (v0: 21 features, v1: 24).
     """
     zip_path = Path(zip_path)
     side = zip_path.parent / CONFIG_FILE
@@ -305,9 +332,10 @@ def import_sb3_zip(
             f"give algo (one of {sorted(_POLICY_CLASSES)}) and an int seed, got {algo!r}, {seed!r}"
         )
     model = _import("stable_baselines3", algo.upper()).load(zip_path, device="cpu")
+    env_id = _env_of(model.observation_space.shape, env_id or cfg.get("env_id"), str(zip_path))
     out = Path(dest) / f"{algo}-seed{seed}"
     out.mkdir(parents=True, exist_ok=True)
-    cfg = {**cfg, "algo": algo, "seed": seed, "env_id": cfg.get("env_id", env_id)}
+    cfg = {**cfg, "algo": algo, "seed": seed, "env_id": env_id}
     cfg.setdefault("env_kwargs", {})
     cfg["policy"] = policy_settings(model.policy)
     cfg["imported_from"] = f"{zip_path.name}, by `python -m baselines.agents import-zip`"
@@ -327,11 +355,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     imp.add_argument("--out", type=Path, default=AGENTS, help="agents folder (default: leaderboards/agents)")
     imp.add_argument("--algo", choices=sorted(_POLICY_CLASSES), default=None)
     imp.add_argument("--seed", type=int, default=None)
+    imp.add_argument(
+        "--env",
+        default=None,
+        help="the env id (default: the config.json beside the zip, else the env whose observation space "
+        "the model's has)",
+    )
     chk = sub.add_parser("check", help="load every shipped agent in a folder (no unpickling)")
     chk.add_argument("--agents", type=Path, default=AGENTS)
     args = ap.parse_args(argv)
     if args.cmd == "import-zip":
-        print(f"written: {import_sb3_zip(args.zip, args.out, args.algo, args.seed)}")
+        print(f"written: {import_sb3_zip(args.zip, args.out, args.algo, args.seed, args.env)}")
         return 0
     bad = 0
     for algo, runs in discover(args.agents).items():

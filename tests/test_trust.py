@@ -341,3 +341,22 @@ def test_every_shipped_agent_declares_the_network_its_file_holds():
                 assert header_shapes(w, w.stat().st_size) == expected_shapes(
                     algo, cfg["policy"]["kwargs"], obs_dim, 1
                 )
+
+
+def test_import_zip_takes_the_env_from_the_model(tmp_path):
+    """A v1 zip without a config beside it was tagged v0 (then ``agents check`` failed on 24 vs
+    21 inputs); the env is the one whose observation space the model has, or ``--env``."""
+    from stable_baselines3 import SAC
+
+    zips = tmp_path / "zips"
+    zips.mkdir()
+    model = SAC("MlpPolicy", gym.make("RedundantPuma-v1"), policy_kwargs={"net_arch": [8]}, device="cpu")
+    model.save(zips / "model.zip")
+    agents = tmp_path / "agents"
+    args = ["import-zip", str(zips / "model.zip"), "--out", str(agents), "--algo", "sac", "--seed", "4"]
+    assert ag.main(args) == 0
+    cfg = json.loads((agents / "sac-seed4" / "config.json").read_text())
+    assert cfg["env_id"] == "RedundantPuma-v1"
+    assert ag.main(["check", "--agents", str(agents)]) == 0
+    with pytest.raises(ValueError, match="not those of RedundantPuma-v0"):
+        ag.import_sb3_zip(zips / "model.zip", agents, "sac", 5, env_id="RedundantPuma-v0")
