@@ -37,7 +37,7 @@ def test_the_shipped_files_are_the_settings_table(algo):
 @pytest.mark.skipif(
     importlib.util.find_spec("rl_zoo3") is None, reason="rl-zoo3 not installed (the [zoo] extra)"
 )
-def test_rl_zoo3_trains_from_the_shipped_file(tmp_path):
+def test_rl_zoo3_trains_from_the_shipped_file(tmp_path, monkeypatch):
     from stable_baselines3 import SAC
 
     cmd = [
@@ -52,6 +52,24 @@ def test_rl_zoo3_trains_from_the_shipped_file(tmp_path):
     assert len(zips) == 1
     model = SAC.load(zips[0], device="cpu")  # our own run's zip: loading it here is fine
     assert model.num_timesteps == 300 and model.policy.net_arch == [64, 64]
+    # the README's next command, rl_zoo3.enjoy, on the same run (it needs `requests`: the extra has it)
+    from rl_zoo3.enjoy import enjoy
+
+    argv = [
+        "enjoy", "--algo", "sac", "--env", "RedundantPuma-v1", "--gym-packages", "redundant_env", "-f",
+        str(tmp_path), "--exp-id", "1", "-n", "50", "--no-render", "--deterministic", "--device", "cpu",
+    ]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
+    enjoy()
+
+
+def test_the_zoo_extra_installs_what_the_zoo_commands_import():
+    """``rl_zoo3.enjoy`` imports ``requests``, which rl-zoo3 does not declare."""
+    from importlib.metadata import requires
+
+    zoo = {r.split(";")[0].strip() for r in requires("redundant-puma") or [] if 'extra == "zoo"' in r}
+    assert any(r.startswith("requests") for r in zoo), zoo
+    assert any(r.startswith("rl-zoo3") for r in zoo), zoo
 
 
 def test_training_leaves_the_settings_table_alone(tmp_path):
