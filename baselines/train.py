@@ -303,7 +303,9 @@ def train(
     if env_id == V1_ID:
         from .sb3_vec import NativeVecEnv
 
-        env = VecMonitor(NativeVecEnv(env_id, num_envs, info_keys=(), **{"split": "train", **env_kwargs}))
+        # is_success: SB3 logs it as the success rate (rollout/success_rate)
+        opts = {"split": "train", **env_kwargs}
+        env = VecMonitor(NativeVecEnv(env_id, num_envs, info_keys=("is_success",), **opts))
         env.seed(seed)
     else:
         env = make_vec_env(env_id, n_envs=num_envs, seed=seed, env_kwargs=env_kwargs)

@@ -74,7 +74,9 @@ controller model.
 Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, N·m, applied),
 `tau_cmd_peak` (3, N·m, commanded before saturation), `tau_norm_sq`, `saturated_steps`,
 `e_mean_abs` (2, m), `e_sq_mean` (m²), `e_max` (m), `h_min` (m²), `control_steps`,
-`self_motion` (rad/s), `t` (s), `termination` ("" or the reason); under `controller="adaptive"`
+`self_motion` (rad/s), `t` (s), `termination` ("" or the reason), `is_success` (the episode is
+a success so far: not terminated; at its last step, the leaderboard's success, which SB3 logs as
+the success rate); under `controller="adaptive"`
 also `theta_hat` (11, the estimate of the base parameters of `redundant_env.adaptive`, reset to
 the nominal model at each reset and reported by `reset` too), under `controller="pid"`
 `error_integral` (2, m·s). Means are over the step's control steps; aggregated over an episode
@@ -201,6 +203,7 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = core.engine.obs[0, : core.n_obs].astype(np.float32)
         reward = row[STEP.reward]
         info_ = info(row, self._info_fields)
+        info_["is_success"] = bool(core.success(np.array([terminated]))[0])
         core.controller_state(info_, 0)
         if self.render_mode == "human":
             self.render()

@@ -72,7 +72,8 @@ to what the nominal one gets (README: Control).
 
 ## Info
 v0's keys (with `theta_hat` or `error_integral` under those controllers), and the means over
-the step of the score's terms: `tau_dyn_sq`, `limit`, `effort`.
+the step of the score's terms: `tau_dyn_sq`, `limit`, `effort`. `is_success`: not terminated
+and the episode's min h at or above 5 % of `h_max` so far (the leaderboard's success).
 """
 
 from __future__ import annotations

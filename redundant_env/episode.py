@@ -13,7 +13,7 @@ from gymnasium import spaces
 from .config import EnvConfig
 from .engine import Engine, pack_reward
 from .kinematics import as_real_array
-from .layout import CSTATE, H_MAX, OBS, OBS_V1, REASONS, STEP, Layout
+from .layout import CSTATE, H_MAX, METRICS, OBS, OBS_V1, REASONS, STEP, SUCCESS_MIN_H_FRACTION, Layout
 from .params import PumaParams
 from .suite import SPLITS, perturbed_plant
 from .suite_table import task_setup
@@ -189,6 +189,8 @@ class EpisodeCore:
             cfg.limit_margin,
         )
         self.noisy = cfg.obs_noise_q > 0.0 or cfg.obs_noise_qd > 0.0
+        #: the episode's ``min h`` (m²) that success needs (:data:`SUCCESS_MIN_H_FRACTION`)
+        self.success_h = SUCCESS_MIN_H_FRACTION[cfg.version] * H_MAX
         self.default_setup: TaskSetup | None = None
         if cfg.version == 0 and cfg.task == "default":
             self.default_setup = make_task(cfg.task_config(), self.model, cfg.backend)
@@ -277,6 +279,12 @@ class EpisodeCore:
             c.torque_limit_factor, c.max_tracking_error, self.reward,
         )  # fmt: skip
         return setup
+
+    def success(self, terminated: np.ndarray) -> np.ndarray:
+        """``info["is_success"]`` of every arm, the leaderboards' success so far: not
+        ``terminated`` and the episode's ``min h`` at or above :attr:`success_h` (at the end of an
+        episode, whether it counts as a success; SB3 logs it as the success rate)."""
+        return ~terminated & (self.engine.totals[:, METRICS.h_min] >= self.success_h)
 
     def controller_state(self, info_: dict[str, Any], arm: int | None = None) -> None:
         """Add the controller's own state to ``info_``: ``theta_hat`` (the adaptive law's

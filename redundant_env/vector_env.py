@@ -69,7 +69,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         self._setups: list[TaskSetup | None] = [None] * self.num_envs
         self._renderer = None
         extra = () if self._core.state_info is None else (self._core.state_info[0],)
-        self._mask_keys = tuple(f"_{k}" for k in (*self._info_fields, "termination", *extra))
+        self._mask_keys = tuple(f"_{k}" for k in (*self._info_fields, "termination", "is_success", *extra))
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         from gymnasium.utils import seeding
@@ -140,6 +140,7 @@ class RedundantPumaVectorEnv(VectorEnv):
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
         self.prev_done = terminated | truncated
         info_ = infos(out, self._info_fields)
+        info_["is_success"] = core.success(terminated)
         core.controller_state(info_)
         run.flags.writeable = False  # one mask, shared by every key
         info_.update(dict.fromkeys(self._mask_keys, run))

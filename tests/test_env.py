@@ -542,3 +542,37 @@ def test_reward_threshold_and_the_numbers_the_docstring_quotes():
     doc = RedundantPumaEnv.__doc__
     for name in ("analytic-gradient", "anfis", "damped-least-squares", "no-avoidance", "constant-drift"):
         assert f"({ret[name]:.1f})" in doc, name
+
+
+@pytest.mark.parametrize("env_id", ["RedundantPuma-v0", "RedundantPuma-v1"])
+def test_is_success_at_the_end_is_the_leaderboards_success(env_id):
+    """``info["is_success"]`` (as Gymnasium-Robotics and panda-gym set it; SB3 logs it as the
+    success rate) at an episode's last step is the leaderboard's success."""
+    from baselines.policies import AnalyticGradientPolicy, ConstantPolicy, NoAvoidancePolicy
+    from baselines.v1_scoring import rollout
+
+    v1 = env_id.endswith("v1")
+    policies = [AnalyticGradientPolicy(300.0 if v1 else 75.0), NoAvoidancePolicy(), ConstantPolicy(0.03)]
+    seeds = list(range(3))
+    for policy in policies:
+        ends = []
+        for seed in seeds:
+            env = gym.make(env_id)
+            obs, _ = env.reset(seed=seed, options={"task_seed": seed} if v1 else None)
+            done, so_far = False, True
+            while not done:
+                obs, _, te, tr, info = env.step(policy(obs))
+                done = te or tr
+                assert info["is_success"] in (True, False) and not (info["is_success"] and not so_far)
+                so_far = info["is_success"]  # once failed, failed for the rest of the episode
+            ends.append(info["is_success"])
+            if te:
+                assert info["is_success"] is False
+        if v1:
+            assert ends == [e["success"] for e in rollout(policy, seeds, split="train")], policy.name
+        else:  # v0: the lap completed (no avoidance terminates at the singular configuration)
+            assert ends == [policy.name != "no-avoidance"] * len(seeds), (policy.name, ends)
+    venv = gym.make_vec(env_id, num_envs=2)
+    venv.reset(seed=0)
+    _, _, _, _, info = venv.step(np.zeros((2, 1), np.float32))
+    assert info["is_success"].dtype == bool and info["_is_success"].all()
