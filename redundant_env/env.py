@@ -220,6 +220,14 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         return frame if self.render_mode == "rgb_array" else None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and ``copy.deepcopy`` carry the episode (state, random streams, totals) but
+        not the renderer (fonts and windows do not pickle): a copy draws with a new one and
+        steps exactly as the original would."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()

@@ -202,6 +202,14 @@ class RedundantPumaVectorEnv(VectorEnv):
         (:data:`redundant_env.layout.METRICS`; :func:`redundant_env.engine.episode_scores`)."""
         return self._core.engine.totals.copy()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and ``copy.deepcopy`` carry the episode (state, random streams, totals) but
+        not the renderer (fonts and windows do not pickle): a copy draws with a new one and
+        steps exactly as the original would."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     def close(self, **kwargs: Any) -> None:
         if self._renderer is not None:
             self._renderer.close()

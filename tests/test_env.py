@@ -576,3 +576,52 @@ def test_is_success_at_the_end_is_the_leaderboards_success(env_id):
     venv.reset(seed=0)
     _, _, _, _, info = venv.step(np.zeros((2, 1), np.float32))
     assert info["is_success"].dtype == bool and info["_is_success"].all()
+
+
+@pytest.mark.parametrize("copier", ["pickle", "deepcopy"])
+@pytest.mark.parametrize("controller", ["pinv", "dls", "pid", "adaptive"])
+@pytest.mark.parametrize("env_id", ["RedundantPuma-v0", "RedundantPuma-v1"])
+def test_a_copied_env_continues_bit_for_bit(env_id, controller, copier):
+    """``pickle`` and ``copy.deepcopy`` of a running env (the engine holds its compiled module):
+    the copy's next 200 steps equal the original's, bit for bit (planners and rollouts from a
+    saved state depend on it); noise and a random task exercise every random stream."""
+    import copy
+    import pickle
+
+    task = {"task": "random-mismatch"} if env_id.endswith("v0") else {"perturbed": True}
+    kw = {"obs_noise_qd": 0.02, **task}
+    env = gym.make(env_id, controller=controller, render_mode="rgb_array", **kw)
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        env.step(rng.uniform(-0.3, 0.3, 1).astype(np.float32))
+    env.render()
+    twin = pickle.loads(pickle.dumps(env)) if copier == "pickle" else copy.deepcopy(env)
+    for _ in range(200):
+        a = rng.uniform(-0.3, 0.3, 1).astype(np.float32)
+        got, want = twin.step(a), env.step(a)
+        np.testing.assert_array_equal(got[0], want[0])
+        assert got[1:4] == want[1:4]
+        for k, v in want[4].items():
+            np.testing.assert_array_equal(got[4][k], v)
+        if want[2] or want[3]:
+            twin.reset(seed=5), env.reset(seed=5)
+    np.testing.assert_array_equal(twin.render(), env.render())
+    np.testing.assert_array_equal(twin.unwrapped.episode_totals, env.unwrapped.episode_totals)
+
+
+def test_a_copied_vector_env_continues_bit_for_bit():
+    """70 arms over three blocks, through autoresets (which rewrite the block-major rows)."""
+    import copy
+
+    venv = gym.make_vec("RedundantPuma-v1", num_envs=70, perturbed=True)
+    venv.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        venv.step(rng.uniform(-1, 1, (70, 1)).astype(np.float32))
+    twin = copy.deepcopy(venv)
+    for _ in range(300):  # random actions end many episodes: the autoresets place new tasks
+        a = rng.uniform(-1, 1, (70, 1)).astype(np.float32)
+        got, want = twin.step(a), venv.step(a)
+        for x, y in zip(got[:4], want[:4], strict=True):
+            np.testing.assert_array_equal(x, y)

@@ -257,6 +257,23 @@ class Engine:
         self._fresh_totals = np.zeros(METRICS.size)
         self._fresh_totals[METRICS.h_min] = np.inf
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The engine's state without its compiled module (a module does not pickle) and
+        without the caches keyed by object ids (which a copy's objects do not share): a
+        pickled or deep-copied engine goes on exactly as the original would."""
+        state = self.__dict__.copy()
+        state["_kernels"] = None
+        state["_packed"], state["_ctrl_rows"] = {}, {}
+        state.pop("_blk_view", None)  # a view of _blk: pickled on its own it would be a copy
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if self.backend == "numba":
+            self._kernels = _load_kernels()
+            k = self._kernels
+            self._blk_view = self._blk.reshape(self._blk.shape[0], k.PARAM_ROWS, k.BLOCK)
+
     def _pack(self, p: PumaParams) -> Array:
         hit = self._packed.get(id(p))
         if hit is None or hit[0] is not p:
