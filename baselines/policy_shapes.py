@@ -9,7 +9,7 @@ give for the env's observation and action sizes: SB3's MLP policies (``SACPolicy
 ``TD3Policy``, ``ActorCriticPolicy``) with the flatten extractor, no gSDE. The loader compares
 them with the weights file's header (:func:`header_shapes`, read without loading a tensor) and
 builds the network only when they agree, so what it allocates is what the file holds.
-``tests/test_agents.py`` checks the arithmetic against policies SB3 builds.
+``tests/test_trust.py`` checks the arithmetic against policies SB3 builds.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ The paper's law (eqs. 6a-6c), in the operational space ``x = [x, z]``::
     w   = ẍ_d + Kv (ẋ_d - ẋ) + Kp (x_d - x)                       (6b)
     tau = A J⁺ (w - J̇ q̇) + c + g                                   (6a, 6c)
 
-Self-motion at the torque level (DESIGN.md §5). The paper adds ``q̇_n = α (I - J⁺J) ∇h`` at the
+Self-motion at the torque level (``docs/control.md`` §2). The paper adds ``q̇_n = α (I - J⁺J) ∇h`` at the
 velocity level (eqs. 7-9). For this one-degree-of-redundancy arm ``I - J⁺J = n nᵀ``, so the
 self-motion is a scalar speed ``s`` (rad/s) along the unit null-space direction ``n(q)``; the
 gradient choice is ``s = α (n · ∇h)``. A torque-level law realises it with a null-space velocity

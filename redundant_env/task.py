@@ -1,6 +1,6 @@
 """The circular task of the paper: a circle in the vertical plane passing near a singularity.
 
-Construction (DESIGN.md §6), all numbers are :class:`TaskConfig` defaults:
+Construction (``docs/task.md``), all numbers are :class:`TaskConfig` defaults:
 
 1. ``q0``: the interior singular configuration with the tool folded back on a straight arm
    (shoulder, elbow, wrist collinear, tool pointing back to the shoulder), found numerically from
@@ -68,7 +68,7 @@ def folded_tool_singularity(params: PumaParams | None = None, q1: float = 0.0) -
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """Numbers of the task construction (DESIGN.md §6). Units: m, s, rad.
+    """Numbers of the task construction (``docs/task.md``). Units: m, s, rad.
 
     Attributes:
         radius: circle radius.

@@ -85,7 +85,7 @@ def test_gradient_equals_finite_differences(q):
 
 @given(joints)
 def test_gradient_trace_identity(q):
-    """∂h/∂q_i = h tr(∂J/∂q_i J⁺) (DESIGN.md §4)."""
+    """∂h/∂q_i = h tr(∂J/∂q_i J⁺) (docs/dynamics.md §2)."""
     h = manipulability(q)
     if h < 1e-3:
         return

@@ -60,3 +60,22 @@ def test_citation_file():
     titles = [r["title"] for r in cff["references"]]
     assert "Control of redundant robot and singularities avoidance based anfis network" in titles
     assert all(r["authors"] and r["type"] for r in cff["references"])
+
+
+def test_every_file_the_packages_cite_is_in_the_repository():
+    """Docstrings cite files a reader can open: ``docs/…``, ``leaderboards/…``, ``README.md`` and
+    the like exist in the repository (a note outside it, such as a design file, is not cited)."""
+    import re
+
+    pattern = re.compile(
+        r"(?<![\w/.-])((?:docs|leaderboards|tests|benchmarks|redundant_env|baselines|anfis)/[\w./-]+"
+        r"|[A-Z]+\.md)\b"
+    )
+    missing = []
+    for pkg in ("redundant_env", "baselines", "anfis"):
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            for m in pattern.finditer(f.read_text(encoding="utf-8")):
+                ref = m.group(1).rstrip(".")
+                if ref != "baselines/leaderboards" and not (ROOT / ref).exists():  # the wheel's copy
+                    missing.append(f"{f.relative_to(ROOT)}: {ref}")
+    assert not missing, missing
