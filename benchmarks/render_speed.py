@@ -7,6 +7,7 @@ first) into ``size × size`` frames, one after the other in this run, on the sam
 peer is the previous ``redundant_env.render.ArmRenderer`` (matplotlib's Agg canvas, as shipped up
 to commit ``48a7f18``), kept here as :class:`MatplotlibRenderer` only to be measured against.
 Prints frames/s of each and their ratio; the goal is at least 300 frames/s and 20× the peer.
+A third row times ``env.render()`` itself while the analytic policy steps the env (480 px only).
 """
 
 from __future__ import annotations
@@ -86,6 +87,26 @@ def _rate(renderer, states, task, x0, model, seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def _rate_env(seconds: float) -> float:
+    """Frames/s of ``env.render()`` itself (``rgb_array``), the env stepped between frames by
+    the analytic policy on the default task (the step's time not counted), resets included."""
+    env = gym.make("RedundantPuma-v0", render_mode="rgb_array")
+    obs, _ = env.reset(seed=0)
+    env.render()  # warm-up: the static background
+    n, spent, t0 = 0, 0.0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        a = np.clip([ANALYTIC_ALPHA * H_MAX * obs[OBS.n_grad_h] / MAX_SELF_MOTION_SPEED], -1, 1)
+        obs, _, te, tr, _ = env.step(a.astype(np.float32))
+        if te or tr:
+            obs, _ = env.reset()
+        t1 = time.perf_counter()
+        env.render()
+        spent += time.perf_counter() - t1
+        n += 1
+    env.close()
+    return n / spent
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=3.0)
@@ -95,6 +116,7 @@ def main() -> int:
     size = (args.size, args.size)
     new = _rate(ArmRenderer(size_px=size), states, task, x0, model, args.seconds)
     old = _rate(MatplotlibRenderer(size), states, task, x0, model, args.seconds)
+    through_env = _rate_env(args.seconds) if args.size == 480 else float("nan")
     print(
         f"frames of {args.size} x {args.size} px, {len(states)} states of one episode, "
         f"{args.seconds:g} s each"
@@ -103,6 +125,7 @@ def main() -> int:
     print("|---|---|")
     print(f"| Pillow (redundant_env.render.ArmRenderer) | {new:,.0f} |")
     print(f"| matplotlib Agg (the previous renderer) | {old:,.1f} |")
+    print(f"| `env.render()` (rgb_array; analytic policy, default task) | {through_env:,.0f} |")
     print(f"ratio Pillow / matplotlib: {new / old:.1f}  (goal: >= 300 frames/s and >= 20x)")
     return 0
 
