@@ -85,7 +85,9 @@ exposes `state` (true `q, q̇`), `controller`, `plant`, `setup` (the episode's t
 `q0`, `x0`, start), `episode_totals` (the engine's sums over the episode,
 `redundant_env.layout.METRICS`, which the leaderboard scores) and `last_step` (the engine's
 result row, `redundant_env.layout.STEP`, with the last control step's signed torques, tool
-point and target).
+point and target); `set_state(q, qd)` sets the true joint state, as MuJoCo envs' does. The env
+pickles and deep-copies (`copy.deepcopy(env)`): the copy continues bit for bit as the original
+would, for planners and rollouts from a saved state.
 
 ## Rendering
 `render_mode="rgb_array"` returns `uint8` frames of 480 × 480 px drawn with Pillow (about 1,000

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import gymnasium as gym
@@ -17,6 +18,11 @@ from redundant_env.simulate import simulate, summarize
 from redundant_env.task import make_task
 
 ZERO = np.zeros(1, dtype=np.float32)
+
+
+def _id(value) -> str:
+    """A test id that is the same in every process (no memory address): pytest-xdist needs it."""
+    return re.sub(r" at 0x[0-9a-f]+", "", repr(value))
 
 
 def analytic_action(obs, alpha=100.0, s_max=8.0):
@@ -216,7 +222,7 @@ def test_vector_env_batched_spaces():
         np.array([object()]),
         np.array([True]),
     ],
-    ids=repr,
+    ids=_id,
 )
 def test_bad_action_raises(bad):
     env = gym.make("RedundantPuma-v0").unwrapped
@@ -235,7 +241,7 @@ def test_bad_action_raises(bad):
         np.zeros((2, 1), dtype=object),
         [[0.1], [0.2, 0.3]],
     ],
-    ids=repr,
+    ids=_id,
 )
 def test_bad_vector_action_raises(bad):
     venv = RedundantPumaVectorEnv(num_envs=2)
@@ -324,7 +330,7 @@ def test_out_of_range_kwargs_raise(name, value):
         RedundantPumaEnv(**{name: value})
 
 
-@pytest.mark.parametrize("value", WRONG_TYPES, ids=repr)
+@pytest.mark.parametrize("value", WRONG_TYPES, ids=_id)
 def test_wrongly_typed_kwargs_raise_value_error(value):
     from dataclasses import fields
 
