@@ -231,3 +231,18 @@ def test_a_written_table_holds_nothing_that_depends_on_the_machine(tmp_path):
     assert not re.search(r"[0-9a-f]{40}|\d{4}-\d\d-\d\dT|\d+(\.\d+)? s\b", md)
     run = json.loads((tmp_path / f"{V1_ID}.run.json").read_text())
     assert {"git_commit", "created", "versions", "wall_seconds", "policy_us_per_step"} <= set(run)
+
+
+def test_the_v1_evaluator_shows_progress_and_runs_torch_on_one_thread(tmp_path, capsys):
+    """It ran 27 minutes silent on a busy machine, its torch models on every core."""
+    import torch
+
+    from baselines import benchmark
+
+    torch.set_num_threads(2)
+    benchmark.evaluate(tmp_path, rows=["constant-drift", "anfis-v1"], figures=False)
+    err = capsys.readouterr().err
+    assert "rows 2/2" in err and "episodes/s" in err and "s left" in err and "anfis-v1 done" in err
+    assert torch.get_num_threads() == 1
+    benchmark.evaluate(tmp_path, rows=["constant-drift"], figures=False, progress=False)
+    assert capsys.readouterr().err == ""

@@ -45,9 +45,11 @@ def test_two_trial_sweep_gathers_and_skips(tmp_path, ray_local):
         assert policy.observation_space.shape == (24,)
         assert rec["trials"][t["folder"]]["status"] == "finished"
     # the gathered folders have the umask's mode (mkdtemp made them 0700: unreadable to others)
-    from redundant_env.files import folder_mode
+    import os
 
-    assert all((out / t["folder"]).stat().st_mode & 0o777 == folder_mode() for t in trials)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert all((out / t["folder"]).stat().st_mode & 0o777 == 0o777 & ~umask for t in trials)
     # different seeds: different agents
     w = [(out / t["folder"] / POLICY_FILE).read_bytes() for t in trials]
     assert w[0] != w[1]
