@@ -123,7 +123,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from .config import EnvConfig, arguments_markdown
-from .episode import INFO_FIELDS, EpisodeCore, info, obs_space, scalar_action
+from .episode import INFO_FIELDS, CopyableEnv, EpisodeCore, info, obs_space, scalar_action
 from .kinematics import as_joint_array
 from .layout import H_MAX, OBS, REASONS, STEP
 from .params import PumaParams
@@ -136,7 +136,7 @@ __all__ = ["H_MAX", "TERMINATION_REASONS", "RedundantPumaEnv", "RedundantPumaVec
 TERMINATION_REASONS = REASONS
 
 
-class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
+class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
     __doc__ = (
         f"{__doc__.replace('{observation_table}', OBS.markdown()).replace('{h_max:.4f}', f'{H_MAX:.4f}')}"
         "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
@@ -221,14 +221,6 @@ class RedundantPumaEnv(gym.Env[np.ndarray, np.ndarray]):
             self._renderer, self.render_mode == "human", self.metadata["render_fps"], self.setup.x_singular
         )
         return frame if self.render_mode == "rgb_array" else None
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickle and ``copy.deepcopy`` carry the episode (state, random streams, totals) but
-        not the renderer (fonts and windows do not pickle): a copy draws with a new one and
-        steps exactly as the original would."""
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
     def close(self) -> None:
         if self._renderer is not None:

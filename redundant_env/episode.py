@@ -22,6 +22,7 @@ from .task import TaskConfig, TaskSetup, make_task
 __all__ = [
     "INFO_FIELDS",
     "V1_INFO_FIELDS",
+    "CopyableEnv",
     "EpisodeCore",
     "infos",
     "obs_space",
@@ -155,6 +156,19 @@ def vector_actions(actions: Any, n: int) -> np.ndarray:
             raise ValueError(f"actions must have shape ({n}, 1), got shape {a.shape}")
         a = a[:, 0]
     return np.minimum(np.maximum(a, -1.0), 1.0)
+
+
+class CopyableEnv:
+    """Pickling and ``copy.deepcopy`` of an env carry its episode (state, random streams, totals;
+    the engine's own ``__getstate__`` drops its compiled module) but not its renderer (fonts and
+    windows do not pickle): a copy draws with a new one and steps exactly as the original would."""
+
+    _renderer: Any
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
 
 class EpisodeCore:

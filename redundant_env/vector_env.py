@@ -13,14 +13,14 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig
-from .episode import INFO_FIELDS, EpisodeCore, infos, obs_space, vector_actions
+from .episode import INFO_FIELDS, CopyableEnv, EpisodeCore, infos, obs_space, vector_actions
 from .layout import STEP
 from .task import TaskSetup
 
 __all__ = ["RedundantPumaVectorEnv"]
 
 
-class RedundantPumaVectorEnv(VectorEnv):
+class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
     """``num_envs`` copies of :class:`RedundantPumaEnv` stepped together in one kernel call.
 
     Autoreset follows Gymnasium's ``NEXT_STEP`` mode (as ``CartPoleVectorEnv``): the step after a
@@ -201,14 +201,6 @@ class RedundantPumaVectorEnv(VectorEnv):
         """A copy of every arm's totals of its episode so far, ``(num_envs, METRICS.size)``
         (:data:`redundant_env.layout.METRICS`; :func:`redundant_env.engine.episode_scores`)."""
         return self._core.engine.totals.copy()
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickle and ``copy.deepcopy`` carry the episode (state, random streams, totals) but
-        not the renderer (fonts and windows do not pickle): a copy draws with a new one and
-        steps exactly as the original would."""
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
     def close(self, **kwargs: Any) -> None:
         if self._renderer is not None:
