@@ -139,17 +139,17 @@ Episodes = list[dict[str, Any]]
 
 
 def _run_rows(
-    loaders: dict[str, Any], kw: dict[str, Any], progress: Progress
+    loaders: dict[str, Any], kw: dict[str, Any], progress: Progress, planned: dict[str, int]
 ) -> tuple[dict[str, dict[str, Episodes]], dict[str, str], dict[str, list[int]], dict[str, float]]:
     """Every row on both test sets: ``(episodes by set and row, failed rows' reasons, the agent
     rows' training seeds, each row's policy time per step in µs)``. A row that cannot load, raises
-    or acts non-finitely fails alone."""
+    or acts non-finitely fails alone (``planned``: each row's episodes, for the progress line)."""
     loaded: dict[str, list[tuple[int | None, Any]]] = {}
     failed: dict[str, str] = {}
     sets: dict[str, dict[str, list[dict[str, Any]]]] = {name: {} for name in TEST_SETS}
     times: dict[str, list[float]] = {}
     for name, load in loaders.items():
-        n_sets = len(TEST_SETS)
+        done = 0
         try:
             loaded[name] = load()
             for set_name, seeds in TEST_SETS.items():
@@ -160,14 +160,13 @@ def _run_rows(
                         eps.append(e if stratum is None else {**e, "train_seed": stratum})
                     times.setdefault(name, []).append(timing["policy_us_per_step"])
                     progress.add(len(seeds))
+                    done += len(seeds)
                 sets[set_name][name] = eps
-                n_sets -= 1
         except Exception as exc:  # a failing row is reported; the others go on
             failed[name] = f"{type(exc).__name__}: {exc}"
             for s in sets.values():
                 s.pop(name, None)
-            strata = len(loaded.get(name, [None]))
-            progress.row_done(name, failed[name], skipped=n_sets * strata * len(TEST_SETS["A"]))
+            progress.row_done(name, failed[name], skipped=planned[name] - done)
             continue
         progress.row_done(name)
     seeds_of = {
@@ -208,10 +207,9 @@ def evaluate(
         kw["controller"] = controller
     n_tasks = sum(len(s) for s in TEST_SETS.values())
     strata = {n: len(runs) for n, runs in _agent_folders(agents).items()}
-    bar = Progress(
-        f"{V1_ID} leaderboard", n_tasks * sum(strata.get(n, 1) for n in loaders), len(loaders), progress
-    )
-    sets, failed, seeds_of, policy_us = _run_rows(loaders, kw, bar)
+    planned = {n: n_tasks * strata.get(n, 1) for n in loaders}
+    bar = Progress(f"{V1_ID} leaderboard", sum(planned.values()), len(loaders), progress)
+    sets, failed, seeds_of, policy_us = _run_rows(loaders, kw, bar, planned)
     result: dict[str, Any] = {
         "env": V1_ID,
         "split": "test",
