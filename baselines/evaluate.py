@@ -3,10 +3,13 @@
     python -m baselines.evaluate [--policies NAME ...] [--episodes 10]
                                  [--task default|random|random-mismatch] [--out leaderboards]
                                  [--agents leaderboards/agents] [--anfis-models anfis/models]
-                                 [--controller pinv|pid|adaptive] [--no-figures]
-    python -m baselines.evaluate --env v1 [--task random-mismatch]   # RedundantPuma-v1
+                                 [--controller pinv|pid|adaptive] [--no-figures] [--no-progress]
+    python -m baselines.evaluate --env v1 [--task random-mismatch] [--policies NAME ...]
+                                 [--agents DIR] [--anfis-models DIR] [--no-figures]   # RedundantPuma-v1
 
-``--env v1`` runs :mod:`baselines.benchmark` (the v1 test split, its own statistics and figure).
+``--env v1`` runs :mod:`baselines.benchmark` (the v1 test split, its own rows, statistics and
+figure) with every flag that applies to it; ``--episodes`` and ``--task random`` do not (the v1
+leaderboard scores its fixed test tasks) and are refused with a message.
 
 For each policy, episodes with seeds ``0 … N-1`` on the chosen task; per episode the metrics of
 :func:`baselines.metrics.episode_metrics`; per policy each column by the estimand of
@@ -20,11 +23,18 @@ torque, ``pinv``); ``pid`` and ``adaptive`` write ``RedundantPuma-v0-<task>-<con
 ``damped-least-squares`` row is a controller itself (it replaces ``J⁺``), so it runs only under
 ``pinv``.
 
-* ``<out>/RedundantPuma-v0[-<task>][-<controller>].md`` — the ranked table (reproducible on any machine) and,
-  apart, the policy time per call (this machine's wall clock);
-* ``<out>/RedundantPuma-v0[-<task>].json`` — every episode's raw metrics, the settings, versions;
+* ``<out>/RedundantPuma-v0[-<task>][-<controller>].md`` — the ranked table;
+* ``<out>/RedundantPuma-v0[-<task>][-<controller>].json`` — every episode's raw metrics, the
+  command and the settings;
 * ``<out>/figures/<task>/<policy>.png`` — the paper's figure set for the first episode, and
-  ``<out>/figures/<task>/comparison.png`` — all policies' h(t) and |τ|(t).
+  ``<out>/figures/<task>/comparison.png`` — all policies' h(t) and |τ|(t);
+* ``<out>/RedundantPuma-v0[-<task>][-<controller>].run.json`` — what depends on the machine and
+  the moment: the commit, the date, the package versions, the wall time and each policy's time
+  per call (also printed). Git ignores it; the other files are a pure function of the code and
+  the seeds, so rerunning the command rewrites them byte for byte.
+
+Progress lines (rows done, episodes per second, time left) go to stderr unless
+``--no-progress``; a learned row's torch network runs on one thread, as in training.
 
 **Primary score**: the episode return of the env's documented reward (default weights),
 ``Σ_t [min(h_min / h_safe, 1) − RMS |e|/1 mm − mean Σ_j (τ_j/τmax_j)²/3] − 50 · terminated``
