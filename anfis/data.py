@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from redundant_env.control import gradient_self_motion
+from redundant_env.control.computed_torque import gradient_self_motion
 from redundant_env.files import atomic_path
-from redundant_env.kinematics import manipulability_and_gradient
+from redundant_env.robot.kinematics import manipulability_and_gradient
 from redundant_env.simulate import simulate
-from redundant_env.task import make_task
+from redundant_env.tasks.circle import make_task
 
 __all__ = ["DEFAULT_DATA", "load_dataset", "make_dataset", "save_dataset"]
 

@@ -75,7 +75,7 @@ class MISOPolicy(Policy):
 def shape_inputs(obs: np.ndarray) -> np.ndarray:
     """``(θ3, θ5)`` (rad) of v1 observations, ``(B, 2)``: θ3 by ``atan2`` of its sine and
     cosine, θ5 from ``q_range`` and the suite's joint range."""
-    from redundant_env.suite import JOINT_LIMITS
+    from redundant_env.tasks.suite import JOINT_LIMITS
 
     lo, hi = JOINT_LIMITS[2]
     o = obs.astype(np.float64)

@@ -61,7 +61,7 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env)
-from redundant_env.env import RedundantPumaEnv
+from redundant_env.envs.env import RedundantPumaEnv
 from redundant_env.layout import H_MAX, STEP
 from redundant_env.provenance import run_record
 

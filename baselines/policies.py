@@ -106,7 +106,7 @@ class MultiCriterionPolicy(Policy):
 
     ``alpha`` in rad/s per m²/rad (the analytic gradient's unit: ``k = 0`` is that policy);
     ``k`` dimensionless, >= 0; ``half_ranges`` the joints' half-ranges (rad, ``inf``: no limit),
-    by default those of :data:`redundant_env.suite.JOINT_LIMITS`.
+    by default those of :data:`redundant_env.tasks.suite.JOINT_LIMITS`.
     """
 
     name = "multi-criterion"
@@ -118,7 +118,7 @@ class MultiCriterionPolicy(Policy):
         half_ranges: tuple[float, float, float] | None = None,
         s_max: float = S_MAX,
     ) -> None:
-        from redundant_env.suite import JOINT_LIMITS
+        from redundant_env.tasks.suite import JOINT_LIMITS
 
         for nm, v in (("alpha", alpha), ("k", k)):
             if not (np.isfinite(v) and v >= 0):

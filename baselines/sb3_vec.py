@@ -18,7 +18,7 @@ The semantics are SB3's, as ``DummyVecEnv`` of ``K`` single envs has them
   observation of its next episode, with the last one in ``infos[i]["terminal_observation"]``,
   and ``infos[i]["TimeLimit.truncated"]`` is true when the time limit, not a termination, ended
   it (the Gymnasium vector env's own ``NEXT_STEP`` autoreset would wait a step:
-  :meth:`~redundant_env.vector_env.RedundantPumaVectorEnv.reset_ended` starts the episode now);
+  :meth:`~redundant_env.envs.vector_env.RedundantPumaVectorEnv.reset_ended` starts the episode now);
 * **seeding**: :meth:`seed` (or SB3's ``set_random_seed``) sets ``seed + i`` for sub-env ``i``,
   used at the next :meth:`reset`, as ``DummyVecEnv`` seeds its envs; ``reset_infos`` hold the
   reset infos (v1: ``task_seed``);
@@ -42,7 +42,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 import redundant_env  # noqa: F401  (registers the env ids)
-from redundant_env.vector_env import RedundantPumaVectorEnv
+from redundant_env.envs.vector_env import RedundantPumaVectorEnv
 
 __all__ = ["NativeVecEnv"]
 

@@ -30,7 +30,7 @@ from scipy import stats
 
 import redundant_env  # noqa: F401  (registers the env ids)
 from redundant_env.layout import H_MAX, METRICS, SUCCESS_MIN_H_FRACTION
-from redundant_env.suite import SPLITS
+from redundant_env.tasks.suite import SPLITS
 
 from .metrics import bootstrap_iqm, wilson_interval
 from .policies import (
@@ -95,8 +95,6 @@ TEST_SETS = {
     "A": list(range(SPLITS["test"][0], SPLITS["test"][0] + 30)),
     "B": list(range(SPLITS["test"][0] + 30, SPLITS["test"][0] + 60)),
 }
-
-
 
 
 def make_row(name: str, setting: dict[str, float]) -> Policy:

@@ -24,7 +24,7 @@ import torch
 
 from anfis.policy import ANFISPolicy
 from baselines.policies import ANALYTIC_ALPHA
-from redundant_env.kinematics import jacobian, manipulability_and_gradient
+from redundant_env.robot.kinematics import jacobian, manipulability_and_gradient
 
 
 def analytic(q: np.ndarray) -> np.ndarray:

@@ -4,7 +4,7 @@
 
 Both draw the same states (one episode of the analytic policy on the default task, recorded
 first) into ``size × size`` frames, one after the other in this run, on the same machine. The
-peer is the previous ``redundant_env.render.ArmRenderer`` (matplotlib's Agg canvas, as shipped up
+peer is the previous ``redundant_env.envs.render.ArmRenderer`` (matplotlib's Agg canvas, as shipped up
 to commit ``48a7f18``), kept here as :class:`MatplotlibRenderer` only to be measured against.
 Prints frames/s of each and their ratio; the goal is at least 300 frames/s and 20× the peer.
 A third row times ``env.render()`` itself while the analytic policy steps the env (480 px only).
@@ -19,9 +19,9 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
-from redundant_env.kinematics import joint_positions, manipulability
+from redundant_env.envs.render import ArmRenderer
 from redundant_env.layout import ANALYTIC_ALPHA, H_MAX, MAX_SELF_MOTION_SPEED, OBS
-from redundant_env.render import ArmRenderer
+from redundant_env.robot.kinematics import joint_positions, manipulability
 
 
 class MatplotlibRenderer:
@@ -123,7 +123,7 @@ def main() -> int:
     )
     print("| renderer | frames/s |")
     print("|---|---|")
-    print(f"| Pillow (redundant_env.render.ArmRenderer) | {new:,.0f} |")
+    print(f"| Pillow (redundant_env.envs.render.ArmRenderer) | {new:,.0f} |")
     print(f"| matplotlib Agg (the previous renderer) | {old:,.1f} |")
     print(f"| `env.render()` (rgb_array; analytic policy, default task) | {through_env:,.0f} |")
     print(f"ratio Pillow / matplotlib: {new / old:.1f}  (goal: >= 300 frames/s and >= 20x)")

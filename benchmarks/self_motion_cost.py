@@ -31,7 +31,7 @@ from baselines.benchmark import SETTINGS
 from baselines.policies import MultiCriterionPolicy
 from redundant_env.engine import pack_params
 from redundant_env.engine.laws import anfis_law, gradient_law
-from redundant_env.params import PumaParams
+from redundant_env.robot.params import PumaParams
 
 
 def _per_call(fn, seconds: float) -> float:

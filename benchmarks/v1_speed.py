@@ -5,7 +5,7 @@
 Both vector envs (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) step random
 actions with autoreset; the rounds interleave the two (the machine's speed drifts), a rate is
 the median over the rounds and the ratio the median of the per-round ratios. v1 reads its tasks
-from the table of :mod:`redundant_env.suite_table` (about 0.2 ms on a seed's first use in a
+from the table of :mod:`redundant_env.tasks.suite_table` (about 0.2 ms on a seed's first use in a
 process, then a cache hit): the first pass of 1,201 steps, in which every arm resets at least
 once, is timed apart.
 """

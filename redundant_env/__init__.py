@@ -1,17 +1,19 @@
 """redundant-puma: a redundant PUMA 560-derived planar arm for singularity-avoidance benchmarks.
 
-The simulator core: :mod:`~redundant_env.params` (AKB 1986 parameters), :mod:`~.kinematics`,
-:mod:`~.dynamics`, :mod:`~.control` (computed torque with null-space self-motion),
-:mod:`~.paths` (desired paths), :mod:`~.task` (the circle near the singularity), :mod:`~.engine`
-(the per-arm step, compiled and numpy backends), :mod:`~.simulate` (a recorder over the engine)
-and :mod:`~.layout` (constants and named data layouts). The envs: :mod:`~.env`, :mod:`~.vector_env`.
+The sub-packages, each built on the ones before it: :mod:`~redundant_env.robot` (the AKB 1986
+parameters, kinematics, manipulability and dynamics), :mod:`~.control` (the tracking laws:
+computed torque with null-space self-motion, damped least squares, integral action, adaptive),
+:mod:`~.engine` (the per-arm step, compiled and numpy backends, and the path families it
+evaluates), :mod:`~.tasks` (the paper's circle, random circles, the v1 suite) and :mod:`~.envs`
+(the Gymnasium envs). Beside them: :mod:`~.simulate` (a recorder over the engine),
+:mod:`~.layout` (constants and named data layouts), :mod:`~.files`, :mod:`~.provenance`.
 """
 
-from .control import ComputedTorqueController, gradient_self_motion
-from .kinematics import kinematic_state, manipulability, manipulability_gradient
-from .params import PumaParams
+from .control.computed_torque import ComputedTorqueController, gradient_self_motion
+from .robot.kinematics import kinematic_state, manipulability, manipulability_gradient
+from .robot.params import PumaParams
 from .simulate import SimulationRecord, simulate, summarize
-from .task import CircleTask, TaskConfig, make_task
+from .tasks.circle import CircleTask, TaskConfig, make_task
 
 __version__ = "0.5.0"
 
@@ -28,16 +30,16 @@ def _register() -> None:
         return
     register(
         id="RedundantPuma-v0",
-        entry_point="redundant_env.env:RedundantPumaEnv",
-        vector_entry_point="redundant_env.vector_env:RedundantPumaVectorEnv",
+        entry_point="redundant_env.envs.env:RedundantPumaEnv",
+        vector_entry_point="redundant_env.envs.vector_env:RedundantPumaVectorEnv",
         max_episode_steps=400,
         # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
         reward_threshold=REWARD_THRESHOLD,
     )
     register(
         id="RedundantPuma-v1",
-        entry_point="redundant_env.env_v1:RedundantPumaV1Env",
-        vector_entry_point="redundant_env.env_v1:RedundantPumaV1VectorEnv",
+        entry_point="redundant_env.envs.env_v1:RedundantPumaV1Env",
+        vector_entry_point="redundant_env.envs.env_v1:RedundantPumaV1VectorEnv",
         max_episode_steps=1200,
     )
 

@@ -1,6 +1,6 @@
 """The paper's experiment in one command: ``python -m redundant_env.demo``.
 
-Runs the default circular task (:func:`redundant_env.task.make_task`) three ways:
+Runs the default circular task (:func:`redundant_env.tasks.circle.make_task`) three ways:
 
 * ``eq. 6a``: the paper's computed-torque law with no self-motion (its Figure 1);
 * ``servo, s = 0``: the torque-level null-space servo commanding zero self-motion (what the
@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .control import ComputedTorqueController, gradient_self_motion
+from .control.computed_torque import ComputedTorqueController, gradient_self_motion
 from .figures import save_figure
-from .kinematics import KinematicState
 from .layout import ANALYTIC_ALPHA, H_MAX
+from .robot.kinematics import KinematicState
 from .simulate import SelfMotion, SimulationRecord, simulate, summarize
-from .task import TaskSetup, make_task
+from .tasks.circle import TaskSetup, make_task
 
 #: the analytic baseline's α (``python -m baselines.sweep``)
 DEFAULT_ALPHA = ANALYTIC_ALPHA

@@ -15,10 +15,10 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .control import ComputedTorqueController
+from .control.computed_torque import ComputedTorqueController
 from .files import atomic_savefig
-from .kinematics import joint_positions
-from .task import TaskSetup
+from .robot.kinematics import joint_positions
+from .tasks.circle import TaskSetup
 
 __all__ = ["RunTrace", "draw_figure", "save_figure"]
 

@@ -21,7 +21,7 @@ import enum
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from .kinematics import max_manipulability
+from .robot.kinematics import max_manipulability
 
 __all__ = [
     "ADAPT",
@@ -187,7 +187,7 @@ class ControlMode(enum.IntEnum):
     ADAPTIVE = 2  #: Slotine–Li adaptive computed torque
 
 
-#: Base parameters of the planar dynamics (:mod:`redundant_env.adaptive`).
+#: Base parameters of the planar dynamics (:mod:`redundant_env.control.adaptive`).
 N_BASE = 11
 #: The controller's own state of one arm, reset each episode: the task-error integral
 #: ``∫e`` (m·s, integral law), the base-parameter estimate ``θ̂`` and the filtered self-motion
@@ -200,7 +200,7 @@ CSTATE = Layout(
 #: The adaptive law's box and gains of one arm: ``θ_lo``, ``θ_hi`` and the diagonal of ``Γ``.
 ADAPT = Layout("adaptation", [("lo", N_BASE), ("hi", N_BASE), ("gamma", N_BASE)])
 
-#: Harmonics of the desired path's Fourier series (see :mod:`redundant_env.paths`).
+#: Harmonics of the desired path's Fourier series (see :mod:`redundant_env.engine.paths`).
 PATH_HARMONICS = 3
 #: A desired path ``x_d(t) = c + Σ_k (a_k cos kθ + b_k sin kθ)``, ``θ = phase0 + ω t``: the
 #: centre ``c`` (m), the rate ``ω`` (rad/s), ``phase0`` (rad) and per harmonic ``a_k``, ``b_k``

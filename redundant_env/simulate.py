@@ -13,7 +13,7 @@ point depends on ``dt`` (it is an ill-conditioned event), its occurrence does no
 ``tests/test_simulate.py`` checks RK4's fourth-order convergence and energy conservation.
 
 The plant (``plant``) and the controller's model (``controller.model``) are separate
-:class:`~redundant_env.params.PumaParams`, so model mismatch is one argument away.
+:class:`~redundant_env.robot.params.PumaParams`, so model mismatch is one argument away.
 
 The loop is the engine's (:class:`~redundant_env.engine.Engine`, one arm, one control step per
 call): :func:`simulate` records its state before each step and its results. A run stops early,
@@ -33,12 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .control import ComputedTorqueController
+from .control.computed_torque import ComputedTorqueController
 from .engine import Engine
-from .kinematics import KinematicState, as_joint_array, kinematic_state
+from .engine.paths import Path
 from .layout import STEP, Status
-from .params import PumaParams
-from .paths import Path
+from .robot.kinematics import KinematicState, as_joint_array, kinematic_state
+from .robot.params import PumaParams
 
 __all__ = ["SelfMotion", "SimulationRecord", "simulate", "summarize"]
 

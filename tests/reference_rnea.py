@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from redundant_env.params import AKB_LINKS
+from redundant_env.robot.params import AKB_LINKS
 
 
 def _rot_x(a: float) -> np.ndarray:

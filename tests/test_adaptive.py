@@ -15,7 +15,7 @@ from hypothesis import given
 
 import redundant_env  # noqa: F401
 from baselines.robustness import CASES, random_action_episodes
-from redundant_env.adaptive import (
+from redundant_env.control.adaptive import (
     BASE_PARAMETERS,
     AdaptiveController,
     base_parameters,
@@ -23,14 +23,14 @@ from redundant_env.adaptive import (
     payload_direction,
     regressor,
 )
-from redundant_env.control import ComputedTorqueController
-from redundant_env.dynamics import coriolis_matrix, gravity_torque, inertia_matrix
+from redundant_env.control.computed_torque import ComputedTorqueController
 from redundant_env.engine import Engine, episode_scores, pack_gradient_law
-from redundant_env.kinematics import jacobian
+from redundant_env.engine.paths import evaluate
 from redundant_env.layout import CSTATE, H_MAX, N_BASE
-from redundant_env.params import PumaParams
-from redundant_env.paths import evaluate
-from redundant_env.task import make_task
+from redundant_env.robot.dynamics import coriolis_matrix, gravity_torque, inertia_matrix
+from redundant_env.robot.kinematics import jacobian
+from redundant_env.robot.params import PumaParams
+from redundant_env.tasks.circle import make_task
 
 MODEL = PumaParams()
 PLANTS = {

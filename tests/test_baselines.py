@@ -24,10 +24,10 @@ from baselines.policies import (
     RandomPolicy,
     SB3Policy,
 )
-from redundant_env.config import EnvConfig
-from redundant_env.control import gradient_self_motion
-from redundant_env.kinematics import kinematic_state
+from redundant_env.control.computed_torque import gradient_self_motion
+from redundant_env.envs.config import EnvConfig
 from redundant_env.layout import METRICS
+from redundant_env.robot.kinematics import kinematic_state
 
 ROOT = Path(__file__).resolve().parent.parent
 

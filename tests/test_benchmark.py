@@ -10,7 +10,7 @@ import pytest
 
 from baselines.benchmark import GRIDS, SETTINGS, TEST_SETS, V1_ID, rollout, summarize_row
 from baselines.policies import ConstantPolicy, MultiCriterionPolicy, NoAvoidancePolicy
-from redundant_env.suite import SPLITS
+from redundant_env.tasks.suite import SPLITS
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,9 +8,9 @@ from conftest import joints, rates
 from hypothesis import given
 from hypothesis import strategies as st
 
-from redundant_env.control import ComputedTorqueController, gradient_self_motion
-from redundant_env.dynamics import gravity_torque, inertia_matrix, velocity_product
-from redundant_env.kinematics import (
+from redundant_env.control.computed_torque import ComputedTorqueController, gradient_self_motion
+from redundant_env.robot.dynamics import gravity_torque, inertia_matrix, velocity_product
+from redundant_env.robot.kinematics import (
     forward_kinematics,
     jacobian,
     jacobian_dot_qd,
@@ -18,7 +18,7 @@ from redundant_env.kinematics import (
     manipulability,
     manipulability_gradient,
 )
-from redundant_env.params import PumaParams
+from redundant_env.robot.params import PumaParams
 
 X_D, XD_D, XDD_D = np.array([0.7, 0.05]), np.array([0.1, -0.05]), np.array([-0.2, 0.3])
 UNSAT = ComputedTorqueController(saturate=False)
@@ -130,7 +130,7 @@ def test_non_finite_self_motion_raises():
 
 
 def test_damped_least_squares():
-    from redundant_env.kinematics import damped_pseudo_inverse, pseudo_inverse
+    from redundant_env.robot.kinematics import damped_pseudo_inverse, pseudo_inverse
 
     ctrl = ComputedTorqueController(dls_lambda_max=0.05, dls_threshold=0.02)
     assert ctrl.damping_sq(0.03) == 0.0  # above the threshold: plain pseudo-inverse
@@ -152,7 +152,7 @@ def test_damped_least_squares():
         np.testing.assert_allclose(a.tau_cmd, b.tau_cmd)
     # near the singularity (the task's tangent configuration, h = 0.25 % of h_max) it bounds
     # the command that the pseudo-inverse blows up
-    from redundant_env.task import make_task
+    from redundant_env.tasks.circle import make_task
 
     q_near = make_task().q_tangent
     x_near = forward_kinematics(q_near) + np.array([-1e-3, 0.0])  # a radial error of 1 mm

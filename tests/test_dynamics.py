@@ -8,7 +8,7 @@ from conftest import accels, joints, rates
 from hypothesis import given
 from reference_rnea import rnea_3d
 
-from redundant_env.dynamics import (
+from redundant_env.robot.dynamics import (
     coriolis_matrix,
     dynamics_terms,
     forward_dynamics,
@@ -22,7 +22,7 @@ from redundant_env.dynamics import (
     total_energy,
     velocity_product,
 )
-from redundant_env.params import PumaParams
+from redundant_env.robot.params import PumaParams
 
 NO_MOTOR = PumaParams(include_motor_inertia=False)
 

@@ -11,13 +11,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from redundant_env import engine as E
-from redundant_env.adaptive import AdaptiveController
-from redundant_env.control import ComputedTorqueController
+from redundant_env.control.adaptive import AdaptiveController
+from redundant_env.control.computed_torque import ComputedTorqueController
 from redundant_env.engine import Engine, episode_scores, pack_reward
 from redundant_env.layout import CSTATE, H_MAX, METRICS, OBS_V1, STEP, Status
-from redundant_env.params import PumaParams
+from redundant_env.robot.params import PumaParams
 from redundant_env.simulate import simulate, summarize
-from redundant_env.task import TaskConfig, make_task
+from redundant_env.tasks.circle import TaskConfig, make_task
 
 pytestmark = pytest.mark.skipif(not E.HAVE_NUMBA, reason="numba not available")
 

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import redundant_env
-from redundant_env.config import EnvConfig
-from redundant_env.env import RedundantPumaEnv, RedundantPumaVectorEnv
+from redundant_env.envs.config import EnvConfig
+from redundant_env.envs.env import RedundantPumaEnv, RedundantPumaVectorEnv
 from redundant_env.layout import H_MAX, OBS
 from redundant_env.simulate import simulate, summarize
-from redundant_env.task import make_task
+from redundant_env.tasks.circle import make_task
 
 ZERO = np.zeros(1, dtype=np.float32)
 
@@ -334,7 +334,7 @@ def test_out_of_range_kwargs_raise(name, value):
 def test_wrongly_typed_kwargs_raise_value_error(value):
     from dataclasses import fields
 
-    from redundant_env.config import EnvConfig
+    from redundant_env.envs.config import EnvConfig
 
     for f in fields(EnvConfig):
         if value is None and f.default is None:
@@ -345,7 +345,7 @@ def test_wrongly_typed_kwargs_raise_value_error(value):
 
 def test_argument_table_is_generated_from_the_validation():
     """The documented range of each numeric option is the one the validation enforces."""
-    from redundant_env.config import RANGES, V1_ONLY, arguments_markdown
+    from redundant_env.envs.config import RANGES, V1_ONLY, arguments_markdown
 
     table = arguments_markdown()
     for name, interval in RANGES.items():
@@ -367,7 +367,7 @@ def test_argument_table_is_generated_from_the_validation():
 def test_every_documented_kwarg_is_tested():
     from dataclasses import fields
 
-    from redundant_env.config import V1_ONLY, EnvConfig
+    from redundant_env.envs.config import V1_ONLY, EnvConfig
 
     tested = {n for n, _ in BAD_KWARGS} | {n for n, _ in BAD_V1_KWARGS} | {"version"}
     assert {f.name for f in fields(EnvConfig)} == tested
@@ -376,14 +376,14 @@ def test_every_documented_kwarg_is_tested():
 
 @pytest.mark.parametrize("name, value", BAD_V1_KWARGS)
 def test_out_of_range_v1_kwargs_raise(name, value):
-    from redundant_env.env_v1 import RedundantPumaV1Env
+    from redundant_env.envs.env_v1 import RedundantPumaV1Env
 
     with pytest.raises(ValueError, match=name):
         RedundantPumaV1Env(**{name: value})
 
 
 def test_each_version_rejects_the_others_options():
-    from redundant_env.env_v1 import RedundantPumaV1Env
+    from redundant_env.envs.env_v1 import RedundantPumaV1Env
 
     with pytest.raises(TypeError, match="unknown"):
         RedundantPumaEnv(split="test")
@@ -446,7 +446,7 @@ def test_model_mismatch_and_options_change_the_run():
 
 
 def test_random_task_suites_are_seeded_and_vary():
-    from redundant_env.kinematics import manipulability
+    from redundant_env.robot.kinematics import manipulability
 
     for task in ("random", "random-mismatch"):
         env = RedundantPumaEnv(task=task)
@@ -466,8 +466,8 @@ def test_random_task_suites_are_seeded_and_vary():
 
 def test_gap_keeps_the_tangent_configuration_near_singular():
     """With the circle passing inside x0, h at the tangent point grows like sqrt(gap)."""
-    from redundant_env.kinematics import manipulability
-    from redundant_env.task import TaskConfig, make_task
+    from redundant_env.robot.kinematics import manipulability
+    from redundant_env.tasks.circle import TaskConfig, make_task
 
     h = [manipulability(make_task(TaskConfig(gap=g)).q_tangent) / H_MAX for g in (0.0, 5e-4, 2e-3)]
     assert h[0] < 0.005 and 0.03 < h[1] < 0.08 and h[2] < 0.15

@@ -42,7 +42,11 @@ def test_the_contracts_hold():
     ("module", "line", "contract"),
     [
         ("anfis/policy.py", "import baselines.policies", "Consumers above the core"),
-        ("redundant_env/kinematics.py", "from . import engine", "The core in layers"),
+        ("redundant_env/robot/kinematics.py", "from .. import engine", "The core's sub-packages"),
+        ("redundant_env/robot/params.py", "from . import dynamics", "robot:"),
+        ("redundant_env/control/computed_torque.py", "from . import adaptive", "control:"),
+        ("redundant_env/tasks/circle.py", "from . import suite", "tasks:"),
+        ("redundant_env/envs/episode.py", "from . import env", "envs:"),
         ("baselines/metrics.py", "from redundant_env.engine import _compiled", "Private modules"),
         ("baselines/agents.py", "from . import evaluate", "No import cycles"),
     ],

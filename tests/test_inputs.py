@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import redundant_env  # noqa: F401
-from redundant_env import suite_table
-from redundant_env.control import ComputedTorqueController
+from redundant_env.control.computed_torque import ComputedTorqueController
+from redundant_env.tasks import suite_table
 
 BAD_ACTIONS = [
     np.full((4, 1), 0.5 + 0.5j),  # the imaginary part would be dropped by a float cast
@@ -139,7 +139,7 @@ def test_a_damaged_task_table_is_one_clear_error(tmp_path, monkeypatch, damage):
     suite_table._table_task.cache_clear()
     try:
         env = gym.make("RedundantPuma-v1")
-        with pytest.raises(ValueError, match=r"damaged.*python -m redundant_env\.suite_table --build"):
+        with pytest.raises(ValueError, match=r"damaged.*python -m redundant_env\.tasks\.suite_table --build"):
             env.reset(seed=0, options={"task_seed": 1})
     finally:
         suite_table.load_table.cache_clear()
@@ -147,7 +147,7 @@ def test_a_damaged_task_table_is_one_clear_error(tmp_path, monkeypatch, damage):
 
 
 def test_the_controller_refuses_a_self_motion_that_overflows():
-    from redundant_env.adaptive import AdaptiveController
+    from redundant_env.control.adaptive import AdaptiveController
 
     q, qd = np.array([0.59, 0.66, 3.2]), np.zeros(3)
     x = np.array([0.7, 0.1])

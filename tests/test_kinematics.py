@@ -8,10 +8,10 @@ from conftest import joints, rates
 from hypothesis import given
 from reference_rnea import tool_point_3d
 
-from redundant_env.kinematics import (
+from redundant_env.robot.kinematics import (
     DEFAULT_PARAMS as P,
 )
-from redundant_env.kinematics import (
+from redundant_env.robot.kinematics import (
     find_singular_configuration,
     forward_kinematics,
     jacobian,
@@ -27,7 +27,7 @@ from redundant_env.kinematics import (
     null_space_direction,
     pseudo_inverse,
 )
-from redundant_env.task import folded_tool_singularity
+from redundant_env.tasks.circle import folded_tool_singularity
 
 EPS = 1e-6
 a2, a3, d4, d6 = P.a2, P.a3, P.d4, P.d6
@@ -299,7 +299,7 @@ def test_pseudo_inverse_rejects_wrong_shape():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e-3j])
 def test_pseudo_inverses_reject_non_finite_or_complex_jacobians(bad):
-    from redundant_env.kinematics import damped_pseudo_inverse
+    from redundant_env.robot.kinematics import damped_pseudo_inverse
 
     J = np.tile(jacobian(np.array([0.3, 1.2, 2.0])), (4, 1, 1)).astype(np.result_type(bad, float))
     J[2, 1, 0] += bad

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from redundant_env import layout as L
-from redundant_env.config import EnvConfig
-from redundant_env.env import RedundantPumaEnv
-from redundant_env.kinematics import max_manipulability
+from redundant_env.envs.config import EnvConfig
+from redundant_env.envs.env import RedundantPumaEnv
+from redundant_env.robot.kinematics import max_manipulability
 
 
 def test_fields_are_indices_or_slices_that_tile_the_row():
@@ -86,7 +86,7 @@ def test_the_numpy_backend_runs_with_numba_absent():
         import redundant_env
         from redundant_env import engine
         from redundant_env.simulate import simulate
-        from redundant_env.task import TaskConfig, make_task
+        from redundant_env.tasks.circle import TaskConfig, make_task
         assert not engine.HAVE_NUMBA
         s = make_task(TaskConfig(radius=0.08))
         rec = simulate(s.task, s.q_start, s.qd_start, 0.05)

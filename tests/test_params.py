@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from redundant_env.params import (
+from redundant_env.robot.params import (
     AKB_LINKS,
     PUMA560_JOINT_LIMITS,
     PumaParams,

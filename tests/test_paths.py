@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from redundant_env import engine as E
-from redundant_env.control import ComputedTorqueController
+from redundant_env.control.computed_torque import ComputedTorqueController
 from redundant_env.engine import Engine
+from redundant_env.engine.paths import CircleTask, Ellipse, FigureEight, FourierCurve, Path, evaluate
 from redundant_env.layout import PATH, PATH_HARMONICS, STEP
-from redundant_env.paths import CircleTask, Ellipse, FigureEight, FourierCurve, Path, evaluate
-from redundant_env.task import make_task
+from redundant_env.tasks.circle import make_task
 
 
 def _random_row(rng):

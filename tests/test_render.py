@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import redundant_env
-import redundant_env.env
-from redundant_env.kinematics import joint_positions, manipulability
+import redundant_env.envs.env
+from redundant_env.envs.render import COLORS, ArmRenderer
 from redundant_env.layout import H_MAX, OBS
-from redundant_env.render import COLORS, ArmRenderer
+from redundant_env.robot.kinematics import joint_positions, manipulability
 
 
 def _frame_and_renderer(q, t=0.5):
@@ -58,7 +58,7 @@ def test_render_fps_is_the_agent_rate():
     assert gym.make("RedundantPuma-v0").metadata["render_fps"] == 100
     assert gym.make("RedundantPuma-v0", frame_skip=5).metadata["render_fps"] == 200
     assert gym.make_vec("RedundantPuma-v0", num_envs=2, control_dt=2e-3).metadata["render_fps"] == 50
-    assert redundant_env.env.RedundantPumaEnv.metadata["render_fps"] == 100  # the class is not mutated
+    assert redundant_env.envs.env.RedundantPumaEnv.metadata["render_fps"] == 100  # the class is not mutated
 
 
 def test_human_mode_without_a_display_warns_once(monkeypatch):
@@ -115,7 +115,7 @@ def test_the_documented_video_recipe(tmp_path, monkeypatch):
 
     import imageio_ffmpeg
 
-    doc = redundant_env.env.RedundantPumaEnv.__doc__
+    doc = redundant_env.envs.env.RedundantPumaEnv.__doc__
     section = doc[doc.index("## Rendering") :]
     (code,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)[:1]
     monkeypatch.chdir(tmp_path)
@@ -133,8 +133,8 @@ def test_the_documented_video_recipe(tmp_path, monkeypatch):
 
 # ------------------------------------------------------------------ frames of any finite state
 def _limits(env_id: str) -> np.ndarray:
-    from redundant_env.params import PUMA560_JOINT_LIMITS
-    from redundant_env.suite import JOINT_LIMITS
+    from redundant_env.robot.params import PUMA560_JOINT_LIMITS
+    from redundant_env.tasks.suite import JOINT_LIMITS
 
     return np.array(JOINT_LIMITS if env_id.endswith("v1") else PUMA560_JOINT_LIMITS)
 
@@ -143,7 +143,7 @@ def _limits(env_id: str) -> np.ndarray:
 def test_a_frame_is_drawn_for_every_finite_state(env_id):
     """Singular (h = 0 exactly, and the singular family found by the minors), at each joint
     limit, and the last state of a terminated no-avoidance episode (Fig. 1 of the paper)."""
-    from redundant_env.kinematics import find_singular_configuration
+    from redundant_env.robot.kinematics import find_singular_configuration
 
     env = gym.make(env_id, render_mode="rgb_array")
     options = {"task_seed": 0} if env_id.endswith("v1") else None

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from redundant_env.control import ComputedTorqueController, gradient_self_motion
-from redundant_env.dynamics import total_energy
+from redundant_env.control.computed_torque import ComputedTorqueController, gradient_self_motion
 from redundant_env.engine import rk4_step
-from redundant_env.kinematics import forward_kinematics, max_manipulability
-from redundant_env.params import PumaParams
+from redundant_env.robot.dynamics import total_energy
+from redundant_env.robot.kinematics import forward_kinematics, max_manipulability
+from redundant_env.robot.params import PumaParams
 from redundant_env.simulate import simulate
-from redundant_env.task import CircleTask, make_task
+from redundant_env.tasks.circle import CircleTask, make_task
 
 
 def _free_run(q, qd, dt, T, p):
@@ -170,7 +170,7 @@ def test_halving_the_step_changes_the_analytic_run_little(setup):
 
 
 def test_a_non_finite_self_motion_is_a_clear_error():
-    from redundant_env.task import make_task
+    from redundant_env.tasks.circle import make_task
 
     s = make_task()
     with pytest.raises(ValueError, match="self_motion returned nan"):

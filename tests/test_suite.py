@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import redundant_env  # noqa: F401  (registers the env ids)
-from redundant_env.env_v1 import RedundantPumaV1Env
-from redundant_env.kinematics import forward_kinematics
+from redundant_env.envs.env_v1 import RedundantPumaV1Env
 from redundant_env.layout import H_MAX, OBS, OBS_V1
-from redundant_env.params import PumaParams
-from redundant_env.suite import (
+from redundant_env.robot.kinematics import forward_kinematics
+from redundant_env.robot.params import PumaParams
+from redundant_env.tasks.suite import (
     FAMILIES,
     JOINT_LIMITS,
     SPLITS,
@@ -126,7 +126,7 @@ def test_task_seed_option_and_split_checks():
 
 
 def RedundantPumaEnv0():
-    from redundant_env.env import RedundantPumaEnv
+    from redundant_env.envs.env import RedundantPumaEnv
 
     return RedundantPumaEnv()
 
@@ -169,11 +169,11 @@ def test_the_joint_limit_barrier():
 
 
 def test_the_task_table_holds_both_splits_and_equals_a_fresh_construction():
-    """The committed table (``python -m redundant_env.suite_table --build``) covers every seed of both
+    """The committed table (``python -m redundant_env.tasks.suite_table --build``) covers every seed of both
     splits for the nominal model, and a sample of its rows, nominal and perturbed, equals the
     tasks built afresh: the same path row bit for bit, the same start state."""
     from redundant_env.engine import HAVE_NUMBA, pack_params
-    from redundant_env.suite_table import _table_row, load_table, task_setup
+    from redundant_env.tasks.suite_table import _table_row, load_table, task_setup
 
     table = load_table()
     assert table is not None, "redundant_env/data/v1_tasks.npz is missing"
@@ -200,7 +200,7 @@ def test_the_task_table_holds_both_splits_and_equals_a_fresh_construction():
 
 
 def test_tasks_outside_the_table_are_built():
-    from redundant_env.suite_table import task_setup
+    from redundant_env.tasks.suite_table import task_setup
 
     task, setup = task_setup(SPLITS["test"][1] + 3)  # past the test split: not in the table
     np.testing.assert_allclose(forward_kinematics(setup.q_start, P), task.path.desired(0.0)[0], atol=1e-12)
@@ -257,10 +257,10 @@ def test_a_law_inside_the_step_runs_at_the_control_rate_in_both_backends(which):
 
     from anfis.policy import MODELS, V1Policy
     from baselines.policies import MultiCriterionPolicy
-    from redundant_env.control import ComputedTorqueController
+    from redundant_env.control.computed_torque import ComputedTorqueController
     from redundant_env.engine import Engine, pack_reward
     from redundant_env.layout import METRICS, STEP
-    from redundant_env.suite_table import task_setup
+    from redundant_env.tasks.suite_table import task_setup
 
     policy = MultiCriterionPolicy(150.0, 1.0) if which == "gradient" else V1Policy.from_folder(MODELS)
     law = policy.engine_law()
@@ -315,9 +315,9 @@ def test_v0_leaderboards_regenerate_unchanged(board, task):
 def test_every_task_of_both_splits_crosses_the_singular_image_twice():
     """All 2,500 tasks of the table, not a sample: two or more crossings of rho = R_s per lap,
     spanning at least 0.1 rad of polar angle."""
+    from redundant_env.engine.paths import evaluate
     from redundant_env.layout import PATH
-    from redundant_env.paths import evaluate
-    from redundant_env.suite_table import task_setup
+    from redundant_env.tasks.suite_table import task_setup
 
     R = singular_radius()
     theta = np.linspace(0.0, 2 * np.pi, 2048, endpoint=False)

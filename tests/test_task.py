@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from redundant_env.kinematics import (
+from redundant_env.robot.kinematics import (
     forward_kinematics,
     jacobian,
     manipulability,
     max_manipulability,
 )
-from redundant_env.task import CircleTask, TaskConfig, make_task
+from redundant_env.tasks.circle import CircleTask, TaskConfig, make_task
 
 
 @pytest.fixture(scope="module")

@@ -28,12 +28,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..adaptive import Controller
+from ..control.adaptive import Controller
 from ..layout import ADAPT, CSTATE, CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
-from ..params import PumaParams
-from ..paths import Path
+from ..robot.params import PumaParams
 from . import _numpy
 from ._numpy import rk4_step
+from .paths import Path
 from .rows import (
     pack_adaptation,
     pack_anfis_law,

@@ -1,7 +1,7 @@
 """Scalar building blocks of the adaptive law (Slotine & Li), inlined into the compiled step.
 
-The same formulas as :class:`redundant_env.adaptive.AdaptiveController` and
-:func:`redundant_env.adaptive.regressor` (``docs/dynamics.md`` §4), written out for one arm,
+The same formulas as :class:`redundant_env.control.adaptive.AdaptiveController` and
+:func:`redundant_env.control.adaptive.regressor` (``docs/dynamics.md`` §4), written out for one arm,
 branch-free. The regressor is formed column by column in body angles (``y``, three rows per
 base parameter) and mapped to joint torques by ``Lᵀ``; ``Yᵀσ`` is ``Σ_m ς_m y_m`` with the
 body-angle sliding variable ``ς = L σ``.

@@ -1,6 +1,6 @@
 """The numpy reference backend of the engine: the same step as :mod:`._compiled`, written with
-the core's batched functions (:class:`~redundant_env.control.ComputedTorqueController`,
-:func:`~redundant_env.dynamics.forward_dynamics`, :func:`~redundant_env.paths.evaluate`). It runs
+the core's batched functions (:class:`~redundant_env.control.computed_torque.ComputedTorqueController`,
+:func:`~redundant_env.robot.dynamics.forward_dynamics`, :func:`~redundant_env.engine.paths.evaluate`). It runs
 without numba; ``tests/test_engine.py`` compares the two backends field by field.
 """
 
@@ -11,11 +11,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics import forward_dynamics, gravity_torque
-from ..kinematics import jacobian, kinematic_state, pseudo_inverse
 from ..layout import CTRL, METRIC_MAXES, METRICS, OBS_V1, REWARD, STEP, Status, indices
-from ..params import PumaParams
-from ..paths import evaluate, phase
+from ..robot.dynamics import forward_dynamics, gravity_torque
+from ..robot.kinematics import jacobian, kinematic_state, pseudo_inverse
+from ..robot.params import PumaParams
+from .paths import evaluate, phase
 
 if TYPE_CHECKING:
     from . import Engine

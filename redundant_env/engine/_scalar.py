@@ -81,7 +81,7 @@ def finite(x):
 def path(T, t):
     """The desired path of row ``T`` at ``t``: ``(x_d, z_d, ẋ_d, ż_d, ẍ_d, z̈_d, cos θ, sin θ)``.
 
-    The one compiled evaluation of :func:`redundant_env.paths.evaluate` (same formula, same order
+    The one compiled evaluation of :func:`redundant_env.engine.paths.evaluate` (same formula, same order
     of the sums); ``cos kθ``, ``sin kθ`` by the angle-addition recurrence."""
     w = T[_OM]
     c1, s1 = sincos(T[_PH0] + w * t)

@@ -7,9 +7,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..adaptive import AdaptiveController, Controller
+from ..control.adaptive import AdaptiveController, Controller
 from ..layout import ADAPT, CTRL, PARAMS, REWARD, ControlMode
-from ..params import PumaParams
+from ..robot.params import PumaParams
 
 __all__ = [
     "pack_adaptation",

@@ -77,7 +77,7 @@ Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, NÂ
 `self_motion` (rad/s), `t` (s), `termination` ("" or the reason), `is_success` (the episode is
 a success so far: not terminated; at its last step, the leaderboard's success, which SB3 logs as
 the success rate); under `controller="adaptive"`
-also `theta_hat` (11, the estimate of the base parameters of `redundant_env.adaptive`, reset to
+also `theta_hat` (11, the estimate of the base parameters of `redundant_env.control.adaptive`, reset to
 the nominal model at each reset and reported by `reset` too), under `controller="pid"`
 `error_integral` (2, mÂ·s). Means are over the step's control steps; aggregated over an episode
 they equal what `simulate.summarize` reports for the same run (tested). `env.unwrapped` also
@@ -122,12 +122,12 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from ..layout import H_MAX, OBS, REASONS, STEP
+from ..robot.kinematics import as_joint_array
+from ..robot.params import PumaParams
+from ..tasks.circle import TaskSetup
 from .config import EnvConfig, arguments_markdown
 from .episode import INFO_FIELDS, CopyableEnv, EpisodeCore, info, obs_space, scalar_action
-from .kinematics import as_joint_array
-from .layout import H_MAX, OBS, REASONS, STEP
-from .params import PumaParams
-from .task import TaskSetup
 from .vector_env import RedundantPumaVectorEnv
 
 __all__ = ["H_MAX", "TERMINATION_REASONS", "RedundantPumaEnv", "RedundantPumaVectorEnv"]
@@ -140,7 +140,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
     __doc__ = (
         f"{__doc__.replace('{observation_table}', OBS.markdown()).replace('{h_max:.4f}', f'{H_MAX:.4f}')}"
         "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
-        "constructors (generated from the validation in `redundant_env.config`; a value out of "
+        "constructors (generated from the validation in `redundant_env.envs.config`; a value out of "
         f"range raises `ValueError` naming the argument):\n\n{arguments_markdown()}\n\n"
         "## Version History\n"
         "* v0: the paper's task (a circle touching the image of an interior singular configuration).\n"
@@ -261,8 +261,8 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
 
     @property
     def controller(self):
-        """The torque law (:class:`~redundant_env.control.ComputedTorqueController` or
-        :class:`~redundant_env.adaptive.AdaptiveController`, its nominal ``model`` included)."""
+        """The torque law (:class:`~redundant_env.control.computed_torque.ComputedTorqueController` or
+        :class:`~redundant_env.control.adaptive.AdaptiveController`, its nominal ``model`` included)."""
         return self._core.controller
 
     @property

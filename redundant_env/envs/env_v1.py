@@ -2,13 +2,13 @@
 
 ## Description
 The arm, controller and action of `RedundantPuma-v0`, on a suite of tasks
-(`redundant_env.suite`) built so that a state-blind policy cannot do well. Each episode draws a
+(`redundant_env.tasks.suite`) built so that a state-blind policy cannot do well. Each episode draws a
 closed path of one of four families (circle, ellipse, figure-eight, a 3-harmonic Fourier curve)
 that crosses the image of the interior singular family (the circle `ρ ≈ 0.809 m` around the
 shoulder) at two or more points per lap, outward and inward, over 12 s (two to three laps).
 The start is traced back so that without self-motion the arm meets the singular configuration
 at the first crossing (`t ≈ 0.6–1.4 s`), as on v0. The joints have ranges
-(`redundant_env.suite.JOINT_LIMITS`: θ2 ±π, θ3 [−45°, 225°], θ5 a wrist cable of 1¼ turns
+(`redundant_env.tasks.suite.JOINT_LIMITS`: θ2 ±π, θ3 [−45°, 225°], θ5 a wrist cable of 1¼ turns
 [−45°, 405°]); leaving one ends the episode. A steady drift must be fast enough to clear the
 first crossing and slow enough to stay within the wrist's range for 12 s, and it cannot follow
 the arm's condition as feedback does; the score keeps separating policies once the arm is safe
@@ -57,7 +57,7 @@ them is the same for every classical row (`leaderboards/RedundantPuma-v1.md`).
 ## Starting State
 The task's start `q_start` with `q̇ = J⁺ ẋ_d(0)`: on the path with zero error. At each reset the
 task is that of a seed of the split (`split="train"`: seeds {train}; `"test"`: {test},
-`redundant_env.suite.SPLITS`), drawn from the env's `np_random`, or the seed given as
+`redundant_env.tasks.suite.SPLITS`), drawn from the env's `np_random`, or the seed given as
 `reset(options={"task_seed": k})` (vector env: `options={"task_seeds": [...]}`);
 `info["task_seed"]` reports it. With `perturbed=True` the plant's masses and inertias are ×
 U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same seed. The
@@ -80,11 +80,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..layout import OBS_V1
+from ..tasks.suite import SPLITS
 from .config import arguments_markdown
 from .env import RedundantPumaEnv
 from .episode import V1_INFO_FIELDS
-from .layout import OBS_V1
-from .suite import SPLITS
 from .vector_env import RedundantPumaVectorEnv
 
 __all__ = ["RedundantPumaV1Env", "RedundantPumaV1VectorEnv"]
@@ -114,7 +114,7 @@ class RedundantPumaV1Env(RedundantPumaEnv):
     __doc__ = (
         f"{_spec_text()}"
         "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
-        "constructors (generated from the validation in `redundant_env.config`; a value out of "
+        "constructors (generated from the validation in `redundant_env.envs.config`; a value out of "
         f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(1)}\n\n{_VERSIONS}"
     )
     VERSION = 1

@@ -1,5 +1,5 @@
 """The vector env of ``RedundantPuma-v0``: ``num_envs`` arms stepped together in one engine call
-(see :mod:`redundant_env.env` for the spec)."""
+(see :mod:`redundant_env.envs.env` for the spec)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..layout import STEP
+from ..tasks.circle import TaskSetup
 from .config import EnvConfig
 from .episode import INFO_FIELDS, CopyableEnv, EpisodeCore, infos, obs_space, vector_actions
-from .layout import STEP
-from .task import TaskSetup
 
 __all__ = ["RedundantPumaVectorEnv"]
 
@@ -31,7 +31,7 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
-    #: The env version (0: the paper's task; :class:`redundant_env.env_v1.RedundantPumaV1VectorEnv`: 1).
+    #: The env version (0: the paper's task; :class:`redundant_env.envs.env_v1.RedundantPumaV1VectorEnv`: 1).
     VERSION = 0
     _info_fields = INFO_FIELDS
 

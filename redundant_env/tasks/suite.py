@@ -25,13 +25,13 @@ A task of the suite, drawn from its seed (:func:`sample_task`), is:
    = U(0.6, 1.4) s (earlier if the previous crossing is closer, by design none comes before it);
 4. the **start**: the folded configuration at the crossing point, θ5 offset by ±U(0.005, 0.02)
    rad and projected back onto the point, is traced back along the no-avoidance resolved-rate
-   motion to ``t = 0`` (:func:`redundant_env.task.trace_back`): without self-motion the arm meets
+   motion to ``t = 0`` (:func:`redundant_env.tasks.circle.trace_back`): without self-motion the arm meets
    the singular configuration at ``t_first``, as in ``RedundantPuma-v0``;
 5. with ``perturbed``, the plant's body masses and inertias × U(0.9, 1.1) and an unknown
    payload U(0, 1) kg (the controller keeps the nominal model).
 
 Building a task (placement, crossings, the traced-back start) takes 10–80 ms; the envs read the
-tasks of both splits from a table built once (:mod:`redundant_env.suite_table`).
+tasks of both splits from a table built once (:mod:`redundant_env.tasks.suite_table`).
 
 A draw is rejected and redrawn (from the same generator) when the path leaves the ring
 0.35 m ≤ ρ ≤ 0.90 m, when its tool speed exceeds 0.6 m/s, when its crossings of a lap span
@@ -49,10 +49,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import forward_kinematics
-from .params import PumaParams
-from .paths import FourierCurve, evaluate
-from .task import TaskConfig, TaskSetup, folded_tool_singularity, project_onto, trace_back
+from ..engine.paths import FourierCurve, evaluate
+from ..robot.kinematics import forward_kinematics
+from ..robot.params import PumaParams
+from .circle import TaskConfig, TaskSetup, folded_tool_singularity, project_onto, trace_back
 
 __all__ = [
     "EPISODE_SECONDS",
@@ -251,7 +251,7 @@ def _start(task: SuiteTask, params: PumaParams, backend: str) -> tuple[Array, Ar
 
 @functools.lru_cache(maxsize=8192)
 def make_suite_setup(task: SuiteTask, params: PumaParams, backend: str = "auto") -> TaskSetup:
-    """The :class:`~redundant_env.task.TaskSetup` of a drawn task (start state, singular point),
+    """The :class:`~redundant_env.tasks.circle.TaskSetup` of a drawn task (start state, singular point),
     cached; arrays read-only."""
     got = _start(task, params, backend)
     if got is None:

@@ -44,16 +44,16 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .dynamics import dynamics_terms
-from .kinematics import (
+from ..layout import CSTATE, INTEGRAL_LIMIT
+from ..robot.dynamics import dynamics_terms
+from ..robot.kinematics import (
     KinematicState,
     as_joint_array,
     as_real_array,
     damped_pseudo_inverse,
     kinematic_state,
 )
-from .layout import CSTATE, INTEGRAL_LIMIT
-from .params import PumaParams
+from ..robot.params import PumaParams
 
 __all__ = [
     "SELF_MOTION_LIMIT",

@@ -10,14 +10,14 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from ..engine import Engine, pack_reward
+from ..layout import CSTATE, H_MAX, METRICS, OBS, OBS_V1, REASONS, STEP, SUCCESS_MIN_H_FRACTION, Layout
+from ..robot.kinematics import as_real_array
+from ..robot.params import PumaParams
+from ..tasks.circle import TaskConfig, TaskSetup, make_task
+from ..tasks.suite import SPLITS, perturbed_plant
+from ..tasks.suite_table import task_setup
 from .config import EnvConfig
-from .engine import Engine, pack_reward
-from .kinematics import as_real_array
-from .layout import CSTATE, H_MAX, METRICS, OBS, OBS_V1, REASONS, STEP, SUCCESS_MIN_H_FRACTION, Layout
-from .params import PumaParams
-from .suite import SPLITS, perturbed_plant
-from .suite_table import task_setup
-from .task import TaskConfig, TaskSetup, make_task
 
 __all__ = [
     "INFO_FIELDS",
@@ -302,7 +302,7 @@ class EpisodeCore:
 
     def controller_state(self, info_: dict[str, Any], arm: int | None = None) -> None:
         """Add the controller's own state to ``info_``: ``theta_hat`` (the adaptive law's
-        estimate of the base parameters, :data:`redundant_env.adaptive.BASE_PARAMETERS`) or
+        estimate of the base parameters, :data:`redundant_env.control.adaptive.BASE_PARAMETERS`) or
         ``error_integral`` (the integral law's ``∫e``, m·s); copies, of ``arm`` or of all arms."""
         if self.state_info is not None:
             key, f = self.state_info

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .kinematics import as_real_array
-from .layout import PATH, PATH_HARMONICS
+from ..layout import PATH, PATH_HARMONICS
+from ..robot.kinematics import as_real_array
 
 __all__ = ["CircleTask", "Ellipse", "FigureEight", "FourierCurve", "Path", "evaluate", "phase"]
 

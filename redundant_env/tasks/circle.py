@@ -25,16 +25,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .engine import resolved_rate
-from .kinematics import (
+from ..engine import resolved_rate
+from ..engine.paths import CircleTask, Path
+from ..robot.kinematics import (
     find_singular_configuration,
     forward_kinematics,
     jacobian,
     manipulability,
     pseudo_inverse,
 )
-from .params import PumaParams
-from .paths import CircleTask, Path
+from ..robot.params import PumaParams
 
 __all__ = [
     "CircleTask",
@@ -54,7 +54,7 @@ def folded_tool_singularity(params: PumaParams | None = None, q1: float = 0.0) -
 
     Starts from the closed-form collinearity conditions (forearm vector ``(a3, d4)`` aligned with
     the upper arm: ``q2 = atan2(d4, a3)``; tool pointing back: ``q2 + q3 = -π/2``), perturbed, and
-    refines with :func:`~redundant_env.kinematics.find_singular_configuration` so the result is
+    refines with :func:`~redundant_env.robot.kinematics.find_singular_configuration` so the result is
     what the minors say, not what the geometry argument assumes. ``q3`` is wrapped to (-π, π].
     """
     p = PumaParams() if params is None else params
@@ -130,7 +130,7 @@ def project_onto(q: Array, target: Array, params: PumaParams, iters: int = 200) 
     """A configuration near ``q`` whose tool point is ``target``: damped (Levenberg-Marquardt)
     Gauss-Newton steps, each at most 0.02 rad. Near a singularity plain ``J⁺`` steps are huge
     and jump to a far-away branch; damped short steps stay on the nearby one."""
-    from .kinematics import damped_pseudo_inverse
+    from ..robot.kinematics import damped_pseudo_inverse
 
     q = q.copy()
     for _ in range(iters):

@@ -51,11 +51,17 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .control import ComputedTorqueController, ControlOutput, _gain, as_self_motion
-from .dynamics import inertia_matrix
-from .kinematics import KinematicState, as_joint_array, as_real_array, jacobian_derivative, kinematic_state
-from .layout import ADAPTATION_GAIN, ADAPTIVE_KD, ADAPTIVE_LAMBDA, CSTATE, N_BASE, PAYLOAD_BOUND
-from .params import PumaParams
+from ..layout import ADAPTATION_GAIN, ADAPTIVE_KD, ADAPTIVE_LAMBDA, CSTATE, N_BASE, PAYLOAD_BOUND
+from ..robot.dynamics import inertia_matrix
+from ..robot.kinematics import (
+    KinematicState,
+    as_joint_array,
+    as_real_array,
+    jacobian_derivative,
+    kinematic_state,
+)
+from ..robot.params import PumaParams
+from .computed_torque import ComputedTorqueController, ControlOutput, _gain, as_self_motion
 
 __all__ = [
     "BASE_PARAMETERS",

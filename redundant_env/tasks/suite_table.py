@@ -1,7 +1,7 @@
 """The built tasks of ``RedundantPuma-v1``'s splits: a table, so that a reset is a lookup.
 
-Building a task of :mod:`redundant_env.suite` (placement, crossings, the traced-back start) takes
-10–80 ms, far more than the steps of an episode. ``python -m redundant_env.suite_table --build``
+Building a task of :mod:`redundant_env.tasks.suite` (placement, crossings, the traced-back start) takes
+10–80 ms, far more than the steps of an episode. ``python -m redundant_env.tasks.suite_table --build``
 builds every seed of both splits for the nominal model once (nominal and perturbed variants
 share the path and the start; the table keeps the perturbation's draws) into
 :data:`TABLE_PATH`, plain float arrays read without pickle. :func:`task_setup` returns a seed's
@@ -20,23 +20,24 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .engine import pack_params
-from .files import atomic_path
-from .kinematics import forward_kinematics
-from .params import PumaParams
-from .paths import FourierCurve
+from ..engine import pack_params
+from ..engine.paths import FourierCurve
+from ..files import atomic_path
+from ..robot.kinematics import forward_kinematics
+from ..robot.params import PumaParams
+from .circle import TaskConfig, TaskSetup
 from .suite import EPISODE_SECONDS, FAMILIES, SPLITS, SuiteTask, make_suite_setup, sample_task
-from .task import TaskConfig, TaskSetup
 
 __all__ = ["TABLE_PATH", "build_table", "load_table", "main", "task_setup"]
 
 Array = NDArray[np.float64]
 
-#: The built tasks of both splits for the nominal model (``python -m redundant_env.suite_table --build``).
-TABLE_PATH = Path(__file__).with_name("data") / "v1_tasks.npz"
+#: The built tasks of both splits for the nominal model
+#: (``python -m redundant_env.tasks.suite_table --build``).
+TABLE_PATH = Path(__file__).resolve().parents[1] / "data" / "v1_tasks.npz"
 _NOMINAL = PumaParams()
 #: The command that rebuilds the table.
-REBUILD = "python -m redundant_env.suite_table --build"
+REBUILD = "python -m redundant_env.tasks.suite_table --build"
 _HARMONICS = {"circle": 1, "ellipse": 1, "figure-eight": 2, "fourier": 3}
 #: Columns of the table: name -> width (the coefficient block is 3 harmonics × (a, b) × 2).
 _COLUMNS = {

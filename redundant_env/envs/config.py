@@ -5,8 +5,8 @@ the vector envs). ``version`` picks the option set: v0's circle options (``task`
 (:data:`V1_DEFAULTS`).
 
 Every keyword of :class:`EnvConfig` is a constructor keyword of
-:class:`~redundant_env.env.RedundantPumaEnv` and
-:class:`~redundant_env.env.RedundantPumaVectorEnv`; a value out of range raises
+:class:`~redundant_env.envs.env.RedundantPumaEnv` and
+:class:`~redundant_env.envs.env.RedundantPumaVectorEnv`; a value out of range raises
 :class:`ValueError` naming the keyword and the allowed range.
 """
 
@@ -18,10 +18,10 @@ from dataclasses import Field, dataclass, fields, replace
 
 import numpy as np
 
-from .adaptive import AdaptiveController, Controller
-from .control import ComputedTorqueController
-from .engine.threads import check_threads
-from .layout import (
+from ..control.adaptive import AdaptiveController, Controller
+from ..control.computed_torque import ComputedTorqueController
+from ..engine.threads import check_threads
+from ..layout import (
     ADAPTATION_GAIN,
     ADAPTIVE_KD,
     ADAPTIVE_LAMBDA,
@@ -32,9 +32,9 @@ from .layout import (
     MAX_SELF_MOTION_SPEED,
     PAYLOAD_BOUND,
 )
-from .params import PUMA560_JOINT_LIMITS, PumaParams
-from .suite import JOINT_LIMITS as V1_JOINT_LIMITS
-from .task import TaskConfig
+from ..robot.params import PUMA560_JOINT_LIMITS, PumaParams
+from ..tasks.circle import TaskConfig
+from ..tasks.suite import JOINT_LIMITS as V1_JOINT_LIMITS
 
 __all__ = [
     "DOCS",
@@ -189,7 +189,11 @@ DOCS: dict[str, tuple[str, str, str]] = {
         "`'auto'` or an int ≥ 1",
         "threads of the compiled step: `'auto'` measures whether threads pay here (`1`: serial)",
     ),
-    "split": ("", _choices(SPLIT_NAMES), "the task seeds drawn at reset (`redundant_env.suite.SPLITS`)"),
+    "split": (
+        "",
+        _choices(SPLIT_NAMES),
+        "the task seeds drawn at reset (`redundant_env.tasks.suite.SPLITS`)",
+    ),
     "perturbed": ("", "bool", "perturbed plant: masses and inertias × U(0.9, 1.1), payload U(0, 1) kg"),
     "reward_dynamic_torque": ("", "", "weight of the torque beyond gravity compensation"),
     "reward_self_motion": ("", "", "weight of the self-motion effort `(s / s_max)²`"),

@@ -4,7 +4,7 @@
 gravity load ``∂V/∂q``, ``B`` the optional viscous friction. The derivation (Lagrange's equations
 in absolute body angles, then mapped to the joint angles) is in ``docs/dynamics.md``; in short,
 with ``Q12 = q2``, ``Q13 = q2 + q3``, ``Q23 = q3`` and the constants of
-:class:`~redundant_env.params.DynamicsConstants`:
+:class:`~redundant_env.robot.params.DynamicsConstants`:
 
 * body-angle inertia ``M_jj = J_j``, ``M_jk = p_jk cos Q_jk + r_jk sin Q_jk`` (j < k),
   ``A = Lᵀ M L + diag(Jm G²)`` with ``L`` the lower-triangular matrix of ones;

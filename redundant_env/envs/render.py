@@ -23,9 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageFont
 
-from .kinematics import joint_positions, manipulability
-from .params import PumaParams
-from .paths import Path
+from ..engine.paths import Path
+from ..robot.kinematics import joint_positions, manipulability
+from ..robot.params import PumaParams
 
 __all__ = ["COLORS", "ArmRenderer", "has_display"]
 
