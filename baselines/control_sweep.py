@@ -36,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
+from redundant_env.control import laws
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
 
@@ -135,7 +136,7 @@ def run_sweep(seeds: Sequence[int] = SEEDS, progress: bool = False) -> dict[str,
     bar = Progress("control sweep", (len(settings) + 1) * len(seeds), len(settings) + 1, progress)
     for law, kw in settings:
         eps = _episodes({"controller": law, **kw}, seeds)
-        if law == "pinv":
+        if laws.is_default(law):
             ref = eps
         rows[law].append(_row(kw, eps, ref))
         bar.add(len(eps))

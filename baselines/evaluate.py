@@ -61,13 +61,13 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env)
+from redundant_env.control import laws
 from redundant_env.envs.env import RedundantPumaEnv
 from redundant_env.layout import H_MAX, STEP
 from redundant_env.provenance import run_record
 
 from .agents import AGENTS
 from .leaderboard import (
-    CONTROLLER_TEXT,
     ENV_ID,
     machine_part,
     policy_time_markdown,
@@ -82,10 +82,8 @@ from .policies import Policy, SB3Policy, classical_policies
 from .runtime import Progress, one_torch_thread
 
 #: The ``controller`` options a leaderboard can run under.
-CONTROLLERS = tuple(CONTROLLER_TEXT)
 
 __all__ = [
-    "CONTROLLERS",
     "ENV_ID",
     "AgentTrace",
     "Entry",
@@ -192,8 +190,7 @@ def evaluate(
     files; returns the results."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
+    laws.get(controller)  # ValueError naming the registered laws
     t0 = time.perf_counter()
     base_kwargs = {"task": task, "controller": controller, **(env_kwargs or {})}
     seeds = list(range(episodes))
@@ -220,7 +217,7 @@ def evaluate(
             one_torch_thread(if_imported=True)  # a learned row's network: one thread, as in training
             for stratum, policy in zip(entry.strata, policies, strict=True):
                 kwargs = {**base_kwargs, **policy.env_kwargs}
-                if controller != "pinv" and kwargs["controller"] != controller:
+                if not laws.is_default(controller) and kwargs["controller"] != controller:
                     raise ValueError(
                         f"this row runs its own controller {kwargs['controller']!r}; it has no row under "
                         f"{controller!r}"
@@ -252,7 +249,7 @@ def evaluate(
     pure, times = machine_part(results)
     results["run"] = run_record(command, wall_seconds=time.perf_counter() - t0, policy_us=times)
     if out is not None:
-        where = f"figures/{task}" if controller == "pinv" else f"figures/{task}-{controller}"
+        where = f"figures/{task}{laws.suffix(controller)}"
         pngs = render_figures(traces, setups, where) if figures and traces else {}
         write_leaderboard(pure, Path(out), pngs, results["run"])
     return results
@@ -361,7 +358,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--controller",
-        choices=list(CONTROLLERS),
+        choices=list(laws.LAWS),
         default="pinv",
         help="the tracking controller under every row (default: the paper's computed torque)",
     )
@@ -384,7 +381,7 @@ def _command(args: argparse.Namespace) -> str:
     cmd = ["python -m baselines.evaluate"]
     if args.task != "default":
         cmd.append(f"--task {args.task}")
-    if args.controller != "pinv":
+    if not laws.is_default(args.controller):
         cmd.append(f"--controller {args.controller}")
     if args.episodes not in (None, 10):
         cmd.append(f"--episodes {args.episodes}")
@@ -433,7 +430,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             "policy.safetensors and config.json): the leaderboard has no SB3 rows",
             file=sys.stderr,
         )
-    names = args.policies or [n for n in known if args.controller == "pinv" or n != "damped-least-squares"]
+    names = args.policies or [
+        n for n in known if laws.is_default(args.controller) or n != "damped-least-squares"
+    ]
     unknown = [n for n in names if n not in known]
     if unknown:
         parser.error(f"unknown policies {unknown}; known: {list(known)}")

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from redundant_env.control import laws
 from redundant_env.figures import RunTrace, draw_figure
 from redundant_env.files import atomic_write_group, figure_png, read_consistent
 from redundant_env.layout import H_MAX
@@ -24,7 +25,6 @@ from redundant_env.provenance import RUN_SUFFIX
 
 __all__ = [
     "COLUMNS",
-    "CONTROLLER_TEXT",
     "ENV_ID",
     "TIMING_COLUMNS",
     "machine_part",
@@ -37,19 +37,13 @@ __all__ = [
 ]
 
 ENV_ID = "RedundantPuma-v0"
-#: What each ``controller`` option is, for the leaderboard's header.
-CONTROLLER_TEXT = {
-    "pinv": "computed torque with the Jacobian pseudo-inverse, paper eqs. 6a–6c",
-    "pid": "computed torque with integral action on the task error",
-    "adaptive": "Slotine–Li adaptive computed torque, the estimate reset to the nominal model each episode",
-}
 
 
-def stem(task: str, controller: str = "pinv") -> str:
+def stem(task: str, controller: str = laws.DEFAULT_LAW) -> str:
     """The leaderboard's file stem: ``RedundantPuma-v0[-<task>][-<controller>]`` (computed torque,
     ``"pinv"``, is the paper's controller and has no suffix)."""
     base = ENV_ID if task == "default" else f"{ENV_ID}-{task}"
-    return base if controller == "pinv" else f"{base}-{controller}"
+    return base + laws.suffix(controller)
 
 
 def _fmt(v: tuple[float, float, float] | list[float], digits: int) -> str:
@@ -101,7 +95,7 @@ def render_markdown(results: dict[str, Any]) -> str:
     ok = [(n, r) for n, r in results["policies"].items() if r["status"] == "ok"]
     ok.sort(key=lambda nr: -nr[1]["aggregate"]["return"][0])
     failed = [(n, r["reason"]) for n, r in results["policies"].items() if r["status"] != "ok"]
-    controller = results.get("controller", "pinv")
+    controller = results.get("controller", laws.DEFAULT_LAW)
     lines = [
         f"# {ENV_ID} leaderboard — task `{results['task']}`, controller `{controller}`",
         "",
@@ -111,7 +105,7 @@ def render_markdown(results: dict[str, Any]) -> str:
         "policies' time per call on the machine that ran it are in "
         f"`{stem(results['task'], controller)}{RUN_SUFFIX}` beside it (not committed).",
         "",
-        f"Tracking controller: `{controller}` ({CONTROLLER_TEXT[controller]}); the controller's model is "
+        f"Tracking controller: `{controller}` ({laws.get(controller).summary}); the controller's model is "
         "the nominal AKB 1986 arm (on `random-mismatch` the plant is not).",
         "",
         "Ranked by the primary score, the episode return of the env's documented reward. Score, "
@@ -163,7 +157,7 @@ def write_leaderboard(
     record ``run`` (``<stem>.run.json``, machine-dependent, ignored by git) as one group
     (:func:`redundant_env.files.atomic_write_group`): a crash or a kill at any point leaves the
     old set or, once recovered, the new one, never a mix."""
-    stem_ = stem(results["task"], results.get("controller", "pinv"))
+    stem_ = stem(results["task"], results.get("controller", laws.DEFAULT_LAW))
     files: dict[str, bytes | str] = {
         f"{stem_}.json": json.dumps(results, indent=1, default=float) + "\n",
         f"{stem_}.md": render_markdown(results),

@@ -31,6 +31,8 @@ import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
+from redundant_env.control import laws
+from redundant_env.control.adaptive import AdaptiveController
 from redundant_env.files import atomic_write_group
 from redundant_env.layout import H_MAX
 from redundant_env.provenance import RUN_SUFFIX, run_record
@@ -62,7 +64,8 @@ def random_action_episodes(
     rng = np.random.default_rng(seed)
     options = {"task_seeds": list(range(n))} if env_id.endswith("v1") else None
     env.reset(seed=0, options=options)
-    box = env.unwrapped.controller.bounds if controller == "adaptive" else None  # type: ignore[attr-defined]
+    law = env.unwrapped.controller  # type: ignore[attr-defined]
+    box = law.bounds if isinstance(law, AdaptiveController) else None  # the adaptive law's box
     done = np.zeros(n, bool)
     reason = np.full(n, "", dtype=object)
     h_end = np.zeros(n)
@@ -152,8 +155,8 @@ def render(res: dict[str, Any]) -> str:
                 ex, po = r["extra_vs_pinv"], r["perturbed_only"]
                 kinds = ", ".join(f"{k} {v}" for k, v in sorted(ex["reasons"].items()))
                 extra = f"{ex['count']}" + (f": {kinds}; max h {ex['max_h_end']:.3f}" if kinds else "")
-                extra = extra if plant == "perturbed" and law != "pinv" else ""
-                box = f"{d['excursion']:.1e}" if law == "adaptive" else "—"
+                extra = extra if plant == "perturbed" and not laws.is_default(law) else ""
+                box = f"{d['excursion']:.1e}" if issubclass(laws.get(law), AdaptiveController) else "—"
                 only = str(po["count"]) if plant == "perturbed" else ""
                 lines.append(
                     f"| {law} | {plant} | {sum(c.values())} | {why} | {d['nonfinite']} "

@@ -29,7 +29,9 @@ import numpy as np
 from scipy import stats
 
 import redundant_env  # noqa: F401  (registers the env ids)
-from redundant_env.layout import H_MAX, METRICS, SUCCESS_MIN_H_FRACTION
+from redundant_env.control import laws
+from redundant_env.envs.spec import V1
+from redundant_env.layout import H_MAX, METRICS
 from redundant_env.tasks.suite import SPLITS
 
 from .metrics import bootstrap_iqm, wilson_interval
@@ -64,7 +66,7 @@ __all__ = [
 
 V1_ID = "RedundantPuma-v1"
 #: Success: the episode runs to its end and ``min h`` stays above this fraction of ``h_max``.
-SINGULAR_FRACTION = SUCCESS_MIN_H_FRACTION[1]
+SINGULAR_FRACTION = V1.success_min_h_fraction
 #: The best setting of each swept row on the train split (``python -m baselines.benchmark sweep``).
 SETTINGS: dict[str, dict[str, float]] = {
     "analytic-gradient": {"alpha": 300.0},
@@ -107,7 +109,7 @@ def classical_rows(controller: str = "pinv") -> list[Policy]:
     other than ``pinv``: without ``damped-least-squares``, a controller of its own)."""
     rows: list[Policy] = [NoAvoidancePolicy(), RandomPolicy()]
     rows += [_MAKERS[name](**kw) for name, kw in SETTINGS.items()]
-    return [p for p in rows if controller == "pinv" or "controller" not in p.env_kwargs]
+    return [p for p in rows if laws.is_default(controller) or "controller" not in p.env_kwargs]
 
 
 def learned_rows(models: Path | None = None) -> list[Policy]:

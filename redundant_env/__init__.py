@@ -17,31 +17,18 @@ from .tasks.circle import CircleTask, TaskConfig, make_task
 
 __version__ = "0.5.0"
 
-#: The spec's ``reward_threshold`` of ``RedundantPuma-v0`` (see the env's Rewards section).
-REWARD_THRESHOLD = 390.0
-
 
 def _register() -> None:
-    """Register the env ids with Gymnasium (skipped where Gymnasium is absent: the core and
-    :mod:`redundant_env.layout` work without it)."""
+    """Register every env version (:data:`redundant_env.envs.spec.SPECS`) with Gymnasium
+    (skipped where Gymnasium is absent: the core and :mod:`redundant_env.layout` work without it)."""
     try:
-        from gymnasium.envs.registration import register
+        import gymnasium.envs.registration  # noqa: F401
     except ImportError:  # pragma: no cover - gymnasium is a dependency of the env only
         return
-    register(
-        id="RedundantPuma-v0",
-        entry_point="redundant_env.envs.env:RedundantPumaEnv",
-        vector_entry_point="redundant_env.envs.vector_env:RedundantPumaVectorEnv",
-        max_episode_steps=400,
-        # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
-        reward_threshold=REWARD_THRESHOLD,
-    )
-    register(
-        id="RedundantPuma-v1",
-        entry_point="redundant_env.envs.env_v1:RedundantPumaV1Env",
-        vector_entry_point="redundant_env.envs.env_v1:RedundantPumaV1VectorEnv",
-        max_episode_steps=1200,
-    )
+    from .envs.spec import SPECS
+
+    for s in SPECS.values():
+        s.register()
 
 
 _register()

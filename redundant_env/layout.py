@@ -51,7 +51,6 @@ __all__ = [
     "REASONS",
     "REWARD",
     "STEP",
-    "SUCCESS_MIN_H_FRACTION",
     "ControlMode",
     "Layout",
     "Status",
@@ -321,7 +320,3 @@ INTEGRAL_LIMIT = 0.0005
 ADAPTATION_GAIN = 200.0
 #: The largest unknown payload the adaptive law's estimate may assume, kg.
 PAYLOAD_BOUND = 2.0
-#: Success of an episode (``info["is_success"]``, the leaderboards' success column): it ran to
-#: its time limit without a termination and, on ``RedundantPuma-v1``, its ``min h`` stayed at or
-#: above this fraction of ``h_max`` (v0: no bound on h, the value 0).
-SUCCESS_MIN_H_FRACTION = {0: 0.0, 1: 0.05}

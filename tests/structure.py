@@ -29,7 +29,8 @@ ENV_SPECS = "redundant_env/envs/spec.py"
 
 _LAW = r"""["'](?:pinv|dls|pid|adaptive)["']"""
 LAW_CHECK = re.compile(
-    rf"(?:==|!=)\s*{_LAW}|{_LAW}\s*(?:==|!=)|\bcontroller\s*(?:==|!=|in\b|not in\b)|\.get\(\w*\.?controller\)"
+    rf"(?:==|!=)\s*{_LAW}|{_LAW}\s*(?:==|!=)"
+    r"|\bcontroller\s*(?:==|!=|in\b|not in\b)|(?<!laws)\.get\(\w*\.?controller\)"
 )
 VERSION_CHECK = re.compile(
     r"\b(?:version|VERSION)\s*(?:==|!=|in\b|not in\b|>|<)|(?:==|!=)\s*\w*\.?(?:version|VERSION)\b"

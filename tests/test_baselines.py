@@ -275,7 +275,7 @@ def test_evaluator_under_another_controller_names_it_and_skips_the_dls_row(tmp_p
     md = (tmp_path / "RedundantPuma-v0-random-mismatch-adaptive.md").read_text()
     assert "controller `adaptive`" in md and "Slotine" in md
     with pytest.raises(ValueError, match="controller"):
-        ev.evaluate(entries, episodes=1, out=None, progress=False, controller="dls")
+        ev.evaluate(entries, episodes=1, out=None, progress=False, controller="no-such-law")
 
 
 def test_committed_mismatch_leaderboards_rank_as_the_nominal_one_under_adaptive_control():

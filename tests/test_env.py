@@ -10,7 +10,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import redundant_env
 from redundant_env.envs.config import EnvConfig
 from redundant_env.envs.env import RedundantPumaEnv, RedundantPumaVectorEnv
 from redundant_env.layout import H_MAX, OBS
@@ -334,32 +333,37 @@ def test_out_of_range_kwargs_raise(name, value):
 def test_wrongly_typed_kwargs_raise_value_error(value):
     from dataclasses import fields
 
-    from redundant_env.envs.config import EnvConfig
+    from redundant_env.envs.config import EnvConfig, option_names
 
-    for f in fields(EnvConfig):
-        if value is None and f.default is None:
-            continue  # None is the documented default of plant_params and model_params
-        with pytest.raises(ValueError, match=f.name):
-            EnvConfig(**{f.name: value})
+    defaults = {f.name: f.default for f in fields(EnvConfig)}
+    for version in (0, 1):
+        for name in option_names(version):
+            if value is None and defaults.get(name, 0.0) is None:
+                continue  # None is the documented default of plant_params and model_params
+            with pytest.raises(ValueError, match=name):
+                EnvConfig.from_kwargs(version, **{name: value})
 
 
 def test_argument_table_is_generated_from_the_validation():
     """The documented range of each numeric option is the one the validation enforces."""
-    from redundant_env.envs.config import RANGES, V1_ONLY, arguments_markdown
+    from redundant_env.control.laws import law_options
+    from redundant_env.envs.config import RANGES, arguments_markdown
+    from redundant_env.envs.spec import V1
 
     table = arguments_markdown()
-    for name, interval in RANGES.items():
-        if name in V1_ONLY:
+    ranges = {**RANGES, **{k: o.interval for k, o in law_options().items()}}
+    for name, interval in ranges.items():
+        if name in V1.only:
             assert f"| `{name}` |" not in table and f"| `{name}` |" in arguments_markdown(1)
             continue
         assert f"| `{name}` |" in table and interval.text() in table
         hi = interval.hi
-        if not interval.hi_open:
-            EnvConfig(**{name: hi})  # the closed end is accepted ...
+        if not interval.hi_open and name != "ki":  # ki's top is above kp · kv
+            EnvConfig.from_kwargs(0, **{name: hi})  # the closed end is accepted ...
         bigger = 10 * abs(hi) + 1.0
         if not interval.allow_inf:
             with pytest.raises(ValueError, match=name):  # ... and beyond it is not
-                EnvConfig(**{name: bigger})
+                EnvConfig.from_kwargs(0, **{name: bigger})
     assert "(0, 100000]" in table  # kp: the cap is documented, not only "> 0"
     assert RedundantPumaEnv.__doc__ is not None and table in RedundantPumaEnv.__doc__
 
@@ -367,11 +371,13 @@ def test_argument_table_is_generated_from_the_validation():
 def test_every_documented_kwarg_is_tested():
     from dataclasses import fields
 
-    from redundant_env.envs.config import V1_ONLY, EnvConfig
+    from redundant_env.envs.config import EnvConfig, option_names
+    from redundant_env.envs.spec import V1
 
-    tested = {n for n, _ in BAD_KWARGS} | {n for n, _ in BAD_V1_KWARGS} | {"version"}
-    assert {f.name for f in fields(EnvConfig)} == tested
-    assert {n for n, _ in BAD_V1_KWARGS} == set(V1_ONLY)
+    tested = {n for n, _ in BAD_KWARGS} | {n for n, _ in BAD_V1_KWARGS}
+    assert set(option_names(0)) | set(option_names(1)) == tested
+    assert {f.name for f in fields(EnvConfig)} - tested == {"version", "law_options"}
+    assert {n for n, _ in BAD_V1_KWARGS} == set(V1.only)
 
 
 @pytest.mark.parametrize("name, value", BAD_V1_KWARGS)
@@ -538,8 +544,10 @@ def test_reward_threshold_and_the_numbers_the_docstring_quotes():
     import json
     from pathlib import Path
 
+    from redundant_env.envs.spec import V0
+
     spec = gym.spec("RedundantPuma-v0")
-    assert spec.reward_threshold == redundant_env.REWARD_THRESHOLD == 390.0
+    assert spec.reward_threshold == V0.reward_threshold == 390.0
     board = Path(__file__).resolve().parent.parent / "leaderboards" / "RedundantPuma-v0.json"
     ret = {n: r["aggregate"]["return"][0] for n, r in json.loads(board.read_text())["policies"].items()}
     solved = {n for n, v in ret.items() if v >= spec.reward_threshold}

@@ -45,13 +45,23 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..layout import ADAPTATION_GAIN, ADAPTIVE_KD, ADAPTIVE_LAMBDA, CSTATE, N_BASE, PAYLOAD_BOUND
+from ..layout import (
+    ADAPT,
+    ADAPTATION_GAIN,
+    ADAPTIVE_KD,
+    ADAPTIVE_LAMBDA,
+    CSTATE,
+    CTRL,
+    N_BASE,
+    PAYLOAD_BOUND,
+    ControlMode,
+)
 from ..robot.dynamics import inertia_matrix
 from ..robot.kinematics import (
     KinematicState,
@@ -61,7 +71,8 @@ from ..robot.kinematics import (
     kinematic_state,
 )
 from ..robot.params import PumaParams
-from .computed_torque import ComputedTorqueController, ControlOutput, _gain, as_self_motion
+from .base import ControlOutput, TrackingLaw, as_self_motion
+from .base import gain as _gain
 
 __all__ = [
     "BASE_PARAMETERS",
@@ -173,8 +184,8 @@ def parameter_bounds(
     return c.min(axis=0), c.max(axis=0)
 
 
-@dataclass(frozen=True)
-class AdaptiveController:
+@dataclass(frozen=True, kw_only=True)
+class AdaptiveController(TrackingLaw):
     """Slotine–Li adaptive computed torque with the self-motion in the reference velocity.
 
     Attributes:
@@ -188,23 +199,18 @@ class AdaptiveController:
         saturate: clip the torque at ``model.torque_limits``.
     """
 
-    model: PumaParams = field(default_factory=PumaParams)
     lam: float = ADAPTIVE_LAMBDA
     kd: float = ADAPTIVE_KD
     gamma: float = ADAPTATION_GAIN
-    null_space_gain: float = 20.0
     mass_range: tuple[float, float] = (0.5, 1.5)
     motor_range: tuple[float, float] = (0.5, 1.5)
     payload_max: float = PAYLOAD_BOUND
-    saturate: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.model, PumaParams):
-            raise ValueError(f"model must be a PumaParams, got {type(self.model).__name__}")
+        super().__post_init__()
         object.__setattr__(self, "lam", _gain("lam", self.lam))
         object.__setattr__(self, "kd", _gain("kd", self.kd))
         object.__setattr__(self, "gamma", _gain("gamma", self.gamma, True))
-        object.__setattr__(self, "null_space_gain", _gain("null_space_gain", self.null_space_gain, True))
         parameter_bounds(self.model, self.mass_range, self.motor_range, self.payload_max)  # validates
 
     @cached_property
@@ -222,6 +228,19 @@ class AdaptiveController:
         g = self.gamma * (0.5 * (hi - lo)) ** 2
         g.setflags(write=False)
         return g
+
+    @property
+    def kernel_mode(self) -> int:
+        """The compiled loop of the adaptive law."""
+        return ControlMode.ADAPTIVE
+
+    def pack(self, ctrl: Array, adapt: Array) -> None:
+        """``Λ``, ``k_D`` in the :data:`~redundant_env.layout.CTRL` row (``K_n``: the rate of the
+        self-motion's filter) and the box and ``Γ`` in the :data:`~redundant_env.layout.ADAPT` row."""
+        super().pack(ctrl, adapt)
+        ctrl[CTRL.lam], ctrl[CTRL.kd] = self.lam, self.kd
+        adapt[ADAPT.lo], adapt[ADAPT.hi] = self.bounds
+        adapt[ADAPT.gamma] = self.adaptation_gains
 
     def initial_state(self) -> Array:
         """The controller state at an episode's start (:data:`~redundant_env.layout.CSTATE`):
@@ -289,13 +308,9 @@ class AdaptiveController:
         step = self.adaptation_gains * np.einsum("...ik,...i->...k", Y, sigma)
         nxt[..., CSTATE.theta] = np.clip(theta - dt * step, lo, hi)
         nxt[..., CSTATE.s_ref] = s_f + min(dt * kn, 1.0) * (s - s_f)
-        if self.saturate:
-            lim = self.model.torque_limit_array
-            tau = np.clip(tau_cmd, -lim, lim)
-        else:
-            tau = tau_cmd
+        tau = self.clip(tau_cmd)
         return ControlOutput(tau=tau, tau_cmd=tau_cmd, state=st, qdd_cmd=qdd_r, cstate=nxt)
 
 
-#: Any of the engine's torque laws (computed torque with or without integral action, adaptive).
-Controller = ComputedTorqueController | AdaptiveController
+#: Any of the engine's torque laws (the base of computed torque, adaptive and the registered laws).
+Controller = TrackingLaw

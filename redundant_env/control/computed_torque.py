@@ -38,13 +38,12 @@ stable (Routh–Hurwitz).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..layout import CSTATE, INTEGRAL_LIMIT
+from ..layout import CSTATE, CTRL, INTEGRAL_LIMIT, ControlMode
 from ..robot.dynamics import dynamics_terms
 from ..robot.kinematics import (
     KinematicState,
@@ -53,7 +52,8 @@ from ..robot.kinematics import (
     damped_pseudo_inverse,
     kinematic_state,
 )
-from ..robot.params import PumaParams
+from .base import SELF_MOTION_LIMIT, ControlOutput, TrackingLaw, as_self_motion
+from .base import gain as _gain
 
 __all__ = [
     "SELF_MOTION_LIMIT",
@@ -64,20 +64,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-#: The largest null-space speed :meth:`ComputedTorqueController.command` takes, rad/s: far
-#: beyond any arm (the env's action tops out at ``max_self_motion_speed`` ≤ 100 rad/s); much
-#: beyond it the servo's torque overflows to ``inf`` and the law to NaN.
-SELF_MOTION_LIMIT = 1e6
-
-
-def as_self_motion(self_motion: ArrayLike) -> Array:
-    """A null-space speed ``s`` (rad/s) as a float array; ``ValueError`` naming ``self_motion``
-    unless real, finite and within ±:data:`SELF_MOTION_LIMIT`."""
-    s = as_real_array(self_motion, "self_motion")
-    if np.any(np.abs(s) > SELF_MOTION_LIMIT):
-        raise ValueError(f"self_motion must be within ±{SELF_MOTION_LIMIT:g} rad/s, got {self_motion!r}")
-    return s
 
 
 def gradient_self_motion(state: KinematicState, alpha: float) -> Array:
@@ -90,29 +76,8 @@ def gradient_self_motion(state: KinematicState, alpha: float) -> Array:
     return alpha * np.einsum("...i,...i->...", state.n, state.grad_h)
 
 
-class ControlOutput(NamedTuple):
-    """One controller evaluation. ``tau`` is applied (clipped); ``tau_cmd`` is unclipped (N·m);
-    ``cstate`` is the controller's state after the step (:data:`~redundant_env.layout.CSTATE`)."""
-
-    tau: Array
-    tau_cmd: Array
-    state: KinematicState
-    qdd_cmd: Array
-    cstate: Array | None = None
-
-
-def _gain(name: str, value: float, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        rel = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {rel}, got {value!r}")
-    return v
-
-
-@dataclass(frozen=True)
-class ComputedTorqueController:
+@dataclass(frozen=True, kw_only=True)
+class ComputedTorqueController(TrackingLaw):
     """Computed-torque controller of paper eqs. 6a-6c with an optional null-space servo.
 
     Attributes:
@@ -129,22 +94,17 @@ class ComputedTorqueController:
         integral_limit: bound of each axis's error integral, m·s (> 0).
     """
 
-    model: PumaParams = field(default_factory=PumaParams)
     kp: float = 400.0
     kv: float = 40.0
-    null_space_gain: float = 20.0
-    saturate: bool = True
     dls_lambda_max: float = 0.0
     dls_threshold: float = 0.0
     integral_gain: float = 0.0
     integral_limit: float = INTEGRAL_LIMIT
 
     def __post_init__(self) -> None:
-        if not isinstance(self.model, PumaParams):
-            raise ValueError(f"model must be a PumaParams, got {type(self.model).__name__}")
+        super().__post_init__()
         object.__setattr__(self, "kp", _gain("kp", self.kp))
         object.__setattr__(self, "kv", _gain("kv", self.kv))
-        object.__setattr__(self, "null_space_gain", _gain("null_space_gain", self.null_space_gain, True))
         object.__setattr__(self, "dls_lambda_max", _gain("dls_lambda_max", self.dls_lambda_max, True))
         object.__setattr__(self, "dls_threshold", _gain("dls_threshold", self.dls_threshold, True))
         object.__setattr__(self, "integral_gain", _gain("integral_gain", self.integral_gain, True))
@@ -154,10 +114,18 @@ class ComputedTorqueController:
                 f"dls_threshold must be > 0 m² when dls_lambda_max > 0, got {self.dls_threshold!r}"
             )
 
-    def initial_state(self) -> Array:
-        """The controller state at an episode's start (:data:`~redundant_env.layout.CSTATE`):
-        zero error integral (the estimate slots are unused by this law)."""
-        return np.zeros(CSTATE.size)
+    @property
+    def kernel_mode(self) -> int:
+        """The compiled loop: computed torque, with the integral term when ``integral_gain > 0``."""
+        return ControlMode.INTEGRAL if self.integral_gain > 0.0 else ControlMode.COMPUTED_TORQUE
+
+    def pack(self, ctrl: Array, adapt: Array) -> None:
+        """The gains in the :data:`~redundant_env.layout.CTRL` row (the adaptation row unused)."""
+        super().pack(ctrl, adapt)
+        ctrl[CTRL.kp], ctrl[CTRL.kv] = self.kp, self.kv
+        ctrl[CTRL.dls_lambda_sq] = self.dls_lambda_max**2
+        ctrl[CTRL.dls_threshold] = self.dls_threshold
+        ctrl[CTRL.ki], ctrl[CTRL.i_max] = self.integral_gain, self.integral_limit
 
     def damping_sq(self, h: ArrayLike) -> Array:
         """``λ²`` of the damped least squares at manipulability ``h`` (m²); zeros when off."""
@@ -175,9 +143,9 @@ class ComputedTorqueController:
         xd_d: ArrayLike,
         xdd_d: ArrayLike,
         self_motion: ArrayLike | None = None,
-        state: KinematicState | None = None,
         cstate: ArrayLike | None = None,
         dt: float = 1e-3,
+        state: KinematicState | None = None,
     ) -> ControlOutput:
         """Torque for state ``(q, q̇)`` tracking ``(x_d, ẋ_d, ẍ_d)`` (m, m/s, m/s²).
 
@@ -210,11 +178,7 @@ class ComputedTorqueController:
             qdd = qdd + state.n * (self.null_space_gain * (s - sigma))[..., None]
         A, bias = dynamics_terms(q, qd, self.model)
         tau_cmd = np.einsum("...ij,...j->...i", A, qdd) + bias
-        if self.saturate:
-            lim = self.model.torque_limit_array
-            tau = np.clip(tau_cmd, -lim, lim)
-        else:
-            tau = tau_cmd
+        tau = self.clip(tau_cmd)
         nxt = np.array(np.broadcast_to(cs, (*q.shape[:-1], CSTATE.size)), dtype=float)
         if self.integral_gain > 0.0:
             hold = np.any(tau != tau_cmd, axis=-1, keepdims=True)  # conditional integration

@@ -28,14 +28,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..control.adaptive import Controller
+from ..control.base import TrackingLaw as Controller
 from ..layout import ADAPT, CSTATE, CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
 from ..robot.params import PumaParams
 from . import _numpy
 from ._numpy import rk4_step
 from .paths import Path
 from .rows import (
-    pack_adaptation,
     pack_anfis_law,
     pack_controller,
     pack_gradient_law,
@@ -51,7 +50,6 @@ __all__ = [
     "Engine",
     "episode_scores",
     "first_call",
-    "pack_adaptation",
     "pack_anfis_law",
     "pack_controller",
     "pack_gradient_law",
@@ -318,8 +316,7 @@ class Engine:
         if hit is None or hit[0] is not controller:
             hit = (
                 controller,
-                pack_controller(controller, torque_factor, max_error, plant.joint_limits, servo),
-                pack_adaptation(controller),
+                *pack_controller(controller, torque_factor, max_error, plant.joint_limits, servo),
             )
             self._ctrl_rows[key] = hit
         ctrl = hit[1]

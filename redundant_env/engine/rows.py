@@ -7,12 +7,11 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..control.adaptive import AdaptiveController, Controller
-from ..layout import ADAPT, CTRL, PARAMS, REWARD, ControlMode
+from ..control.base import TrackingLaw
+from ..layout import ADAPT, CTRL, PARAMS, REWARD
 from ..robot.params import PumaParams
 
 __all__ = [
-    "pack_adaptation",
     "pack_anfis_law",
     "pack_controller",
     "pack_gradient_law",
@@ -40,45 +39,27 @@ def pack_params(p: PumaParams) -> Array:
 
 
 def pack_controller(
-    controller: Controller,
+    controller: TrackingLaw,
     torque_factor: float = math.inf,
     max_error: float = math.inf,
     joint_limits: tuple[tuple[float, float], ...] | None = None,
     servo: bool = True,
-) -> Array:
-    """The :data:`~redundant_env.layout.CTRL` row: the controller's law and gains, the
-    termination bounds (``inf``: none) and the plant's joint limits (rad; ``None``: none).
-    ``servo=False`` switches the null-space servo off (``K_n = 0``): the pure law 6a (the
-    adaptive law then takes the self-motion as 0: its reference has no null-space term)."""
-    c = controller
+) -> tuple[Array, Array]:
+    """The :data:`~redundant_env.layout.CTRL` and :data:`~redundant_env.layout.ADAPT` rows: the
+    law's mode and gains (:meth:`~redundant_env.control.base.TrackingLaw.pack`), the termination
+    bounds (``inf``: none) and the plant's joint limits (rad; ``None``: none). ``servo=False``
+    switches the null-space servo off (``K_n = 0``): the pure law 6a (the adaptive law then takes
+    the self-motion as 0: its reference has no null-space term)."""
     row = np.zeros(CTRL.size)
-    if isinstance(c, AdaptiveController):
-        row[CTRL.mode] = ControlMode.ADAPTIVE
-        row[CTRL.lam], row[CTRL.kd] = c.lam, c.kd
-        row[CTRL.kn] = c.null_space_gain if servo else 0.0  # the self-motion filter's rate
-    else:
-        row[CTRL.mode] = ControlMode.INTEGRAL if c.integral_gain > 0.0 else ControlMode.COMPUTED_TORQUE
-        row[CTRL.kp], row[CTRL.kv] = c.kp, c.kv
-        row[CTRL.kn] = c.null_space_gain if servo else 0.0
-        row[CTRL.dls_lambda_sq] = c.dls_lambda_max**2
-        row[CTRL.dls_threshold] = c.dls_threshold
-        row[CTRL.ki], row[CTRL.i_max] = c.integral_gain, c.integral_limit
-    row[CTRL.saturate] = 1.0 if c.saturate else 0.0
+    adapt = np.zeros(ADAPT.size)
+    controller.pack(row, adapt)
+    if not servo:
+        row[CTRL.kn] = 0.0
     row[CTRL.torque_factor] = torque_factor
     row[CTRL.max_error] = max_error
     lims = np.array([(-math.inf, math.inf)] * 3 if joint_limits is None else joint_limits, dtype=float)
     row[CTRL.q_lo], row[CTRL.q_hi] = lims[:, 0], lims[:, 1]
-    return row
-
-
-def pack_adaptation(controller: Controller) -> Array:
-    """The :data:`~redundant_env.layout.ADAPT` row: the adaptive law's box ``θ_lo``, ``θ_hi``
-    and the diagonal of ``Γ`` (zeros for the other laws)."""
-    row = np.zeros(ADAPT.size)
-    if isinstance(controller, AdaptiveController):
-        row[ADAPT.lo], row[ADAPT.hi] = controller.bounds
-        row[ADAPT.gamma] = controller.adaptation_gains
-    return row
+    return row, adapt
 
 
 def pack_reward(

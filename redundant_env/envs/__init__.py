@@ -1,14 +1,17 @@
-"""The Gymnasium environments: ``RedundantPuma-v0`` (the paper's task) and ``RedundantPuma-v1``
-(the benchmark suite), each as a single env and a vector env over one engine.
+"""The Gymnasium environments: one env class and one vector env class, configured by an env
+spec (:mod:`~.spec`: ``RedundantPuma-v0``, the paper's task; ``RedundantPuma-v1``, the benchmark
+suite).
 
-:mod:`~.config` (the validated options), :mod:`~.episode` (what the single and the vector env
-share), :mod:`~.env`, :mod:`~.vector_env`, :mod:`~.env_v1` and :mod:`~.render`.
+:mod:`~.spec` (the versions), :mod:`~.config` (the validated options), :mod:`~.episode` (what
+the single and the vector env share), :mod:`~.env`, :mod:`~.vector_env`, :mod:`~.env_v1` (v1's
+documentation and classes) and :mod:`~.render`. The env classes are imported on first use, so
+that the specs and the options work without Gymnasium.
 """
 
-from .config import EnvConfig
-from .env import RedundantPumaEnv
-from .env_v1 import RedundantPumaV1Env, RedundantPumaV1VectorEnv
-from .vector_env import RedundantPumaVectorEnv
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __all__ = [
     "EnvConfig",
@@ -17,3 +20,17 @@ __all__ = [
     "RedundantPumaV1VectorEnv",
     "RedundantPumaVectorEnv",
 ]
+
+_HOME = {
+    "EnvConfig": "config",
+    "RedundantPumaEnv": "env",
+    "RedundantPumaVectorEnv": "vector_env",
+    "RedundantPumaV1Env": "env_v1",
+    "RedundantPumaV1VectorEnv": "env_v1",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _HOME:
+        return getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,8 +1,9 @@
-"""Validated options of ``RedundantPuma-v0`` and ``RedundantPuma-v1`` (shared by the single and
-the vector envs). ``version`` picks the option set: v0's circle options (``task``, ``radius``,
-…) do not exist on v1, v1's suite and score options (``split``, ``perturbed``,
-``reward_dynamic_torque``, …) do not exist on v0, and v1 has its own defaults
-(:data:`V1_DEFAULTS`).
+"""Validated options of the env versions (shared by the single and the vector envs).
+``version`` picks the spec (:mod:`redundant_env.envs.spec`), and the spec the option set: the
+options only another version has do not exist (v0's circle options ``task``, ``radius``, … on
+v1; v1's suite and score options ``split``, ``perturbed``, … on v0), and the spec's defaults
+replace :class:`EnvConfig`'s. The tracking law's own options come from the law registry
+(:mod:`redundant_env.control.laws`).
 
 Every keyword of :class:`EnvConfig` is a constructor keyword of
 :class:`~redundant_env.envs.env.RedundantPumaEnv` and
@@ -14,34 +15,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import Field, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..control.adaptive import AdaptiveController, Controller
-from ..control.computed_torque import ComputedTorqueController
+from ..control import laws
+from ..control.base import TrackingLaw
 from ..engine.threads import check_threads
-from ..layout import (
-    ADAPTATION_GAIN,
-    ADAPTIVE_KD,
-    ADAPTIVE_LAMBDA,
-    DLS_LAMBDA_MAX,
-    DLS_THRESHOLD,
-    INTEGRAL_GAIN,
-    INTEGRAL_LIMIT,
-    MAX_SELF_MOTION_SPEED,
-    PAYLOAD_BOUND,
-)
+from ..layout import MAX_SELF_MOTION_SPEED
+from ..options import Interval, Option
 from ..robot.params import PUMA560_JOINT_LIMITS, PumaParams
 from ..tasks.circle import TaskConfig
-from ..tasks.suite import JOINT_LIMITS as V1_JOINT_LIMITS
+from .spec import SPECS, EnvSpec, spec
 
 __all__ = [
     "DOCS",
     "RANGES",
-    "V0_ONLY",
-    "V1_DEFAULTS",
-    "V1_ONLY",
     "EnvConfig",
     "Interval",
     "arguments_markdown",
@@ -49,48 +38,8 @@ __all__ = [
 ]
 
 
-def _num(v: float) -> str:
-    """A range end for the docs: multiples of π as such (``2π``), others in ``%g``."""
-    k = v / math.pi
-    if v != 0.0 and abs(k - round(k)) < 1e-12 and abs(k) <= 4:
-        n = round(k)
-        return {1: "π", -1: "-π"}.get(n, f"{n}π")
-    return f"{v:g}"
-
-
-@dataclass(frozen=True)
-class Interval:
-    """An allowed range of a numeric option: ``[lo, hi]``, ends open or closed, ``+inf`` allowed."""
-
-    lo: float
-    hi: float
-    lo_open: bool = False
-    hi_open: bool = False
-    allow_inf: bool = False
-
-    def text(self) -> str:
-        """The range as written in the docs, e.g. ``(0, 1e+05]`` or ``[1, 1e+06] or inf``."""
-        lb, rb = "(" if self.lo_open else "[", ")" if self.hi_open else "]"
-        return f"{lb}{_num(self.lo)}, {_num(self.hi)}{rb}" + (" or inf" if self.allow_inf else "")
-
-    def check(self, name: str, value: object) -> float:
-        """``value`` as a float; :class:`ValueError` naming ``name`` and the range if outside."""
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise ValueError(f"{name} must be a number in {self.text()}, got {value!r}")
-        v = float(value)
-        if math.isnan(v) or (math.isinf(v) and not (self.allow_inf and v > 0)):
-            fin = "finite or +inf" if self.allow_inf else "finite"
-            raise ValueError(f"{name} must be {fin}, in {self.text()}, got {value!r}")
-        bad_lo = v <= self.lo if self.lo_open else v < self.lo
-        bad_hi = (v >= self.hi if self.hi_open else v > self.hi) and not (self.allow_inf and math.isinf(v))
-        if bad_lo or bad_hi:
-            raise ValueError(f"{name} must be in {self.text()}, got {value!r}")
-        return v
-
-
 TASKS = ("default", "random", "random-mismatch")
 SPLIT_NAMES = ("train", "test")
-CONTROLLERS = ("pinv", "dls", "pid", "adaptive")
 BACKENDS = ("auto", "numba", "numpy")
 FRAME_SKIP = (1, 100)
 OFFSET_MAX = 0.5
@@ -105,8 +54,6 @@ RANGES: dict[str, Interval] = {
     "payload": Interval(0.0, 10.0),
     "obs_noise_q": Interval(0.0, 0.1),
     "obs_noise_qd": Interval(0.0, 1.0),
-    "dls_lambda_max": Interval(0.0, 1.0),
-    "dls_threshold": Interval(0.0, 1.0, lo_open=True),
     "kp": Interval(0.0, 1e5, lo_open=True),
     "kv": Interval(0.0, 1e4, lo_open=True),
     "null_space_gain": Interval(0.0, 1e3),
@@ -123,12 +70,6 @@ RANGES: dict[str, Interval] = {
     "reward_self_motion": Interval(0.0, 1e6),
     "reward_joint_limits": Interval(0.0, 1e6),
     "limit_margin": Interval(0.0, 1.0, hi_open=True),
-    "ki": Interval(0.0, 1e7, lo_open=True),
-    "integral_limit": Interval(0.0, 1.0, lo_open=True),
-    "adaptive_lambda": Interval(0.0, 1e3, lo_open=True),
-    "adaptive_kd": Interval(0.0, 1e3, lo_open=True),
-    "adaptation_gain": Interval(0.0, 1e6),
-    "payload_bound": Interval(0.0, 10.0),
 }
 
 
@@ -162,14 +103,7 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "model_params": ("", "`PumaParams` or None", "the controller's model (None: AKB 1986)"),
     "obs_noise_q": ("rad", "", "std of the joint-angle noise in the observation"),
     "obs_noise_qd": ("rad/s", "", "std of the joint-velocity noise in the observation"),
-    "controller": (
-        "",
-        _choices(CONTROLLERS),
-        "computed torque with the pseudo-inverse or damped least squares, with integral action, "
-        "or Slotine–Li adaptive (README: Control)",
-    ),
-    "dls_lambda_max": ("m", "", "DLS: `λ_max` of `λ² = λ_max² (1 − h/h_t)²` below `h_t`"),
-    "dls_threshold": ("m²", "", "DLS: `h_t`"),
+    "controller": ("", "", "the tracking law (`redundant_env.control.laws`; README: Control)"),
     "kp": ("s⁻²", "", "task-space position gain"),
     "kv": ("s⁻¹", "", "task-space velocity gain"),
     "null_space_gain": ("s⁻¹", "", "gain `K_n` of the null-space velocity servo"),
@@ -199,34 +133,6 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "reward_self_motion": ("", "", "weight of the self-motion effort `(s / s_max)²`"),
     "reward_joint_limits": ("", "", "weight of the joint-limit barrier"),
     "limit_margin": ("", "", "barrier start, as a fraction of each joint's half-range"),
-    "ki": ("s⁻³", "", "`pid`: integral gain `K_i` (must be below `kp · kv`)"),
-    "integral_limit": ("m·s", "", "`pid`: anti-windup bound of each axis's error integral"),
-    "adaptive_lambda": ("s⁻¹", "", "`adaptive`: `Λ` of the reference velocity"),
-    "adaptive_kd": ("s⁻¹", "", "`adaptive`: `k_D` of `K_D = k_D A₀(q)`"),
-    "adaptation_gain": ("1/J", "", "`adaptive`: `γ` of `Γ = γ diag(h_i²)` (0: no adaptation)"),
-    "payload_bound": ("kg", "", "`adaptive`: the largest payload the estimate may assume"),
-}
-
-#: Options of v0 only (its circle), of v1 only (its suite and score terms).
-V0_ONLY = ("task", "radius", "period", "start_phase", "tangent_angle", "gap", "direction", "offset")
-V1_ONLY = (
-    "split",
-    "perturbed",
-    "reward_dynamic_torque",
-    "reward_self_motion",
-    "reward_joint_limits",
-    "limit_margin",
-)
-#: v1's defaults where they differ from v0's: the joint ranges of the suite, manipulability
-#: counted up to ``h_max`` (no saturation), the torque term beyond gravity compensation in
-#: place of the full torque, and unit weights on the self-motion effort and the joint limits.
-V1_DEFAULTS: dict[str, object] = {
-    "joint_limits": V1_JOINT_LIMITS,
-    "h_safe_fraction": 1.0,
-    "reward_torque": 0.0,
-    "reward_dynamic_torque": 1.0,
-    "reward_self_motion": 1.0,
-    "reward_joint_limits": 1.0,
 }
 
 
@@ -249,18 +155,10 @@ class EnvConfig:
     model_params: PumaParams | None = None
     obs_noise_q: float = 0.0
     obs_noise_qd: float = 0.0
-    controller: str = "pinv"
-    dls_lambda_max: float = DLS_LAMBDA_MAX
-    dls_threshold: float = DLS_THRESHOLD
+    controller: str = laws.DEFAULT_LAW
     kp: float = 400.0
     kv: float = 40.0
     null_space_gain: float = 20.0
-    ki: float = INTEGRAL_GAIN
-    integral_limit: float = INTEGRAL_LIMIT
-    adaptive_lambda: float = ADAPTIVE_LAMBDA
-    adaptive_kd: float = ADAPTIVE_KD
-    adaptation_gain: float = ADAPTATION_GAIN
-    payload_bound: float = PAYLOAD_BOUND
     max_self_motion_speed: float = MAX_SELF_MOTION_SPEED
     control_dt: float = 1e-3
     frame_skip: int = 10
@@ -280,17 +178,20 @@ class EnvConfig:
     reward_joint_limits: float = 0.0
     limit_margin: float = 0.5
     version: int = 0
+    #: the registered laws' own options (:func:`redundant_env.control.laws.law_options`) as
+    #: ``(name, value)`` pairs; read them as attributes (``config.ki``) or by :meth:`law_values`
+    law_options: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        if isinstance(self.version, bool) or not isinstance(self.version, int) or self.version not in (0, 1):
-            raise ValueError(f"version must be 0 or 1, got {self.version!r}")
+        spec(self.version)  # ValueError naming the known versions
         if not isinstance(self.split, str) or self.split not in SPLIT_NAMES:
             raise ValueError(f"split must be one of {list(SPLIT_NAMES)}, got {self.split!r}")
         if not isinstance(self.perturbed, (bool, np.bool_)):
             raise ValueError(f"perturbed must be a bool, got {self.perturbed!r}")
         set_(self, "perturbed", bool(self.perturbed))
-        for name, choices in (("task", TASKS), ("controller", CONTROLLERS), ("backend", BACKENDS)):
+        law = laws.get(self.controller)  # ValueError naming the registered laws
+        for name, choices in (("task", TASKS), ("backend", BACKENDS)):
             v = getattr(self, name)
             if not isinstance(v, str) or v not in choices:
                 raise ValueError(f"{name} must be one of {list(choices)}, got {v!r}")
@@ -328,11 +229,31 @@ class EnvConfig:
                 raise ValueError(f"{name} must be a PumaParams or None, got {type(v).__name__}")
         set_(self, "joint_limits", self._limits())
         set_(self, "threads", check_threads(self.threads))
-        if self.controller == "pid" and not self.ki < self.kp * self.kv:
-            raise ValueError(
-                f"ki must be below kp · kv = {self.kp * self.kv:g} s⁻³ for a stable integral loop "
-                f"(Routh–Hurwitz), got {self.ki!r}"
-            )
+        set_(self, "law_options", self._law_options())
+        law.check_options(self.option_values())
+
+    def _law_options(self) -> tuple[tuple[str, float], ...]:
+        """Every registered law's options, given or default, each checked against its range."""
+        declared = laws.law_options()
+        given = dict(self.law_options)
+        unknown = sorted(set(given) - set(declared))
+        if unknown:
+            raise ValueError(f"unknown option(s) {unknown}; the tracking laws' options: {sorted(declared)}")
+        return tuple((k, opt.check(k, given.get(k, opt.default))) for k, opt in declared.items())
+
+    def __getattr__(self, name: str) -> float:
+        """A tracking law's option (``config.ki``) read as an attribute."""
+        if not name.startswith("_") and name != "law_options":
+            for key, value in self.__dict__.get("law_options", ()):
+                if key == name:
+                    return value
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def option_values(self) -> dict[str, object]:
+        """Every option by name: the fields and the tracking laws' own options."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "law_options"}
+        out.update(self.law_options)
+        return out
 
     def _limits(self) -> tuple[tuple[float, float], ...] | bool:
         jl = self.joint_limits
@@ -347,6 +268,11 @@ class EnvConfig:
         return pairs
 
     # ---------------------------------------------------------------- derived objects
+    @property
+    def spec(self) -> EnvSpec:
+        """The env version's spec (:mod:`redundant_env.envs.spec`)."""
+        return spec(self.version)
+
     @property
     def agent_dt(self) -> float:
         """Seconds between agent actions (``frame_skip * control_dt``)."""
@@ -373,28 +299,10 @@ class EnvConfig:
             joint_limits=jl,
         )
 
-    def make_controller(self, model: PumaParams) -> Controller:
-        """The torque law of ``controller`` with these gains, on the controller's ``model``."""
-        if self.controller == "adaptive":
-            return AdaptiveController(
-                model=model,
-                lam=self.adaptive_lambda,
-                kd=self.adaptive_kd,
-                gamma=self.adaptation_gain,
-                null_space_gain=self.null_space_gain,
-                payload_max=self.payload_bound,
-            )
-        dls = self.controller == "dls"
-        return ComputedTorqueController(
-            model=model,
-            kp=self.kp,
-            kv=self.kv,
-            null_space_gain=self.null_space_gain,
-            dls_lambda_max=self.dls_lambda_max if dls else 0.0,
-            dls_threshold=self.dls_threshold if dls else 0.0,
-            integral_gain=self.ki if self.controller == "pid" else 0.0,
-            integral_limit=self.integral_limit,
-        )
+    def make_controller(self, model: PumaParams) -> TrackingLaw:
+        """The tracking law ``controller`` (:mod:`redundant_env.control.laws`) with these
+        options, on the controller's ``model``."""
+        return laws.get(self.controller).from_options(model, self.option_values())
 
     def task_config(self) -> TaskConfig:
         """The :class:`TaskConfig` of the default (non-random) task from these options."""
@@ -414,28 +322,31 @@ class EnvConfig:
     @classmethod
     def from_kwargs(cls, version: int = 0, **kwargs: object) -> EnvConfig:
         """The options of env version ``version`` from keyword arguments (``TypeError`` for a
-        name that version does not have; v1 starts from :data:`V1_DEFAULTS`)."""
+        name that version does not have; the spec's defaults replace the class's)."""
+        s = spec(version)
         names = set(option_names(version))
         unknown = sorted(set(kwargs) - names)
         if unknown:
-            raise TypeError(
-                f"unknown option(s) {unknown} of RedundantPuma-v{version}; valid: {sorted(names)}"
-            )
-        base = dict(V1_DEFAULTS) if version == 1 else {}
-        return cls(version=version, **{**base, **kwargs})  # type: ignore[arg-type]
+            raise TypeError(f"unknown option(s) {unknown} of {s.id}; valid: {sorted(names)}")
+        merged = {**s.defaults, **kwargs}
+        declared = laws.law_options()
+        law_options = tuple((k, merged.pop(k)) for k in list(merged) if k in declared)
+        return cls(version=version, law_options=law_options, **merged)  # type: ignore[arg-type]
 
 
 def option_names(version: int = 0) -> list[str]:
     """The keyword arguments of ``RedundantPuma-v{version}``, in table order."""
-    if version not in (0, 1):
-        raise ValueError(f"version must be 0 or 1, got {version!r}")
-    skip = set(V1_ONLY if version == 0 else V0_ONLY) | {"version"}
-    return [f.name for f in fields(EnvConfig) if f.name not in skip]
+    own = spec(version).only
+    others = {name for s in SPECS.values() for name in s.only if name not in own}
+    skip = others | {"version", "law_options"}
+    names = [f.name for f in fields(EnvConfig) if f.name not in skip]
+    at = names.index("null_space_gain") + 1  # the laws' own options after the shared gains
+    return names[:at] + list(laws.law_options()) + names[at:]
 
 
-def _default_text(f: Field, version: int = 0) -> str:
-    v = V1_DEFAULTS.get(f.name, f.default) if version == 1 else f.default
-    if f.name == "joint_limits" and isinstance(v, tuple):
+def _default_text(name: str, default: object, version: int = 0) -> str:
+    v = spec(version).defaults.get(name, default)
+    if name == "joint_limits" and isinstance(v, tuple):
         return "`suite.JOINT_LIMITS`"
     if isinstance(v, str):
         return f"`{v!r}`"
@@ -444,17 +355,28 @@ def _default_text(f: Field, version: int = 0) -> str:
     return f"{v}" if isinstance(v, (bool, int, type(None))) else f"{v:g}"
 
 
+def _doc_row(name: str, version: int) -> tuple[object, str, str, str]:
+    """``(default, range, unit, meaning)`` of the option ``name`` of the docs' table."""
+    law_opts = laws.law_options()
+    if name in law_opts:
+        o: Option = law_opts[name]
+        return o.default, o.interval.text(), o.unit, o.meaning
+    f = {f.name: f for f in fields(EnvConfig)}[name]
+    unit, rng, meaning = DOCS[name]
+    if name in RANGES:
+        rng = RANGES[name].text()
+    if name == "controller":
+        rng = _choices(tuple(laws.LAWS))
+    return f.default, rng, unit, meaning
+
+
 def arguments_markdown(version: int = 0) -> str:
     """The argument table of the docs (README, env docstring): one row per option, with its
-    default (from :class:`EnvConfig`), its range (from :data:`RANGES` and the checks above)
-    and its meaning (:data:`DOCS`)."""
+    default (from :class:`EnvConfig` or the tracking law's :class:`~redundant_env.options.Option`),
+    its range (from :data:`RANGES`, the laws' options and the checks above) and its meaning
+    (:data:`DOCS`)."""
     rows = ["| argument | default | range | unit | meaning |", "|---|---|---|---|---|"]
-    names = set(option_names(version))
-    for f in fields(EnvConfig):
-        if f.name not in names:
-            continue
-        unit, rng, meaning = DOCS[f.name]
-        if f.name in RANGES:
-            rng = RANGES[f.name].text()
-        rows.append(f"| `{f.name}` | {_default_text(f, version)} | {rng} | {unit} | {meaning} |")
+    for name in option_names(version):
+        default, rng, unit, meaning = _doc_row(name, version)
+        rows.append(f"| `{name}` | {_default_text(name, default, version)} | {rng} | {unit} | {meaning} |")
     return "\n".join(rows)

@@ -127,7 +127,8 @@ from ..robot.kinematics import as_joint_array
 from ..robot.params import PumaParams
 from ..tasks.circle import TaskSetup
 from .config import EnvConfig, arguments_markdown
-from .episode import INFO_FIELDS, CopyableEnv, EpisodeCore, info, obs_space, scalar_action
+from .episode import CopyableEnv, EpisodeCore, info, obs_space, scalar_action
+from .spec import V0, EnvSpec
 from .vector_env import RedundantPumaVectorEnv
 
 __all__ = ["H_MAX", "TERMINATION_REASONS", "RedundantPumaEnv", "RedundantPumaVectorEnv"]
@@ -160,9 +161,8 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),
     #: set per instance so that a video of one frame per step plays in real time.
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
-    #: The env version whose options, task and score this class runs (0: the paper's task).
-    VERSION = 0
-    _info_fields = INFO_FIELDS
+    #: The env version whose options, task and score this class runs (:mod:`.spec`).
+    SPEC: EnvSpec = V0
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -170,7 +170,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.config = EnvConfig.from_kwargs(self.VERSION, **kwargs)
+        self.config = EnvConfig.from_kwargs(self.SPEC.version, **kwargs)
         self._core = EpisodeCore(self.config, 1)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self.observation_space = obs_space(self._core.obs_layout)
@@ -190,8 +190,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode == "human":
             self.render()
         info_: dict[str, Any] = {"t": 0.0, "termination": ""}
-        if self.VERSION == 1:
-            info_["task_seed"] = int(core.task_seeds[0])
+        core.reset_info(info_, 0)
         core.controller_state(info_, 0)
         return obs, info_
 
@@ -204,7 +203,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
         terminated = row[STEP.status] != 0.0
         obs = core.engine.obs[0, : core.n_obs].astype(np.float32)
         reward = row[STEP.reward]
-        info_ = info(row, self._info_fields)
+        info_ = info(row, self.SPEC.info_fields)
         info_["is_success"] = bool(core.success(np.array([terminated]))[0])
         core.controller_state(info_, 0)
         if self.render_mode == "human":

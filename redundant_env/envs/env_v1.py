@@ -78,13 +78,11 @@ and the episode's min h at or above 5 % of `h_max` so far (the leaderboard's suc
 
 from __future__ import annotations
 
-from typing import Any
-
 from ..layout import OBS_V1
 from ..tasks.suite import SPLITS
 from .config import arguments_markdown
 from .env import RedundantPumaEnv
-from .episode import V1_INFO_FIELDS
+from .spec import V1
 from .vector_env import RedundantPumaVectorEnv
 
 __all__ = ["RedundantPumaV1Env", "RedundantPumaV1VectorEnv"]
@@ -117,21 +115,11 @@ class RedundantPumaV1Env(RedundantPumaEnv):
         "constructors (generated from the validation in `redundant_env.envs.config`; a value out of "
         f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(1)}\n\n{_VERSIONS}"
     )
-    VERSION = 1
-    _info_fields = V1_INFO_FIELDS
-
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        super().__init__(render_mode=render_mode, **kwargs)
+    SPEC = V1
 
 
 class RedundantPumaV1VectorEnv(RedundantPumaVectorEnv):
     """``num_envs`` arms of :class:`RedundantPumaV1Env` in one kernel call (``NEXT_STEP``
     autoreset, as the v0 vector env; ``max_episode_steps`` 1200)."""
 
-    VERSION = 1
-    _info_fields = V1_INFO_FIELDS
-
-    def __init__(
-        self, num_envs: int = 1, max_episode_steps: int = 1200, render_mode: str | None = None, **kwargs: Any
-    ) -> None:
-        super().__init__(num_envs, max_episode_steps, render_mode, **kwargs)
+    SPEC = V1

@@ -15,7 +15,8 @@ from gymnasium.vector.utils import batch_space
 from ..layout import STEP
 from ..tasks.circle import TaskSetup
 from .config import EnvConfig
-from .episode import INFO_FIELDS, CopyableEnv, EpisodeCore, infos, obs_space, vector_actions
+from .episode import CopyableEnv, EpisodeCore, infos, obs_space, vector_actions
+from .spec import V0, EnvSpec
 
 __all__ = ["RedundantPumaVectorEnv"]
 
@@ -31,13 +32,18 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
-    #: The env version (0: the paper's task; :class:`redundant_env.envs.env_v1.RedundantPumaV1VectorEnv`: 1).
-    VERSION = 0
-    _info_fields = INFO_FIELDS
+    #: The env version whose options, task and score this class runs (:mod:`.spec`).
+    SPEC: EnvSpec = V0
 
     def __init__(
-        self, num_envs: int = 1, max_episode_steps: int = 400, render_mode: str | None = None, **kwargs: Any
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
     ) -> None:
+        if max_episode_steps is None:
+            max_episode_steps = self.SPEC.max_episode_steps
         if (
             isinstance(num_envs, bool)
             or not isinstance(num_envs, (int, np.integer))
@@ -55,7 +61,7 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
-        self.config = EnvConfig.from_kwargs(self.VERSION, **kwargs)
+        self.config = EnvConfig.from_kwargs(self.SPEC.version, **kwargs)
         self._core = EpisodeCore(self.config, self.num_envs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -69,7 +75,9 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         self._setups: list[TaskSetup | None] = [None] * self.num_envs
         self._renderer = None
         extra = () if self._core.state_info is None else (self._core.state_info[0],)
-        self._mask_keys = tuple(f"_{k}" for k in (*self._info_fields, "termination", "is_success", *extra))
+        self._mask_keys = tuple(
+            f"_{k}" for k in (*self.SPEC.info_fields, "termination", "is_success", *extra)
+        )
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         from gymnasium.utils import seeding
@@ -90,8 +98,8 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         core = self._core
         obs = core.engine.observe(core.noise(self._rngs))[:, : core.n_obs].astype(np.float32)
         info_: dict[str, Any] = {"t": np.zeros(self.num_envs), "_t": np.ones(self.num_envs, dtype=bool)}
-        if self.VERSION == 1:
-            info_["task_seed"] = core.task_seeds.copy()
+        core.reset_info(info_)
+        if "task_seed" in info_:
             info_["_task_seed"] = info_["_t"]
         if core.state_info is not None:
             core.controller_state(info_)
@@ -139,7 +147,7 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
             terminated[done_before] = False
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: may coincide with terminated
         self.prev_done = terminated | truncated
-        info_ = infos(out, self._info_fields)
+        info_ = infos(out, self.SPEC.info_fields)
         info_["is_success"] = core.success(terminated)
         core.controller_state(info_)
         run.flags.writeable = False  # one mask, shared by every key
@@ -166,8 +174,7 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
             noise[idx] = core.noise([self._rngs[i] for i in idx.tolist()])
         obs = core.engine.observe(noise)[idx, : core.n_obs].astype(np.float32)
         info_: dict[str, Any] = {"t": np.zeros(idx.size)}
-        if self.VERSION == 1:
-            info_["task_seed"] = core.task_seeds[idx].copy()
+        core.reset_info(info_, idx)
         if core.state_info is not None:
             key, f = core.state_info
             info_[key] = core.engine.cstate[idx, f].copy()

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,7 +62,6 @@ __all__ = [
     "SuiteTask",
     "crossings",
     "make_suite_setup",
-    "perturbed_plant",
     "sample_task",
     "singular_radius",
 ]
@@ -262,16 +261,3 @@ def make_suite_setup(task: SuiteTask, params: PumaParams, backend: str = "auto")
         arr.setflags(write=False)
     cfg = TaskConfig(period=task.path.period, t_tangent=task.t_first, duration=EPISODE_SECONDS)
     return TaskSetup(task.path, q0, x0, q_tan, q_start, qd_start, EPISODE_SECONDS, cfg)  # type: ignore[arg-type]
-
-
-def perturbed_plant(task: SuiteTask, plant: PumaParams) -> PumaParams:
-    """``plant`` with the task's mass and inertia factors and its payload added."""
-    if task.mass_factors == (1.0, 1.0, 1.0) and task.payload == 0.0:
-        return plant
-    f = np.array(task.mass_factors)
-    return replace(
-        plant,
-        masses=tuple(np.array(plant.masses) * f),
-        inertias=tuple(np.array(plant.inertias) * f),
-        payload=plant.payload + task.payload,
-    )
