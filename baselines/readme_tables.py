@@ -80,10 +80,9 @@ def paper_table2(leaderboard_json: Path) -> str:
 def env_docs(version: int = 0) -> str:
     """The env's docstring from its first section on (the spec, as Gymnasium's envs keep it), with
     its headings one level down to sit under the README's env heading."""
-    from redundant_env.envs.env import RedundantPumaEnv
-    from redundant_env.envs.env_v1 import RedundantPumaV1Env
+    from redundant_env.envs.spec import spec
 
-    doc = (RedundantPumaV1Env if version == 1 else RedundantPumaEnv).__doc__ or ""
+    doc = spec(version).env_class().__doc__ or ""
     body = doc[doc.index("## Description") :].rstrip()
     return re.sub(r"^## ", "### ", body, flags=re.M)
 

@@ -45,7 +45,7 @@ def _per_call(fn, seconds: float) -> float:
 def _engine(K: int):
     env = gym.make_vec("RedundantPuma-v1", num_envs=K, vectorization_mode="vector_entry_point")
     env.reset(seed=0, options={"task_seeds": list(range(K))})
-    return env, env.unwrapped._core.engine  # type: ignore[attr-defined]
+    return env, env.unwrapped.engine  # type: ignore[attr-defined]
 
 
 def main() -> None:
@@ -60,7 +60,7 @@ def main() -> None:
     law = MultiCriterionPolicy(**SETTINGS["multi-criterion"])
     for _ in range(150):  # past the first crossing: typical states
         obs, *_ = env.step(law.act(obs))
-    eng0 = env.unwrapped._core.engine  # type: ignore[attr-defined]
+    eng0 = env.unwrapped.engine  # type: ignore[attr-defined]
     q, ctrl = eng0.q.copy(), eng0.ctrl[0].copy()
     net = V1Policy.from_folder(MODELS)
     analytic = MultiCriterionPolicy(SETTINGS["multi-criterion"]["alpha"], 0.0)

@@ -1,4 +1,5 @@
-"""Counts of the code's shape in the packages (``redundant_env``, ``baselines``, ``anfis``):
+"""Counts of the code's shape in the packages (``redundant_env``, ``baselines``, ``anfis``) and
+the benchmark scripts (``benchmarks``):
 what ``tests/test_structure.py`` holds at zero, printed by ``python tests/structure.py [ROOT]``
 (``ROOT``: a checkout, default this one) so that two commits can be compared.
 
@@ -19,11 +20,11 @@ import re
 import sys
 from pathlib import Path
 
-PACKAGES = ("redundant_env", "baselines", "anfis")
+PACKAGES = ("redundant_env", "baselines", "anfis", "benchmarks")
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
-#: the compiled kernel: loops written out for numba (exempt from both length limits)
-KERNELS = ("redundant_env/engine/_compiled.py",)
+#: the compiled kernels: loops written out for numba (exempt from both length limits)
+KERNELS = ("redundant_env/engine/_compiled.py", "redundant_env/engine/_adaptive.py")
 LAW_REGISTRY = "redundant_env/control/laws.py"
 ENV_SPECS = "redundant_env/envs/spec.py"
 

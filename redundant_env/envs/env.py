@@ -122,6 +122,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from ..engine import Engine
 from ..layout import H_MAX, OBS, REASONS, STEP
 from ..robot.kinematics import as_joint_array
 from ..robot.params import PumaParams
@@ -251,6 +252,13 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
         """A copy of the engine's result row of the last step (:data:`redundant_env.layout.STEP`:
         the means, the reward, and the last control step's signed torques, tool point and h)."""
         return self._core.engine.out[0].copy()
+
+    @property
+    def engine(self) -> Engine:
+        """The simulation engine of the env's arms (:class:`redundant_env.engine.Engine`): for
+        tools that read its rows or step it with an engine-side law (``benchmarks/``). Writing
+        its state changes the episode; :meth:`reset` places the arms afresh."""
+        return self._core.engine
 
     @property
     def episode_totals(self) -> np.ndarray:

@@ -9,6 +9,7 @@ version-specific from their spec; a new version is a new spec in :data:`SPECS`.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -77,6 +78,11 @@ class EnvSpec:
     reward_threshold: float | None = None
     #: keywords of :func:`gymnasium.register` beyond these (none by default)
     register_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def env_class(self) -> type:
+        """The single env's class (:attr:`entry_point`, imported)."""
+        module, _, name = self.entry_point.partition(":")
+        return getattr(importlib.import_module(module), name)
 
     def register(self) -> None:
         """Register this version with Gymnasium."""

@@ -12,6 +12,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..engine import Engine
 from ..layout import STEP
 from ..tasks.circle import TaskSetup
 from .config import EnvConfig
@@ -202,6 +203,13 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         """The compiled step's choice of kernel (:class:`redundant_env.engine.threads.KernelThreads`:
         ``choice``, ``threads``, ``counts``), set by the ``threads`` option."""
         return self._core.engine.kernel_threads
+
+    @property
+    def engine(self) -> Engine:
+        """The simulation engine of the env's arms (:class:`redundant_env.engine.Engine`): for
+        tools that read its rows or step it with an engine-side law (``benchmarks/``). Writing
+        its state changes the episode; :meth:`reset` places the arms afresh."""
+        return self._core.engine
 
     @property
     def episode_totals(self) -> np.ndarray:
