@@ -25,17 +25,30 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
-from redundant_env.files import atomic_path, atomic_write_text
-from redundant_env.files import read_json as _read_json
+from redundant_env.files import atomic_write_text
 
+from .agent_format import (
+    _FOLDER,
+    _POLICY_CLASSES,
+    AGENTS,
+    CONFIG_FILE,
+    HISTORY_FILE,
+    LEADERBOARDS,
+    MAX_WEIGHTS_BYTES,
+    POLICY_FILE,
+    _import,
+    _is_json_value,
+    _settings_kwargs,
+    policy_settings,
+    read_json,
+    save_policy,
+)
 from .policy_shapes import check_settings, expected_shapes, header_shapes
 
 __all__ = [
@@ -53,106 +66,6 @@ __all__ = [
 ]
 
 
-def _leaderboards() -> Path:
-    here = Path(__file__).resolve().parent
-    repo = here.parent
-    if (repo / "pyproject.toml").is_file() and (repo / "leaderboards").is_dir():
-        return repo / "leaderboards"  # a checkout (or an editable install of one)
-    return here / "leaderboards"  # a wheel install: the copy shipped as package data
-
-
-#: The committed leaderboards and shipped agents: the repository's ``leaderboards/`` in a
-#: checkout, the copy shipped inside the wheel (``baselines/leaderboards``) in an install.
-LEADERBOARDS = _leaderboards()
-#: Where the evaluator finds shipped agents by default.
-AGENTS = LEADERBOARDS / "agents"
-POLICY_FILE = "policy.safetensors"
-CONFIG_FILE = "config.json"
-HISTORY_FILE = "history.json"
-#: Bounds on what :func:`load_policy` reads (the shipped files are about 1 kB and 150 kB).
-MAX_CONFIG_BYTES = 1024 * 1024
-MAX_WEIGHTS_BYTES = 256 * 1024 * 1024
-
-_FOLDER = re.compile(r"^(?P<algo>[a-z][a-z0-9]*)-seed(?P<seed>[0-9]{1,9})$")
-
-#: Policy class of each algorithm (SB3's ``MlpPolicy``).
-_POLICY_CLASSES = {
-    "sac": ("stable_baselines3.sac.policies", "SACPolicy"),
-    "td3": ("stable_baselines3.td3.policies", "TD3Policy"),
-    "ppo": ("stable_baselines3.common.policies", "ActorCriticPolicy"),
-}
-#: Constructor settings that hold classes: the classes allowed, by name.
-_CLASS_SETTINGS = {
-    "activation_fn": ("torch.nn", ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid")),
-    "features_extractor_class": ("stable_baselines3.common.torch_layers", ("FlattenExtractor",)),
-}
-#: Constructor settings that do not shape the network (the optimiser is not shipped).
-_DROPPED = ("observation_space", "action_space", "lr_schedule", "optimizer_class", "optimizer_kwargs")
-
-
-def _import(module: str, name: str) -> Any:
-    import importlib
-
-    return getattr(importlib.import_module(module), name)
-
-
-def _is_json_value(v: Any, depth: int = 0) -> bool:
-    """A JSON scalar, or a short list / string-keyed dict of them (nesting at most 4)."""
-    if v is None or type(v) in (bool, int, str):
-        return True
-    if type(v) is float:
-        return math.isfinite(v)
-    if depth >= 4:
-        return False
-    if isinstance(v, list):
-        return len(v) <= 64 and all(_is_json_value(x, depth + 1) for x in v)
-    if isinstance(v, dict):
-        return len(v) <= 64 and all(type(k) is str and _is_json_value(x, depth + 1) for k, x in v.items())
-    return False
-
-
-def policy_settings(policy: Any) -> dict[str, Any]:
-    """The constructor settings of an SB3 policy as JSON: ``{"class": ..., "kwargs": {...}}``.
-
-    Spaces and the optimiser are left out (the spaces come from the env at load time; the
-    optimiser is not needed to act); classes are stored by their whitelisted names.
-    """
-    kwargs: dict[str, Any] = {}
-    for key, value in policy._get_constructor_parameters().items():
-        if key in _DROPPED:
-            continue
-        if key in _CLASS_SETTINGS:
-            allowed = _CLASS_SETTINGS[key][1]
-            if getattr(value, "__name__", None) not in allowed:
-                raise ValueError(f"policy setting {key}={value!r} is not one of {allowed}")
-            kwargs[key] = value.__name__
-        elif _is_json_value(value):
-            kwargs[key] = value
-        else:
-            raise ValueError(f"policy setting {key}={value!r} cannot be stored as JSON")
-    return {"class": type(policy).__name__, "kwargs": kwargs}
-
-
-def save_policy(policy: Any, path: str | Path) -> Path:
-    """Write the policy's weights to ``path`` (safetensors, atomically)."""
-    from safetensors.torch import save_file
-
-    tensors = {k: v.detach().cpu().contiguous().clone() for k, v in policy.state_dict().items()}
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        save_file(tensors, str(tmp), metadata={"format": "redundant-puma/sb3-policy/v1"})
-    return path
-
-
-def read_json(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES) -> Any:
-    """Parse an agent's JSON file (bounded, finite numbers); ``ValueError`` naming the file if it
-    is not one, or if it is a symbolic link."""
-    path = Path(path)
-    if path.is_symlink():
-        raise ValueError(f"{path}: a symbolic link; refusing to follow it")
-    return _read_json(path, max_bytes)
-
-
 def _check_folder(folder: Path, agents: Path | None) -> Path:
     """``folder`` resolved; refused if it is a link, or outside ``agents`` (when given)."""
     if folder.is_symlink():
@@ -165,51 +78,23 @@ def _check_folder(folder: Path, agents: Path | None) -> Path:
     return resolved
 
 
-def _settings_kwargs(policy: Any, where: str) -> dict[str, Any]:
-    if not isinstance(policy, dict) or type(policy.get("kwargs")) is not dict:
-        raise ValueError(f"{where}: 'policy' must be an object with 'class' and 'kwargs'")
-    out: dict[str, Any] = {}
-    for key, value in policy["kwargs"].items():
-        if key in _CLASS_SETTINGS:
-            module, allowed = _CLASS_SETTINGS[key]
-            if value not in allowed:
-                raise ValueError(f"{where}: policy setting {key}={value!r} is not one of {allowed}")
-            out[key] = _import(module, value)
-        elif key in _DROPPED or not _is_json_value(value):
-            raise ValueError(f"{where}: policy setting {key!r} is not allowed or not plain JSON")
-        else:
-            out[key] = value
-    return out
-
-
-def load_policy(folder: str | Path, agents: str | Path | None = AGENTS) -> tuple[Any, dict[str, Any]]:
-    """Rebuild a shipped SB3 policy from ``folder`` (weights + settings); never unpickles.
-
-    ``agents``: the folder it must lie directly in (``None``: anywhere the caller names).
-    Returns ``(policy, config)``; the policy is in evaluation mode and acts with
-    ``policy.predict(obs, deterministic=True)``.
-    """
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
-    folder = _check_folder(Path(folder), None if agents is None else Path(agents))
-    cfg_path, weights = folder / CONFIG_FILE, folder / POLICY_FILE
-    for p in (cfg_path, weights):
-        if p.is_symlink():
-            raise ValueError(f"{p}: a symbolic link; refusing to follow it")
-        if not p.is_file():
-            raise FileNotFoundError(f"{p}: missing (a shipped agent is {POLICY_FILE} + {CONFIG_FILE})")
+def _read_config(folder: Path, env_id: str | None) -> dict[str, Any]:
+    """The checked ``config.json`` of an agent folder: algorithm, seed, env and its options,
+    the folder's name, the policy settings (``ValueError`` naming what is wrong)."""
+    cfg_path = folder / CONFIG_FILE
     cfg = read_json(cfg_path)
     where = str(cfg_path)
     if not isinstance(cfg, dict):
         raise ValueError(f"{where}: not a JSON object")
-    algo, seed, env_id = cfg.get("algo"), cfg.get("seed"), cfg.get("env_id")
+    algo, seed, env = cfg.get("algo"), cfg.get("seed"), cfg.get("env_id")
     if algo not in _POLICY_CLASSES:
         raise ValueError(f"{where}: algo must be one of {sorted(_POLICY_CLASSES)}, got {algo!r}")
     if type(seed) is not int:
         raise ValueError(f"{where}: seed must be an integer, got {seed!r}")
-    if not isinstance(env_id, str) or not env_id.startswith("RedundantPuma-") or env_id not in gym.registry:
-        raise ValueError(f"{where}: env_id must be a registered RedundantPuma env, got {env_id!r}")
+    if not isinstance(env, str) or not env.startswith("RedundantPuma-") or env not in gym.registry:
+        raise ValueError(f"{where}: env_id must be a registered RedundantPuma env, got {env!r}")
+    if env_id is not None and env != env_id:
+        raise ValueError(f"{folder}: an agent of {env}, not {env_id}")
     env_kwargs = cfg.get("env_kwargs", {})
     if not isinstance(env_kwargs, dict) or not _is_json_value(env_kwargs):
         raise ValueError(f"{where}: env_kwargs must be an object of plain JSON values")
@@ -220,27 +105,29 @@ def load_policy(folder: str | Path, agents: str | Path | None = AGENTS) -> tuple
             f"{algo} seed {seed}; a shipped agent's folder is <algo>-seed<S> of its config"
         )
     settings = cfg.get("policy")
-    cls_module, cls_name = _POLICY_CLASSES[algo]
+    cls_name = _POLICY_CLASSES[algo][1]
     if not isinstance(settings, dict) or settings.get("class") != cls_name:
         raise ValueError(f"{where}: 'policy.class' must be {cls_name!r} for {algo}")
-    kwargs = _settings_kwargs(settings, where)
     try:
         check_settings(algo, settings["kwargs"])
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from exc
-    try:
-        env = gym.make(env_id, **env_kwargs)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: env_kwargs do not make {env_id} ({exc})") from exc
-    obs_space, act_space = env.observation_space, env.action_space
-    env.close()
-    # the network the settings declare must be the one the file holds, before anything is built
+    return cfg
+
+
+def _read_weights(
+    weights: Path, algo: str, settings: dict[str, Any], dims: tuple[int, int], where: str
+) -> Any:
+    """The tensors of ``weights``, checked against the network ``settings`` declare for the
+    observation and action sizes ``dims`` before anything is built, and for finite values."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
     size = weights.stat().st_size
     if size > MAX_WEIGHTS_BYTES:
         raise ValueError(f"{weights}: larger than {MAX_WEIGHTS_BYTES} bytes")
     held = header_shapes(weights, size)
-    dims = (obs_space.shape or (0,))[0], (act_space.shape or (0,))[0]
-    want = expected_shapes(algo, settings["kwargs"], int(dims[0]), int(dims[1]))
+    want = expected_shapes(algo, settings["kwargs"], dims[0], dims[1])
     if held != want:
         diff = sorted(set(held) ^ set(want)) or [k for k in want if held[k] != want[k]]
         raise ValueError(
@@ -254,6 +141,38 @@ def load_policy(folder: str | Path, agents: str | Path | None = AGENTS) -> tuple
     for name, tensor in state.items():
         if not bool(tensor.isfinite().all()):
             raise ValueError(f"{weights}: tensor {name!r} holds non-finite weights (NaN or inf)")
+    return state
+
+
+def load_policy(
+    folder: str | Path, agents: str | Path | None = AGENTS, env_id: str | None = None
+) -> tuple[Any, dict[str, Any]]:
+    """Rebuild a shipped SB3 policy from ``folder`` (weights + settings); never unpickles.
+
+    ``agents``: the folder it must lie directly in (``None``: anywhere the caller names);
+    ``env_id``: the env it must have been trained on (``None``: any RedundantPuma env).
+    Returns ``(policy, config)``; the policy is in evaluation mode and acts with
+    ``policy.predict(obs, deterministic=True)``.
+    """
+    folder = _check_folder(Path(folder), None if agents is None else Path(agents))
+    cfg_path, weights = folder / CONFIG_FILE, folder / POLICY_FILE
+    for p in (cfg_path, weights):
+        if p.is_symlink():
+            raise ValueError(f"{p}: a symbolic link; refusing to follow it")
+        if not p.is_file():
+            raise FileNotFoundError(f"{p}: missing (a shipped agent is {POLICY_FILE} + {CONFIG_FILE})")
+    cfg = _read_config(folder, env_id)
+    where, algo, settings = str(cfg_path), cfg["algo"], cfg["policy"]
+    kwargs = _settings_kwargs(settings, where)
+    try:
+        env = gym.make(cfg["env_id"], **cfg.get("env_kwargs", {}))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: env_kwargs do not make {cfg['env_id']} ({exc})") from exc
+    obs_space, act_space = env.observation_space, env.action_space
+    env.close()
+    dims = int((obs_space.shape or (0,))[0]), int((act_space.shape or (0,))[0])
+    state = _read_weights(weights, algo, settings, dims, where)
+    cls_module, cls_name = _POLICY_CLASSES[algo]
     try:
         policy = _import(cls_module, cls_name)(obs_space, act_space, lambda _: 0.0, **kwargs)
     except (TypeError, ValueError) as exc:

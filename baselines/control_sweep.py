@@ -40,9 +40,10 @@ from redundant_env.control import laws
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
 
-from .evaluate import ENV_ID, run_episode
+from .leaderboard import ENV_ID
 from .metrics import iqm
 from .policies import AnalyticGradientPolicy
+from .rows import run_episode
 from .runtime import Progress
 
 COMMAND = "python -m baselines.control_sweep"

@@ -52,18 +52,15 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env)
 from redundant_env.control import laws
-from redundant_env.envs.env import RedundantPumaEnv
-from redundant_env.layout import H_MAX, STEP
+from redundant_env.layout import H_MAX
 from redundant_env.provenance import run_record
 
 from .agents import AGENTS
@@ -77,11 +74,10 @@ from .leaderboard import (
     stem,
     write_leaderboard,
 )
-from .metrics import aggregate, episode_metrics
-from .policies import Policy, SB3Policy, classical_policies
+from .metrics import aggregate
+from .policies import classical_policies
+from .rows import AgentTrace, Entry, available_entries, puma, run_episode, shown
 from .runtime import Progress, one_torch_thread
-
-#: The ``controller`` options a leaderboard can run under.
 
 __all__ = [
     "ENV_ID",
@@ -95,84 +91,6 @@ __all__ = [
     "run_episode",
     "write_leaderboard",
 ]
-
-
-@dataclass
-class Entry:
-    """A leaderboard row: one policy per stratum (e.g. per training seed), evaluated alike.
-
-    ``load`` builds the policies when the row is evaluated, not before: a trained artefact is
-    read only for the rows asked for, and one that is missing or corrupt makes its own row
-    fail (with the reason) while the others run.
-    """
-
-    name: str
-    load: Callable[[], list[Policy]]
-    note: str = ""
-    strata: list[str] = field(default_factory=lambda: ["0"])
-
-    @classmethod
-    def single(cls, policy: Policy, note: str = "") -> Entry:
-        return cls(policy.name, lambda: [policy], note, ["0"])
-
-
-def _puma(env: gym.Env) -> RedundantPumaEnv:
-    """The ``RedundantPumaEnv`` under the wrappers of ``env`` (``TypeError`` for another env)."""
-    u = env.unwrapped
-    if not isinstance(u, RedundantPumaEnv):
-        raise TypeError(f"expected a RedundantPuma env, got {type(u).__name__}")
-    return u
-
-
-@dataclass
-class AgentTrace:
-    """An episode sampled at the agent rate (a :class:`redundant_env.figures.RunTrace`): per
-    step the state after it and the last control step's target, tool point, commanded torque
-    and ``h`` (SI units)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    x: np.ndarray
-    x_d: np.ndarray
-    tau_cmd: np.ndarray
-    h: np.ndarray
-
-
-def run_episode(
-    env: gym.Env, policy: Policy, seed: int, trace: bool = False
-) -> tuple[dict[str, Any], AgentTrace | None]:
-    """One episode; returns its metrics and (optionally) an agent-rate trace for the figures."""
-    obs, _ = env.reset(seed=seed)
-    policy.reset(seed)
-    rewards: list[float] = []
-    seconds = 0.0
-    u = _puma(env)
-    rows: list[np.ndarray] = []
-    qs: list[np.ndarray] = []
-    terminated = truncated = False
-    info: dict[str, Any] = {}
-    while not (terminated or truncated):
-        t0 = time.perf_counter()
-        action = policy(obs)
-        seconds += time.perf_counter() - t0
-        obs, r, terminated, truncated, info = env.step(action)
-        rewards.append(float(r))
-        if trace:
-            rows.append(u.last_step)
-            qs.append(u.state[0])
-    m = episode_metrics(u.episode_totals, rewards, terminated, info["termination"], info["t"], H_MAX, seconds)
-    rec = None
-    if trace and rows:
-        out = np.array(rows)
-        rec = AgentTrace(
-            t=out[:, STEP.t],
-            q=np.array(qs),
-            x=out[:, STEP.x],
-            x_d=out[:, STEP.x_d],
-            tau_cmd=out[:, STEP.tau_cmd],
-            h=out[:, STEP.h],
-        )
-    return m, rec
 
 
 def evaluate(
@@ -211,37 +129,7 @@ def evaluate(
     total = sum(len(e.strata) for e in entries) * episodes
     bar = Progress(f"{stem(task, controller)} leaderboard", total, len(entries), progress)
     for entry in entries:
-        row: dict[str, Any] = {"status": "ok", "reason": "", "note": entry.note, "episodes": []}
-        try:
-            policies = entry.load()
-            one_torch_thread(if_imported=True)  # a learned row's network: one thread, as in training
-            for stratum, policy in zip(entry.strata, policies, strict=True):
-                kwargs = {**base_kwargs, **policy.env_kwargs}
-                if not laws.is_default(controller) and kwargs["controller"] != controller:
-                    raise ValueError(
-                        f"this row runs its own controller {kwargs['controller']!r}; it has no row under "
-                        f"{controller!r}"
-                    )
-                row["env_kwargs"] = {k: v for k, v in policy.env_kwargs.items()}
-                env = gym.make(ENV_ID, **kwargs)
-                for seed in seeds:
-                    want = figures and entry.name not in traces
-                    m, rec = run_episode(env, policy, seed, trace=want)
-                    m["seed"], m["stratum"] = seed, stratum
-                    row["episodes"].append(m)
-                    if rec is not None:
-                        traces[entry.name] = rec
-                        setups[entry.name] = _puma(env).setup
-                    bar.add(1)
-                env.close()
-            row["aggregate"] = {k: list(v) for k, v in aggregate(row["episodes"]).items()}
-        except Exception as exc:  # a failing policy becomes a failed row; the others go on
-            row = {
-                "status": "failed",
-                "reason": f"{type(exc).__name__}: {exc}",
-                "note": entry.note,
-                "episodes": row["episodes"],
-            }
+        row = _run_row(entry, base_kwargs, seeds, controller, figures, (traces, setups), bar)
         skipped = len(entry.strata) * episodes - len(row["episodes"])
         bar.row_done(entry.name, row["reason"], skipped if row["status"] == "failed" else 0)
         results["policies"][entry.name] = row
@@ -253,73 +141,6 @@ def evaluate(
         pngs = render_figures(traces, setups, where) if figures and traces else {}
         write_leaderboard(pure, Path(out), pngs, results["run"])
     return results
-
-
-def _shown(path: Path) -> str:
-    """``path`` relative to the leaderboards' parent when inside it (as the docs name it)."""
-    root = AGENTS.parent.parent
-    try:
-        return str(path.resolve().relative_to(root))
-    except ValueError:
-        return str(path)
-
-
-def _anfis_models() -> Path:
-    import anfis  # the package alone: its nets' folder, without importing torch
-
-    return Path(anfis.__file__).resolve().parent / "models"
-
-
-def _anfis_loader(models: Path, files: tuple[str, ...], build: str) -> Callable[[], list[Policy]]:
-    def load() -> list[Policy]:
-        missing = [f for f in files if not (models / f).is_file()]
-        if missing:
-            raise FileNotFoundError(
-                f"{', '.join(missing)} missing in {models}: train the nets with `python -m anfis.train`"
-            )
-        from anfis import policy as ap  # imports torch: only when the row runs
-
-        return [getattr(ap, build).from_folder(models)]
-
-    return load
-
-
-def _agent_loader(algo: str, runs: list[tuple[str, Path]], agents: Path) -> Callable[[], list[Policy]]:
-    def load() -> list[Policy]:
-        from .agents import load_policy
-
-        return [SB3Policy(load_policy(folder, agents)[0], f"{algo}-seed{seed}") for seed, folder in runs]
-
-    return load
-
-
-def available_entries(agents: Path = AGENTS, models: Path | None = None) -> dict[str, Entry]:
-    """Every row the evaluator knows, by name; nothing is loaded until a row runs.
-
-    The classical baselines; the ANFIS nets (``anfis``, ``anfis-miso``), expected in
-    ``models`` (default ``anfis/models/``); the SB3 agents shipped in ``agents`` (one row per
-    algorithm, its training seeds as strata), found by folder name (``<algo>-seed<S>``) in the
-    safe format of :mod:`baselines.agents`.
-    """
-    from .agents import discover
-
-    models = _anfis_models() if models is None else Path(models)
-    entries = {p.name: Entry.single(p) for p in classical_policies()}
-    note = "trained by `python -m anfis.train` (anfis/models/)"
-    entries["anfis"] = Entry(
-        "anfis", _anfis_loader(models, ("net1.json", "net2.json", "net3.json"), "ANFISPolicy"), note
-    )
-    entries["anfis-miso"] = Entry("anfis-miso", _anfis_loader(models, ("miso.json",), "MISOPolicy"), note)
-    for algo, runs in discover(agents).items():
-        seeds = [s for s, _ in runs]
-        entries[algo] = Entry(
-            algo,
-            _agent_loader(algo, runs, Path(agents)),
-            note=f"stable-baselines3 {algo.upper()}, {len(runs)} training seeds ({', '.join(seeds)}) as "
-            f"strata; {_shown(Path(agents))}/{algo}-seed*/",
-            strata=seeds,
-        )
-    return entries
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -375,6 +196,52 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run_row(
+    entry: Entry,
+    base_kwargs: dict[str, Any],
+    seeds: list[int],
+    controller: str,
+    figures: bool,
+    traced: tuple[dict[str, AgentTrace], dict[str, Any]],
+    bar: Progress,
+) -> dict[str, Any]:
+    """One row's episodes (its first episode traced into ``traced`` for the figures); a row
+    that raises becomes a failed row with the reason and the episodes it ran."""
+    traces, setups = traced
+    row: dict[str, Any] = {"status": "ok", "reason": "", "note": entry.note, "episodes": []}
+    try:
+        policies = entry.load()
+        one_torch_thread(if_imported=True)  # a learned row's network: one thread, as in training
+        for stratum, policy in zip(entry.strata, policies, strict=True):
+            kwargs = {**base_kwargs, **policy.env_kwargs}
+            if not laws.is_default(controller) and kwargs["controller"] != controller:
+                raise ValueError(
+                    f"this row runs its own controller {kwargs['controller']!r}; it has no row under "
+                    f"{controller!r}"
+                )
+            row["env_kwargs"] = {k: v for k, v in policy.env_kwargs.items()}
+            env = gym.make(ENV_ID, **kwargs)
+            for seed in seeds:
+                want = figures and entry.name not in traces
+                m, rec = run_episode(env, policy, seed, trace=want)
+                m["seed"], m["stratum"] = seed, stratum
+                row["episodes"].append(m)
+                if rec is not None:
+                    traces[entry.name] = rec
+                    setups[entry.name] = puma(env).setup
+                bar.add(1)
+            env.close()
+        row["aggregate"] = {k: list(v) for k, v in aggregate(row["episodes"]).items()}
+    except Exception as exc:  # a failing policy becomes a failed row; the others go on
+        row = {
+            "status": "failed",
+            "reason": f"{type(exc).__name__}: {exc}",
+            "note": entry.note,
+            "episodes": row["episodes"],
+        }
+    return row
+
+
 def _command(args: argparse.Namespace) -> str:
     """The command that rewrites this leaderboard: its options that change what it holds (not
     ``--out``, ``--no-progress``), so the file is the same whichever way it was asked for."""
@@ -389,7 +256,7 @@ def _command(args: argparse.Namespace) -> str:
         cmd.append("--policies " + " ".join(args.policies))
     for flag, path in (("--agents", args.agents), ("--anfis-models", args.anfis_models)):
         if path is not None:
-            cmd.append(f"{flag} {_shown(path)}")
+            cmd.append(f"{flag} {shown(path)}")
     if args.no_figures:
         cmd.append("--no-figures")
     return " ".join(cmd)

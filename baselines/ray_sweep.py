@@ -10,7 +10,7 @@ Needs the ``tune`` extra (``pip install "redundant-puma[tune]"``: ``ray[tune]`` 
 **run** trains every trial as :func:`baselines.train.train` does, on the v1 train split, one CPU
 per trial, as Ray tasks: on a local Ray instance (``ray.init()``, one trial per core) by default,
 on a cluster with ``--address`` (``auto`` or ``ray://host:10001``). A trial's setting is the
-algorithm's shipped one (:data:`baselines.train.HYPERPARAMS_V1`) or, with ``--grid``, each point
+algorithm's shipped one (:data:`baselines.train_settings.HYPERPARAMS_V1`) or, with ``--grid``, each point
 of the grid over it. Each finished trial returns its artefacts to the driver (the best policy in
 the safe format, ``config.json``, ``history.json``: the files of :mod:`baselines.agents`, so no
 file system is shared with the workers), which writes them, one folder at a time (a temporary
@@ -36,7 +36,7 @@ of the returns on train tasks :data:`baselines.train.V1_EVAL_SEEDS`). The test s
 used. Results go to ``<out>/<algo>.json`` and ``.md`` (every trial's setting, score and curve,
 and the best setting); rerunning the command resumes an interrupted search
 (``Tuner.restore``, errored trials rerun). The shipped settings are the best of the committed
-search (a test checks that :data:`baselines.train.HYPERPARAMS_V1` agrees).
+search (a test checks that :data:`baselines.train_settings.HYPERPARAMS_V1` agrees).
 """
 
 from __future__ import annotations
@@ -107,8 +107,8 @@ def _ray():
 
 def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
     """``(SB3 settings, num_envs)`` that a search record's best setting makes: the best over the
-    search's starting point (:data:`baselines.train.SEARCH_BASE_V1`)."""
-    from .train import SEARCH_BASE_V1
+    search's starting point (:data:`baselines.train_settings.SEARCH_BASE_V1`)."""
+    from .train_settings import SEARCH_BASE_V1
 
     hyper, num_envs = split_setting(record["best"], record["algo"])
     return {**SEARCH_BASE_V1[record["algo"]], **hyper}, num_envs
@@ -117,7 +117,7 @@ def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
 def split_setting(setting: dict[str, Any], algo: str) -> tuple[dict[str, Any], int]:
     """``(SB3 keyword arguments, num_envs)`` of a sweep setting (``net_arch`` into
     ``policy_kwargs``, ``num_envs`` apart; the rest as SB3 arguments)."""
-    from .train import V1_NUM_ENVS
+    from .train_settings import V1_NUM_ENVS
 
     kw = {k: v for k, v in setting.items() if k not in _NOT_SB3}
     if "net_arch" in setting:
@@ -170,7 +170,7 @@ def plan(
     eval_freq: dict[str, int] | None = None,
 ) -> list[Trial]:
     """The trials of a run: every algorithm × grid point (or the shipped setting) × seed."""
-    from .train import HYPERPARAMS_V1
+    from .train_settings import HYPERPARAMS_V1
 
     out: list[Trial] = []
     for algo in algos:
@@ -382,7 +382,8 @@ def _search_trainable(config: dict[str, Any]) -> None:
     """A Tune trial: train with the sampled setting, reporting each evaluation."""
     from ray import tune
 
-    from .train import SEARCH_BASE_V1, train
+    from .train import train
+    from .train_settings import SEARCH_BASE_V1
 
     algo = config["algo"]
     hyper, num_envs = split_setting(_decode(algo, config), algo)
@@ -547,7 +548,7 @@ def _write_search(out: Path, algo: str, record: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .train import HYPERPARAMS_V1
+    from .train_settings import HYPERPARAMS_V1
 
     ap = argparse.ArgumentParser(prog="python -m baselines.ray_sweep", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -598,7 +599,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         print(f"best setting: {rec['best']}")
         return 0
-    from .train import V1_TIMESTEPS
+    from .train_settings import V1_TIMESTEPS
 
     steps = dict(V1_TIMESTEPS)
     for item in a.timesteps or []:

@@ -33,6 +33,7 @@ import numpy as np
 import redundant_env  # noqa: F401
 from redundant_env.control import laws
 from redundant_env.control.adaptive import AdaptiveController
+from redundant_env.envs.spec import spec
 from redundant_env.files import atomic_write_group
 from redundant_env.layout import H_MAX
 from redundant_env.provenance import RUN_SUFFIX, run_record
@@ -62,7 +63,7 @@ def random_action_episodes(
             env_id, num_envs=n, vectorization_mode="vector_entry_point", controller=controller, **env_kwargs
         )
     rng = np.random.default_rng(seed)
-    options = {"task_seeds": list(range(n))} if env_id.endswith("v1") else None
+    options = {"task_seeds": list(range(n))} if spec(env_id).seeded_tasks else None
     env.reset(seed=0, options=options)
     law = env.unwrapped.controller  # type: ignore[attr-defined]
     box = law.bounds if isinstance(law, AdaptiveController) else None  # the adaptive law's box

@@ -28,8 +28,9 @@ import redundant_env  # noqa: F401
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
 
-from .evaluate import ENV_ID, run_episode
+from .leaderboard import ENV_ID
 from .policies import AnalyticGradientPolicy, ConstantPolicy, DampedLeastSquaresPolicy
+from .rows import run_episode
 from .runtime import Progress
 
 COMMAND = "python -m baselines.sweep"

@@ -19,7 +19,7 @@ A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints (``checkp
 ``best_policy.safetensors`` and ``best_model.zip`` (the best by the leaderboard's primary
 score), ``config.json`` and ``history.json``. Every ``--eval-freq`` steps an evaluation callback
 plays the default task on a separate env with the leaderboard's own episode metrics
-(:func:`baselines.evaluate.run_episode`), logs them and keeps the best model. ``--ship`` copies
+(:func:`baselines.rows.run_episode`), logs them and keeps the best model. ``--ship`` copies
 the best policy's weights, ``config.json`` (algo, settings, the policy's constructor settings,
 seeds, steps, wall time, versions, git commit) and ``history.json`` to
 ``<ship>/<algo>-seed<S>/`` in the format of :mod:`baselines.agents` (no pickle), where
@@ -54,7 +54,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
@@ -71,74 +70,13 @@ from .agents import (
 )
 from .checkpoints import BEST_RECORD, KEEP, Checkpoints, Clock, forget_best_after
 from .curves import plot_learning_curves
-from .evaluate import ENV_ID, run_episode
-from .metrics import iqm
-from .policies import SB3Policy
-from .v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
+from .leaderboard import ENV_ID
+from .train_settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, train_spec
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 
 #: Default folder of the training runs (relative to the working directory).
 RUNS = Path("runs")
-
-#: Settings of each algorithm (SB3 keyword arguments); the networks are small on purpose (CPU).
-_OFF_POLICY: dict[str, Any] = {
-    "learning_rate": 3e-4,
-    "buffer_size": 200_000,
-    "batch_size": 256,
-    "learning_starts": 2_000,
-    "gamma": 0.99,
-    "tau": 0.005,
-    "train_freq": 1,
-    "gradient_steps": 1,
-    "policy_kwargs": {"net_arch": [64, 64]},
-}
-HYPERPARAMS: dict[str, dict[str, Any]] = {
-    "sac": dict(_OFF_POLICY),
-    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
-    "ppo": {
-        "learning_rate": 3e-4,
-        "n_steps": 2048,
-        "batch_size": 64,
-        "n_epochs": 10,
-        "gamma": 0.99,
-        "gae_lambda": 0.95,
-        "policy_kwargs": {"net_arch": [64, 64]},
-    },
-}
-#: The settings on ``RedundantPuma-v1`` (the train split): the best of each algorithm's search
-#: (``python -m baselines.ray_sweep search``, ``leaderboards/searches/<algo>.json``; a test checks
-#: that they agree) over the search's starting point, v0's settings (PPO: ``n_steps`` 256 and
-#: ``batch_size`` 256 per env of :data:`V1_NUM_ENVS`).
-HYPERPARAMS_V1: dict[str, dict[str, Any]] = {
-    "sac": {**_OFF_POLICY, "learning_rate": 0.0006000075993611759, "gamma": 0.98},
-    "td3": {**_OFF_POLICY, "learning_rate": 0.0008803774642925566, "batch_size": 128, "tau": 0.02},
-    "ppo": {
-        "learning_rate": 0.0009519592150539824,
-        "n_steps": 128,
-        "batch_size": 256,
-        "n_epochs": 5,
-        "gamma": 0.995,
-        "gae_lambda": 0.95,
-        "ent_coef": 0.001,
-        "policy_kwargs": {"net_arch": [128, 128]},
-    },
-}
-#: The settings the searches started from (what a search's sampled values are set over).
-SEARCH_BASE_V1: dict[str, dict[str, Any]] = {
-    "sac": dict(_OFF_POLICY),
-    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
-    "ppo": {**HYPERPARAMS["ppo"], "n_steps": 256, "batch_size": 256},
-}
-#: The settings of each env id.
-SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
-    ENV_ID: HYPERPARAMS,
-    V1_ID: HYPERPARAMS_V1,
-}
-#: Env-steps of each algorithm's v1 agents (``python -m baselines.ray_sweep run``).
-V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
-#: Default number of training arms on v1 per algorithm (one compiled vector env).
-V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 
 
 def _algo_class(algo: str):
@@ -148,39 +86,6 @@ def _algo_class(algo: str):
     if algo not in classes:
         raise ValueError(f"algo must be one of {sorted(classes)}, got {algo!r}")
     return classes[algo]
-
-
-_V1_TERMS = ("min_h", "rms_error_mm", "limit", "effort")
-
-
-def _evaluator(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
-    """The evaluation of the callback: ``model -> metrics`` (``"return"``: the primary score).
-
-    v0: one episode of the default task (reset with seed 0), the leaderboard's episode metrics.
-    v1: one episode on each of :data:`V1_EVAL_SEEDS` (train split) in one vector env; the IQM of
-    their returns, the mean return, the success fraction and the means of the terms.
-    """
-    if env_id == V1_ID:
-
-        def score_v1(model: Any) -> dict[str, Any]:
-            eps = rollout(SB3Policy(model, "agent"), V1_EVAL_SEEDS, split="train", **env_kwargs)
-            x = np.array([e["return"] for e in eps])
-            return {
-                "return": float(iqm(x)),
-                "return_mean": float(x.mean()),
-                "success": float(np.mean([e["success"] for e in eps])),
-                **{k: float(np.mean([e[k] for e in eps])) for k in _V1_TERMS},
-            }
-
-        return score_v1
-    env = gym.make(env_id, **env_kwargs)
-
-    def score_v0(model: Any) -> dict[str, Any]:
-        m, _ = run_episode(env, SB3Policy(model, "agent"), seed=0)
-        keys = ("return", "success", "min_h_frac", "rms_error_mm", "peak_abs_tau_cmd", "mean_abs_tau_1")
-        return {k: m[k] for k in keys}
-
-    return score_v0
 
 
 def _make_callbacks(
@@ -196,11 +101,11 @@ def _make_callbacks(
 ):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-    evaluate_model = score or _evaluator(ENV_ID, {})
+    evaluate_model = score or train_spec(ENV_ID).evaluator(ENV_ID, {})
 
     class LeaderboardEval(BaseCallback):
-        """Every ``eval_freq`` steps: the evaluation of :func:`_evaluator` with the leaderboard's
-        metrics; logs them and keeps the best model by the primary score (the return)."""
+        """Every ``eval_freq`` steps: the env's evaluation (``TrainSpec.evaluator``) with the
+        leaderboard's metrics; logs them and keeps the best model by the primary score (the return)."""
 
         def __init__(self) -> None:
             super().__init__()
@@ -248,7 +153,7 @@ def _make_callbacks(
 
 
 def _default_run_dir(algo: str, seed: int, env_id: str) -> Path:
-    return RUNS / ("" if env_id == ENV_ID else "v1") / f"{algo}-seed{seed}"
+    return RUNS / train_spec(env_id).runs / f"{algo}-seed{seed}"
 
 
 def train(
@@ -279,13 +184,11 @@ def train(
     :class:`KeyboardInterrupt` (which is then re-raised); see the module docs for ``resume``.
     """
     import torch
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecEnv, VecMonitor
+    from stable_baselines3.common.vec_env import VecEnv
 
     cls = _algo_class(algo)
-    if env_id not in SETTINGS_BY_ENV:
-        raise ValueError(f"env_id must be one of {sorted(SETTINGS_BY_ENV)}, got {env_id!r}")
-    settings = {**copy.deepcopy(SETTINGS_BY_ENV[env_id][algo]), **copy.deepcopy(hyperparams or {})}
+    spec = train_spec(env_id)
+    settings = {**copy.deepcopy(spec.hyperparams[algo]), **copy.deepcopy(hyperparams or {})}
     env_kwargs = dict(env_kwargs or {})
     for name, v in (
         ("timesteps", timesteps),
@@ -299,16 +202,7 @@ def train(
     run_dir = Path(run_dir or _default_run_dir(algo, seed, env_id))
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = Checkpoints(run_dir / "checkpoints")
-    env: VecEnv
-    if env_id == V1_ID:
-        from .sb3_vec import NativeVecEnv
-
-        # is_success: SB3 logs it as the success rate (rollout/success_rate)
-        opts = {"split": "train", **env_kwargs}
-        env = VecMonitor(NativeVecEnv(env_id, num_envs, info_keys=("is_success",), **opts))
-        env.seed(seed)
-    else:
-        env = make_vec_env(env_id, n_envs=num_envs, seed=seed, env_kwargs=env_kwargs)
+    env: VecEnv = spec.make_env(env_id, num_envs, seed, env_kwargs)
     history: list[dict[str, Any]] = []
     clock = Clock()
     if resume:
@@ -339,7 +233,7 @@ def train(
             "run, the agent stays at its initialisation (a smoke run)",
             file=sys.stderr,
         )
-    score = _evaluator(env_id, env_kwargs)
+    score = spec.evaluator(env_id, env_kwargs)
     callbacks = _make_callbacks(
         run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best, score, on_eval
     )
@@ -377,11 +271,7 @@ def train(
         "timesteps": int(model.num_timesteps),
         "seed": seed,
         "env_seeds": [seed + i for i in range(num_envs)],
-        **(
-            {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train"}
-            if env_id == V1_ID
-            else {"eval_env_seed": 0}
-        ),
+        **spec.eval_record,
         "num_envs": num_envs,
         "hyperparams": settings,
         "policy": policy_settings(model.policy),
@@ -392,7 +282,7 @@ def train(
         "command": command
         or f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} "
         f"--num-envs {num_envs}"
-        + ("" if env_id == ENV_ID else f" --env {env_id}"),
+        + spec.cli,
         "git_commit": git_commit(),
         "versions": versions(),
     }
@@ -418,7 +308,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--algo", default="sac", choices=sorted(HYPERPARAMS))
     ap.add_argument("--timesteps", type=int, default=50_000)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--env", default=ENV_ID, choices=sorted(SETTINGS_BY_ENV), help="the env id to train on")
+    ap.add_argument("--env", default=ENV_ID, choices=sorted(TRAIN_SPECS), help="the env id to train on")
     ap.add_argument(
         "--num-envs", type=int, default=None, help=f"training envs (default: 1 on v0, {V1_NUM_ENVS} on v1)"
     )
@@ -454,7 +344,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"figure: {plot_learning_curves()}")
         return 0
     if args.num_envs is None:
-        args.num_envs = V1_NUM_ENVS[args.algo] if args.env == V1_ID else 1
+        args.num_envs = train_spec(args.env).num_envs[args.algo]
     if args.timesteps < 1 or args.num_envs < 1:
         ap.error("--timesteps and --num-envs must be >= 1")
     try:

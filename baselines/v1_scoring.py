@@ -44,6 +44,7 @@ from .policies import (
     Policy,
     RandomPolicy,
 )
+from .rows import anfis_models
 
 __all__ = [
     "GRIDS",
@@ -137,9 +138,7 @@ def _load_agents(algo: str, runs: list[tuple[str, Path]], root: Path) -> list[tu
 
     out: list[tuple[int | None, Policy]] = []
     for seed, folder in runs:
-        policy, cfg = load_policy(folder, root)
-        if cfg["env_id"] != V1_ID:
-            raise ValueError(f"{folder}: an agent of {cfg['env_id']}, not {V1_ID}")
+        policy, _ = load_policy(folder, root, env_id=V1_ID)
         out.append((int(seed), SB3Policy(policy, algo)))
     return out
 
@@ -164,19 +163,13 @@ def v1_rows(
     from .agents import discover
 
     rows: dict[str, RowLoader] = {p.name: functools.partial(_single, p) for p in classical_rows(controller)}
-    folder = _anfis_models() if models is None else Path(models)
+    folder = anfis_models() if models is None else Path(models)
     if (folder / "v1.json").exists():
         rows["anfis-v1"] = functools.partial(_load_anfis, folder)
     root = Path(agents) if agents is not None else v1_agents_folder()
     for algo, runs in discover(root).items():
         rows[algo] = functools.partial(_load_agents, algo, runs, root)
     return rows
-
-
-def _anfis_models() -> Path:
-    import anfis  # the package alone: its nets' folder, without importing torch
-
-    return Path(anfis.__file__).resolve().parent / "models"
 
 
 def agent_rows(agents: Path | None = None) -> dict[str, list[tuple[int, Policy]]]:

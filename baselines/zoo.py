@@ -38,7 +38,7 @@ from typing import Any
 
 from redundant_env.files import atomic_write_text
 
-from .train import HYPERPARAMS, SETTINGS_BY_ENV, V1_NUM_ENVS, V1_TIMESTEPS
+from .train_settings import HYPERPARAMS, SETTINGS_BY_ENV, train_spec
 
 __all__ = ["ENV_IDS", "ZOO_DIR", "entries", "main", "render_yaml"]
 
@@ -49,18 +49,17 @@ ENV_IDS = tuple(SETTINGS_BY_ENV)
 
 
 def budget(env_id: str, algo: str) -> tuple[float, int]:
-    """``(n_timesteps, n_envs)`` of an entry: v0's shipped agents (50,000 steps, one env); on v1
-    those of ``python -m baselines.ray_sweep run`` (:data:`~baselines.train.V1_TIMESTEPS`,
-    :data:`~baselines.train.V1_NUM_ENVS`)."""
-    if env_id == "RedundantPuma-v0":
-        return 5e4, 1
-    return float(V1_TIMESTEPS[algo]), V1_NUM_ENVS[algo]
+    """``(n_timesteps, n_envs)`` of an entry: those of the env's shipped agents
+    (:class:`~baselines.train_settings.TrainSpec`: v0 50,000 steps on one env; v1 those of
+    ``python -m baselines.ray_sweep run``)."""
+    spec = train_spec(env_id)
+    return float(spec.timesteps[algo]), spec.num_envs[algo]
 
 
 def entries(algo: str) -> dict[str, dict[str, Any]]:
     """rl-zoo3's entries of ``algo`` for every env id: ``n_timesteps``, ``policy`` and the SB3
-    keyword arguments of each env's table (:data:`~baselines.train.SETTINGS_BY_ENV`; ``policy_kwargs``
-    as the string rl-zoo3 evaluates)."""
+    keyword arguments of each env's table (:data:`~baselines.train_settings.SETTINGS_BY_ENV`;
+    ``policy_kwargs`` as the string rl-zoo3 evaluates)."""
     if algo not in HYPERPARAMS:
         raise ValueError(f"algo must be one of {sorted(HYPERPARAMS)}, got {algo!r}")
     out: dict[str, dict[str, Any]] = {}

@@ -5,8 +5,9 @@ what ``tests/test_structure.py`` holds at zero, printed by ``python tests/struct
 
 - ``law_checks``: comparisons with a tracking law's name (``== "pid"``, ``controller != …``)
   outside the law registry (``redundant_env/control/laws.py``);
-- ``version_checks``: comparisons with an env version (``version == 1``, ``VERSION != 0``)
-  outside the env specs (``redundant_env/envs/spec.py``);
+- ``version_checks``: comparisons with an env version or id (``version == 1``,
+  ``env_id == V1_ID``, ``env_id.endswith("v1")``) outside the env specs
+  (``redundant_env/envs/spec.py``);
 - ``core_reach_ins``: ``x._core`` where ``x`` is not ``self``;
 - ``long_modules``: modules over :data:`MAX_MODULE_LINES` lines, the compiled kernel aside;
 - ``long_functions``: functions over :data:`MAX_FUNCTION_LINES` lines, the compiled kernel's
@@ -35,6 +36,8 @@ LAW_CHECK = re.compile(
 )
 VERSION_CHECK = re.compile(
     r"\b(?:version|VERSION)\s*(?:==|!=|in\b|not in\b|>|<)|(?:==|!=)\s*\w*\.?(?:version|VERSION)\b"
+    r"|(?:==|!=)\s*(?:V\d_ID|ENV_ID)\b|\b(?:V\d_ID|ENV_ID)\s*(?:==|!=)"  # an env id compared
+    r"|(?:==|!=)\s*[\"']RedundantPuma-v\d|[\"']RedundantPuma-v\d[\"']\s*(?:==|!=)|\.endswith\([\"']v\d"
 )
 CORE_REACH = re.compile(r"(?<!self)\._core\b")
 

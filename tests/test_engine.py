@@ -300,8 +300,8 @@ def test_an_arm_computes_the_same_bits_in_any_lane_and_block(parallel):
 def test_a_slow_first_call_is_announced_once(monkeypatch, capsys):
     import time
 
-    monkeypatch.setattr(E, "ANNOUNCE_AFTER_S", 0.01)
-    monkeypatch.setattr(E, "_WARM", set())
+    monkeypatch.setattr(E.backend, "ANNOUNCE_AFTER_S", 0.01)
+    monkeypatch.setattr(E.backend, "WARM", set())
     with E.first_call("test kernel"):
         time.sleep(0.2)  # as a compilation would
     err = capsys.readouterr().err

@@ -12,7 +12,7 @@ pytest.importorskip("ray", reason='the Ray sweep needs the tune extra: pip insta
 
 from baselines.agents import CONFIG_FILE, HISTORY_FILE, POLICY_FILE, load_policy
 from baselines.ray_sweep import SPACES, _parse_grid, plan, run_trials, split_setting, trial_key
-from baselines.train import HYPERPARAMS_V1
+from baselines.train_settings import HYPERPARAMS_V1
 
 
 @pytest.fixture(scope="module")

@@ -292,8 +292,8 @@ def test_v0_leaderboards_regenerate_unchanged(board, task):
     import json
     from pathlib import Path
 
-    from baselines.evaluate import run_episode
     from baselines.policies import classical_policies
+    from baselines.rows import run_episode
 
     data = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / board).read_text())
     for policy in classical_policies():

@@ -13,8 +13,8 @@ import pytest
 
 from baselines import agents as ag
 from baselines import train as tr
-from baselines.evaluate import run_episode
 from baselines.policies import SB3Policy
+from baselines.rows import run_episode
 
 ARGS = ["--algo", "sac", "--seed", "3", "--eval-freq", "200", "--no-progress"]
 
@@ -170,7 +170,7 @@ def test_shipped_v1_settings_are_the_committed_searches_best():
     import json
 
     from baselines.ray_sweep import SEARCHES, SPACES, tuned
-    from baselines.train import HYPERPARAMS_V1, V1_NUM_ENVS
+    from baselines.train_settings import HYPERPARAMS_V1, V1_NUM_ENVS
 
     searched = sorted(p.stem for p in SEARCHES.glob("*.json"))
     assert "ppo" in searched
@@ -188,9 +188,9 @@ def test_rerunning_the_agents_sweep_retrains_nothing_until_the_settings_change(m
     finds every one finished; with other shipped settings each folder is another trial."""
     import pytest
 
-    from baselines import train as train_mod
+    from baselines import train_settings as train_mod
     from baselines.ray_sweep import V1_AGENTS, _finished, plan
-    from baselines.train import V1_TIMESTEPS
+    from baselines.train_settings import V1_TIMESTEPS
 
     trials = plan(["ppo", "sac", "td3"], [0, 1, 2, 3, 4], V1_TIMESTEPS)
     assert all(_finished(V1_AGENTS, t) for t in trials)

@@ -12,7 +12,7 @@ import sys
 import pytest
 import yaml
 
-from baselines.train import HYPERPARAMS, SETTINGS_BY_ENV
+from baselines.train_settings import HYPERPARAMS, SETTINGS_BY_ENV
 from baselines.zoo import ENV_IDS, ZOO_DIR, budget, render_yaml
 
 

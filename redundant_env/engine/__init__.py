@@ -14,15 +14,8 @@ recorder over a one-arm engine at the control rate) and the task construction
 
 from __future__ import annotations
 
-import contextlib
-import importlib.util
 import math
-import os
-import sys
-import threading
 import time
-from collections.abc import Iterator
-from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -33,6 +26,7 @@ from ..layout import ADAPT, CSTATE, CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, P
 from ..robot.params import PumaParams
 from . import _numpy
 from ._numpy import rk4_step
+from .backend import ANNOUNCE_AFTER_S, BACKENDS, HAVE_NUMBA, WARM, first_call, load_kernels, resolve_backend
 from .paths import Path
 from .rows import (
     pack_anfis_law,
@@ -41,6 +35,7 @@ from .rows import (
     pack_params,
     pack_reward,
 )
+from .scores import episode_scores
 from .threads import KernelThreads
 
 __all__ = [
@@ -62,20 +57,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-BACKENDS = ("auto", "numba", "numpy")
-
-
-#: numba is installed and not disabled (``REDUNDANT_PUMA_NO_NUMBA=1``); checked without importing it.
-def _numba_installed() -> bool:
-    if os.environ.get("REDUNDANT_PUMA_NO_NUMBA", "") == "1":
-        return False
-    try:
-        return importlib.util.find_spec("numba") is not None
-    except (ImportError, ValueError):  # a broken or blocked installation
-        return False
-
-
-HAVE_NUMBA: bool = _numba_installed()
 
 #: SI features -> the observation's documented units (mm, fractions of h_max); the engine
 #: computes the :data:`~redundant_env.layout.OBS_V1` row, whose first fields are ``OBS``.
@@ -86,65 +67,6 @@ OBS_SCALE[OBS.h] = 1.0 / H_MAX
 OBS_SCALE[OBS.n_grad_h] = 1.0 / H_MAX
 
 _NO_LAW = np.zeros(1)
-#: Seconds a kernel's first call may take before :func:`first_call` says it is compiling.
-ANNOUNCE_AFTER_S = 2.0
-_WARM: set[str] = set()
-
-
-def resolve_backend(backend: str) -> str:
-    """``"auto"`` -> ``"numba"`` when available, else ``"numpy"``; validates the name."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {backend!r}")
-    if backend == "auto":
-        return "numba" if HAVE_NUMBA else "numpy"
-    if backend == "numba" and not HAVE_NUMBA:
-        raise ValueError("backend='numba' requested but numba is not available")
-    return backend
-
-
-def _load_kernels() -> ModuleType:
-    """The compiled backend's module (importing it imports numba)."""
-    return importlib.import_module("redundant_env.engine._compiled")
-
-
-@contextlib.contextmanager
-def first_call(name: str) -> Iterator[None]:
-    """Around a call of the compiled kernel ``name``: the first call in a process compiles it
-    (numba: about 25 s for all kernels on an idle 2-core machine, up to 2 min on a loaded one)
-    or loads it from numba's cache (about a second). If it is still running after
-    :data:`ANNOUNCE_AFTER_S`, one line on stderr says what is happening, and one more when it is
-    done. Later calls pass straight through."""
-    if name in _WARM:
-        yield
-        return
-    done = threading.Event()
-    shown: list[float] = []
-    t0 = time.perf_counter()
-
-    def announce() -> None:
-        if not done.wait(ANNOUNCE_AFTER_S):
-            shown.append(t0)
-            print(
-                f"redundant_env: compiling the numba kernels ({name}) on first use; this takes 20 s to "
-                "2 min, once: numba caches them for later runs ...",
-                file=sys.stderr,
-                flush=True,
-            )
-
-    watcher = threading.Thread(target=announce, daemon=True)
-    watcher.start()
-    try:
-        yield
-    finally:
-        done.set()
-        watcher.join()
-        _WARM.add(name)
-        if shown:
-            print(
-                f"redundant_env: {name} ready after {time.perf_counter() - t0:.0f} s",
-                file=sys.stderr,
-                flush=True,
-            )
 
 
 def resolved_rate(
@@ -154,34 +76,10 @@ def resolved_rate(
     ``n_steps`` RK4 steps of ``h`` s (``h < 0``: backwards in time); returns ``q`` (rad)."""
     q = np.asarray(q, dtype=np.float64)
     if resolve_backend(backend) == "numba":
-        c = _load_kernels()
+        c = load_kernels()
         with first_call("resolved_rate"):
             return c.resolved_rate(q, float(t0), float(h), int(n_steps), path.row, pack_params(params))
     return _numpy.resolved_rate(q, t0, h, n_steps, path.row, params)
-
-
-def episode_scores(totals: ArrayLike) -> dict[str, Any]:
-    """Per-episode scores from an arm's :data:`~redundant_env.layout.METRICS` totals (SI units,
-    errors in mm): the one place where sums become means."""
-    m = np.asarray(totals, dtype=np.float64)
-    n = float(m[METRICS.steps])
-    if n <= 0:
-        raise ValueError("no control step ran in this episode")
-    tau = m[METRICS.abs_tau] / n
-    e = m[METRICS.abs_e] / n
-    peak = m[METRICS.tau_cmd_peak]
-    return {
-        **{f"mean_abs_tau_{j + 1}": float(tau[j]) for j in range(3)},
-        **{f"peak_abs_tau_cmd_{j + 1}": float(peak[j]) for j in range(3)},
-        "peak_abs_tau_cmd": float(np.max(peak)),
-        "saturated_steps": int(m[METRICS.saturated_steps]),
-        "mean_abs_ex_mm": float(e[0] * 1e3),
-        "mean_abs_ez_mm": float(e[1] * 1e3),
-        "rms_error_mm": float(math.sqrt(m[METRICS.e_sq] / n) * 1e3),
-        "max_error_mm": float(m[METRICS.e_max] * 1e3),
-        "min_h": float(m[METRICS.h_min]),
-        "control_steps": int(n),
-    }
 
 
 class Engine:
@@ -243,7 +141,7 @@ class Engine:
         self.controllers: list[Controller | None] = [None] * n
         self.paths: list[Path | None] = [None] * n
         self._packed: dict[int, tuple[PumaParams, Array]] = {}  # id -> (params kept alive, row)
-        self._kernels = _load_kernels() if self.backend == "numba" else None
+        self._kernels = load_kernels() if self.backend == "numba" else None
         if self._kernels is not None:  # the compiled backend's block-major copy of the rows
             blocks = (n + self._kernels.BLOCK - 1) // self._kernels.BLOCK
             self._blk = np.zeros((blocks, self._kernels.PARAM_ROWS * self._kernels.BLOCK))
@@ -268,7 +166,7 @@ class Engine:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         if self.backend == "numba":
-            self._kernels = _load_kernels()
+            self._kernels = load_kernels()
             k = self._kernels
             self._blk_view = self._blk.reshape(self._blk.shape[0], k.PARAM_ROWS, k.BLOCK)
 
@@ -383,7 +281,7 @@ class Engine:
                 self.q, self.qd, self.t, self.s, self._blk, self.n_sub, self.dt, act, nz, self.obs_scale,
                 self.totals, self.out, self.obs, self.status, kind, lp, mode, self.cstate,
             )  # fmt: skip
-            warm = name in _WARM
+            warm = name in WARM
             if threaded:
                 c.set_threads(chooser.threads)
             t0 = time.perf_counter()

@@ -180,7 +180,7 @@ class EpisodeCore:
         if not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
         key = "task_seed" if vector is None else "task_seeds"
-        allowed = (key,) if self.source.seeded else ()
+        allowed = (key,) if self.spec.seeded_tasks else ()
         unknown = [k for k in options if k not in allowed]
         if unknown:
             takes = f"the one option is {key!r}" if allowed else "it takes no options"
@@ -214,7 +214,7 @@ class EpisodeCore:
     def reset_info(self, info_: dict[str, Any], arms: Any = None) -> None:
         """Add ``task_seed`` to a reset's ``info`` where the source has seeds (of ``arms``: an
         index, an index array, or ``None`` for all arms)."""
-        if self.source.seeded:
+        if self.spec.seeded_tasks:
             seeds = self.task_seeds if arms is None else self.task_seeds[arms]
             info_["task_seed"] = int(seeds) if np.ndim(seeds) == 0 else seeds.copy()
 

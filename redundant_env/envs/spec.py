@@ -60,6 +60,8 @@ class EnvSpec:
         success_min_h_fraction: ``info["is_success"]`` needs the episode's ``min h`` at or
             above this fraction of ``h_max`` (0: no bound on ``h``).
         source: the task source of a configuration: ``(config, model, plant) -> TaskSource``.
+        seeded_tasks: whether its tasks have seeds (the reset option ``task_seed``, vector env
+            ``task_seeds``, and ``info["task_seed"]``).
         entry_point, vector_entry_point: the classes ``gym.make`` / ``gym.make_vec`` build.
         reward_threshold: the Gymnasium spec's ``reward_threshold`` (``None``: none).
     """
@@ -73,6 +75,7 @@ class EnvSpec:
     defaults: Mapping[str, object]
     success_min_h_fraction: float
     source: Callable[[EnvConfig, PumaParams, PumaParams], TaskSource]
+    seeded_tasks: bool
     entry_point: str
     vector_entry_point: str
     reward_threshold: float | None = None
@@ -121,6 +124,7 @@ V0 = EnvSpec(
     defaults={},
     success_min_h_fraction=0.0,
     source=_v0_source,
+    seeded_tasks=False,
     entry_point="redundant_env.envs.env:RedundantPumaEnv",
     vector_entry_point="redundant_env.envs.vector_env:RedundantPumaVectorEnv",
     # "solved": the lap completed with min h above h_safe on nearly every step (env docstring)
@@ -155,6 +159,7 @@ V1 = EnvSpec(
     },
     success_min_h_fraction=0.05,
     source=_v1_source,
+    seeded_tasks=True,
     entry_point="redundant_env.envs.env_v1:RedundantPumaV1Env",
     vector_entry_point="redundant_env.envs.env_v1:RedundantPumaV1VectorEnv",
 )

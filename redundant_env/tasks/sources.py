@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import ClassVar, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -87,9 +87,6 @@ class TaskSource:
         backend: the engine backend of the task construction (``"auto"``, ``"numba"``,
             ``"numpy"``).
     """
-
-    #: whether tasks have seeds (the reset option ``task_seed`` picks one)
-    seeded: ClassVar[bool] = False
 
     def __init__(self, model: PumaParams, plant: PumaParams, backend: str = "auto") -> None:
         self.model, self.plant, self.backend = model, plant, backend
@@ -167,8 +164,6 @@ class SuiteTasks(TaskSource):
     """The v1 suite: the task of a seed of ``split`` (:data:`~redundant_env.tasks.suite.SPLITS`),
     drawn from the generator or given; with ``perturbed``, the plant perturbation drawn from the
     same seed (:func:`perturb`)."""
-
-    seeded = True
 
     def __init__(
         self, split: str, perturbed: bool, model: PumaParams, plant: PumaParams, backend: str = "auto"

@@ -1,0 +1,209 @@
+"""The training settings of each env version: the SB3 settings tables, the budgets, and a
+:class:`TrainSpec` per env id (its settings, budget, training env, evaluation and run folder).
+
+:func:`baselines.train.train` reads everything env-specific from the spec of its ``env_id``
+(:data:`TRAIN_SPECS`); rl-zoo3's files (:mod:`baselines.zoo`) and the Ray sweep
+(:mod:`baselines.ray_sweep`) read the same tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .leaderboard import ENV_ID
+from .metrics import iqm
+from .policies import SB3Policy
+from .rows import run_episode
+from .v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
+
+__all__ = [
+    "HYPERPARAMS",
+    "HYPERPARAMS_V1",
+    "SEARCH_BASE_V1",
+    "SETTINGS_BY_ENV",
+    "TRAIN_SPECS",
+    "V1_NUM_ENVS",
+    "V1_TIMESTEPS",
+    "TrainSpec",
+    "train_spec",
+]
+
+#: Settings of each algorithm (SB3 keyword arguments); the networks are small on purpose (CPU).
+_OFF_POLICY: dict[str, Any] = {
+    "learning_rate": 3e-4,
+    "buffer_size": 200_000,
+    "batch_size": 256,
+    "learning_starts": 2_000,
+    "gamma": 0.99,
+    "tau": 0.005,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "policy_kwargs": {"net_arch": [64, 64]},
+}
+HYPERPARAMS: dict[str, dict[str, Any]] = {
+    "sac": dict(_OFF_POLICY),
+    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
+    "ppo": {
+        "learning_rate": 3e-4,
+        "n_steps": 2048,
+        "batch_size": 64,
+        "n_epochs": 10,
+        "gamma": 0.99,
+        "gae_lambda": 0.95,
+        "policy_kwargs": {"net_arch": [64, 64]},
+    },
+}
+#: The settings on ``RedundantPuma-v1`` (the train split): the best of each algorithm's search
+#: (``python -m baselines.ray_sweep search``, ``leaderboards/searches/<algo>.json``; a test checks
+#: that they agree) over the search's starting point, v0's settings (PPO: ``n_steps`` 256 and
+#: ``batch_size`` 256 per env of :data:`V1_NUM_ENVS`).
+HYPERPARAMS_V1: dict[str, dict[str, Any]] = {
+    "sac": {**_OFF_POLICY, "learning_rate": 0.0006000075993611759, "gamma": 0.98},
+    "td3": {**_OFF_POLICY, "learning_rate": 0.0008803774642925566, "batch_size": 128, "tau": 0.02},
+    "ppo": {
+        "learning_rate": 0.0009519592150539824,
+        "n_steps": 128,
+        "batch_size": 256,
+        "n_epochs": 5,
+        "gamma": 0.995,
+        "gae_lambda": 0.95,
+        "ent_coef": 0.001,
+        "policy_kwargs": {"net_arch": [128, 128]},
+    },
+}
+#: The settings the searches started from (what a search's sampled values are set over).
+SEARCH_BASE_V1: dict[str, dict[str, Any]] = {
+    "sac": dict(_OFF_POLICY),
+    "td3": {**_OFF_POLICY, "learning_rate": 1e-3},
+    "ppo": {**HYPERPARAMS["ppo"], "n_steps": 256, "batch_size": 256},
+}
+#: The settings of each env id.
+SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
+    ENV_ID: HYPERPARAMS,
+    V1_ID: HYPERPARAMS_V1,
+}
+#: Env-steps of each algorithm's v1 agents (``python -m baselines.ray_sweep run``).
+V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
+#: Default number of training arms on v1 per algorithm (one compiled vector env).
+V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
+
+
+#: Env-steps and training envs of v0's shipped agents (every algorithm).
+V0_TIMESTEPS, V0_NUM_ENVS = 50_000, 1
+
+
+_V1_TERMS = ("min_h", "rms_error_mm", "limit", "effort")
+
+
+def _score_v0(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
+    """v0's evaluation: one episode of the task (reset with seed 0), the leaderboard's metrics."""
+    env = gym.make(env_id, **env_kwargs)
+
+    def score_v0(model: Any) -> dict[str, Any]:
+        m, _ = run_episode(env, SB3Policy(model, "agent"), seed=0)
+        keys = ("return", "success", "min_h_frac", "rms_error_mm", "peak_abs_tau_cmd", "mean_abs_tau_1")
+        return {k: m[k] for k in keys}
+
+    return score_v0
+
+
+def _score_v1(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
+    """v1's evaluation: one episode on each of :data:`V1_EVAL_SEEDS` (train split) in one vector
+    env; the IQM of their returns, the mean return, the success fraction and the terms' means."""
+
+    def score_v1(model: Any) -> dict[str, Any]:
+        eps = rollout(SB3Policy(model, "agent"), V1_EVAL_SEEDS, split="train", **env_kwargs)
+        x = np.array([e["return"] for e in eps])
+        return {
+            "return": float(iqm(x)),
+            "return_mean": float(x.mean()),
+            "success": float(np.mean([e["success"] for e in eps])),
+            **{k: float(np.mean([e[k] for e in eps])) for k in _V1_TERMS},
+        }
+
+    return score_v1
+
+
+def _vec_env_v0(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any]) -> Any:
+    """v0's training env: ``num_envs`` single envs (``make_vec_env``)."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    return make_vec_env(env_id, n_envs=num_envs, seed=seed, env_kwargs=env_kwargs)
+
+
+def _vec_env_v1(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any]) -> Any:
+    """v1's training env: the train split, ``num_envs`` arms of the native vector env."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from .sb3_vec import NativeVecEnv
+
+    # is_success: SB3 logs it as the success rate (rollout/success_rate)
+    opts = {"split": "train", **env_kwargs}
+    env = VecMonitor(NativeVecEnv(env_id, num_envs, info_keys=("is_success",), **opts))
+    env.seed(seed)
+    return env
+
+
+@dataclass(frozen=True)
+class TrainSpec:
+    """How agents train on one env id.
+
+    Attributes:
+        env_id: the Gymnasium id.
+        hyperparams: SB3 keyword arguments per algorithm.
+        timesteps, num_envs: the shipped agents' budget per algorithm.
+        runs: the default runs folder of its agents (under ``runs/``).
+        make_env: ``(env_id, num_envs, seed, env_kwargs) -> VecEnv``.
+        evaluator: ``(env_id, env_kwargs) -> (model -> metrics)``, the callback's evaluation.
+        eval_record: what the evaluation ran on, for the run's config.
+        cli: the flag ``python -m baselines.train`` needs for this env (``""``: the default).
+    """
+
+    env_id: str
+    hyperparams: Mapping[str, dict[str, Any]]
+    timesteps: Mapping[str, int]
+    num_envs: Mapping[str, int]
+    runs: Path
+    make_env: Callable[[str, int, int, dict[str, Any]], Any]
+    evaluator: Callable[[str, dict[str, Any]], Callable[[Any], dict[str, Any]]]
+    eval_record: Mapping[str, Any]
+    cli: str = ""
+
+
+#: The training of each env id.
+TRAIN_SPECS: dict[str, TrainSpec] = {
+    ENV_ID: TrainSpec(
+        ENV_ID,
+        HYPERPARAMS,
+        dict.fromkeys(HYPERPARAMS, V0_TIMESTEPS),
+        dict.fromkeys(HYPERPARAMS, V0_NUM_ENVS),
+        Path(""),
+        _vec_env_v0,
+        _score_v0,
+        {"eval_env_seed": 0},
+    ),
+    V1_ID: TrainSpec(
+        V1_ID,
+        HYPERPARAMS_V1,
+        V1_TIMESTEPS,
+        V1_NUM_ENVS,
+        Path("v1"),
+        _vec_env_v1,
+        _score_v1,
+        {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train"},
+        cli=f" --env {V1_ID}",
+    ),
+}
+
+
+def train_spec(env_id: str) -> TrainSpec:
+    """The training of ``env_id``; ``ValueError`` naming the known ids."""
+    if env_id not in TRAIN_SPECS:
+        raise ValueError(f"env_id must be one of {sorted(TRAIN_SPECS)}, got {env_id!r}")
+    return TRAIN_SPECS[env_id]
