@@ -29,14 +29,7 @@ every trial's status.
   runs where the first attempt ran (``<runs>/<folder>.<trial key>/``, the trial's own); a
   trial that still fails is recorded as failed, and the next run of the command trains it again.
 
-**search** tunes one algorithm on the train split with Ray Tune: Optuna's TPE sampler
-(``--searcher optuna``; ``random`` samples the same space uniformly) over :data:`SPACES`, with
-ASHA early stopping (``--scheduler asha``) on the primary score of the evaluation callback (IQM
-of the returns on train tasks :data:`baselines.train.V1_EVAL_SEEDS`). The test split is never
-used. Results go to ``<out>/<algo>.json`` and ``.md`` (every trial's setting, score and curve,
-and the best setting); rerunning the command resumes an interrupted search
-(``Tuner.restore``, errored trials rerun). The shipped settings are the best of the committed
-search (a test checks that :data:`baselines.train_settings.HYPERPARAMS_V1` agrees).
+**search** tunes one algorithm with Ray Tune (:mod:`baselines.ray_search`).
 """
 
 from __future__ import annotations
@@ -55,74 +48,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from redundant_env.files import atomic_write_group, atomic_write_text, folder_mode
+from redundant_env.files import atomic_write_text, folder_mode
 from redundant_env.provenance import git_commit, versions
 
 from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
+from .ray_search import SEARCHES, SPACES, _ray, search, split_setting, tuned
 from .v1_scoring import V1_ID
 
 __all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search", "trial_key", "tuned"]
 
 #: Where the v1 agents are shipped (``python -m baselines.benchmark evaluate`` reads them).
 V1_AGENTS = AGENTS / "v1"
-#: Where the search results go.
-SEARCHES = AGENTS.parent / "searches"
-#: The off-policy algorithms' space (SAC and TD3 search the same one).
-_OFF_POLICY_SPACE: dict[str, tuple[Any, ...]] = {
-    "learning_rate": ("loguniform", 1e-4, 1e-3),
-    "batch_size": ("choice", [128, 256]),
-    "gamma": ("choice", [0.98, 0.99]),
-    "tau": ("choice", [0.005, 0.02]),
-    "num_envs": ("choice", [1, 4]),
-}
-#: The Tune search space of each algorithm: ``name -> ("loguniform", lo, hi)`` or
-#: ``("choice", [values])``; ``net_arch`` and ``num_envs`` are not SB3 arguments of the
-#: algorithm (they go to ``policy_kwargs`` and to the vector env).
-SPACES: dict[str, dict[str, tuple[Any, ...]]] = {
-    "ppo": {
-        "learning_rate": ("loguniform", 1e-4, 1e-3),
-        "n_steps": ("choice", [128, 256, 512]),
-        "batch_size": ("choice", [128, 256, 512]),
-        "n_epochs": ("choice", [5, 10]),
-        "gamma": ("choice", [0.98, 0.99, 0.995]),
-        "gae_lambda": ("choice", [0.9, 0.95]),
-        "ent_coef": ("choice", [0.0, 0.001]),
-        "net_arch": ("choice", [[64, 64], [128, 128]]),
-        "num_envs": ("choice", [16, 32]),
-    },
-    "sac": dict(_OFF_POLICY_SPACE),
-    "td3": dict(_OFF_POLICY_SPACE),
-}
-#: Keys of a setting that are not SB3 arguments of the algorithm.
-_NOT_SB3 = ("net_arch", "num_envs")
-
-
-def _ray():
-    try:
-        import ray
-    except ImportError as exc:  # pragma: no cover - exercised without the extra
-        raise SystemExit('baselines.ray_sweep needs Ray Tune: pip install "redundant-puma[tune]"') from exc
-    return ray
-
-
-def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
-    """``(SB3 settings, num_envs)`` that a search record's best setting makes: the best over the
-    search's starting point (:data:`baselines.train_settings.SEARCH_BASE_V1`)."""
-    from .train_settings import SEARCH_BASE_V1
-
-    hyper, num_envs = split_setting(record["best"], record["algo"])
-    return {**SEARCH_BASE_V1[record["algo"]], **hyper}, num_envs
-
-
-def split_setting(setting: dict[str, Any], algo: str) -> tuple[dict[str, Any], int]:
-    """``(SB3 keyword arguments, num_envs)`` of a sweep setting (``net_arch`` into
-    ``policy_kwargs``, ``num_envs`` apart; the rest as SB3 arguments)."""
-    from .train_settings import V1_NUM_ENVS
-
-    kw = {k: v for k, v in setting.items() if k not in _NOT_SB3}
-    if "net_arch" in setting:
-        kw["policy_kwargs"] = {"net_arch": list(setting["net_arch"])}
-    return kw, int(setting.get("num_envs", V1_NUM_ENVS[algo]))
 
 
 class Trial(dict):
@@ -352,202 +288,7 @@ def _merge_record(
     return record
 
 
-# --------------------------------------------------------------------------------------- search
-
-
-def _tune_space(algo: str, searcher: str) -> dict[str, Any]:
-    from ray import tune
-
-    space: dict[str, Any] = {}
-    for name, spec in SPACES[algo].items():
-        if spec[0] == "loguniform":
-            space[name] = tune.loguniform(spec[1], spec[2])
-        else:
-            # Optuna's categorical sampler takes plain values: lists are passed by their index
-            space[name] = (
-                tune.choice(list(range(len(spec[1])))) if name == "net_arch" else tune.choice(spec[1])
-            )
-    return space
-
-
-def _decode(algo: str, config: dict[str, Any]) -> dict[str, Any]:
-    """A Tune config back to a sweep setting (``net_arch`` from its index)."""
-    out = {k: v for k, v in config.items() if k in SPACES[algo]}
-    if "net_arch" in out:
-        out["net_arch"] = list(SPACES[algo]["net_arch"][1][int(out["net_arch"])])
-    return {k: (v.item() if hasattr(v, "item") else v) for k, v in out.items()}
-
-
-def _search_trainable(config: dict[str, Any]) -> None:
-    """A Tune trial: train with the sampled setting, reporting each evaluation."""
-    from ray import tune
-
-    from .train import train
-    from .train_settings import SEARCH_BASE_V1
-
-    algo = config["algo"]
-    hyper, num_envs = split_setting(_decode(algo, config), algo)
-    hyper = {**SEARCH_BASE_V1[algo], **hyper}  # the search's own starting point, not the shipped one
-    run_dir = Path(tune.get_context().get_trial_dir()) / "run"
-
-    def report(row: dict[str, Any]) -> None:
-        tune.report({"score": row["return"], "timesteps": row["timesteps"], **row})
-
-    train(
-        algo,
-        config["timesteps"],
-        config["seed"],
-        num_envs,
-        run_dir,
-        config["eval_freq"],
-        checkpoint_freq=config["timesteps"],
-        progress=False,
-        env_id=V1_ID,
-        hyperparams=hyper,
-        on_eval=report,
-    )
-
-
-def search(
-    algo: str,
-    samples: int,
-    timesteps: int,
-    out: Path = SEARCHES,
-    storage: Path = Path("runs") / "tune",
-    searcher: str = "optuna",
-    scheduler: str = "asha",
-    seed: int = 0,
-    address: str | None = None,
-    num_cpus: int | None = None,
-    eval_freq: int | None = None,
-    command: str = "python -m baselines.ray_sweep search",
-) -> dict[str, Any]:
-    """Tune ``algo`` on the v1 train split; write ``out/<algo>.json`` and ``.md``; return the record."""
-    ray = _ray()
-    from ray import tune
-    from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
-
-    if algo not in SPACES:
-        raise ValueError(f"algo must be one of {sorted(SPACES)}, got {algo!r}")
-    if searcher not in ("optuna", "random"):
-        raise ValueError(f"searcher must be 'optuna' or 'random', got {searcher!r}")
-    if scheduler not in ("asha", "fifo"):
-        raise ValueError(f"scheduler must be 'asha' or 'fifo', got {scheduler!r}")
-    if samples < 1 or timesteps < 1:
-        raise ValueError(f"samples and timesteps must be >= 1, got {samples} and {timesteps}")
-    eval_freq = int(eval_freq or max(timesteps // 10, 1))
-    if not ray.is_initialized():
-        ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
-    space = {
-        **_tune_space(algo, searcher),
-        "algo": algo,
-        "seed": seed,
-        "timesteps": timesteps,
-        "eval_freq": eval_freq,
-    }
-    search_alg = None
-    if searcher == "optuna":
-        from ray.tune.search.optuna import OptunaSearch
-
-        search_alg = OptunaSearch(metric="score", mode="max", seed=seed)
-    sched = (
-        ASHAScheduler(
-            time_attr="timesteps",
-            max_t=timesteps,
-            grace_period=max(timesteps // 4, 1),
-            reduction_factor=2,
-        )
-        if scheduler == "asha"
-        else FIFOScheduler()
-    )
-    trainable = tune.with_resources(_search_trainable, {"cpu": 1})
-    storage = Path(storage).resolve()
-    name = f"{algo}-{searcher}-{scheduler}-{samples}x{timesteps}-seed{seed}"
-    t0 = time.perf_counter()
-    if tune.Tuner.can_restore(storage / name):
-        print(f"resuming the search in {storage / name}", flush=True)
-        tuner = tune.Tuner.restore(str(storage / name), trainable, resume_errored=True)
-    else:
-        tuner = tune.Tuner(
-            trainable,
-            param_space=space,
-            tune_config=tune.TuneConfig(
-                metric="score", mode="max", search_alg=search_alg, scheduler=sched, num_samples=samples
-            ),
-            run_config=tune.RunConfig(name=name, storage_path=str(storage), verbose=0),
-        )
-    grid = tuner.fit()
-    trials: list[dict[str, Any]] = []
-    for i in range(len(grid)):
-        res = grid[i]
-        frame = res.metrics_dataframe
-        curve: list[dict[str, float]] = []
-        if frame is not None and len(frame):
-            curve = [
-                {"timesteps": int(t), "score": float(s)}
-                for t, s in zip(frame["timesteps"], frame["score"], strict=True)
-            ]
-        trials.append(
-            {
-                "setting": _decode(algo, res.config or {}),
-                "score_last": curve[-1]["score"] if curve else None,
-                "score_best": max((c["score"] for c in curve), default=None),
-                "timesteps": int(curve[-1]["timesteps"]) if curve else 0,
-                "error": None if res.error is None else repr(res.error)[:500],
-                "curve": curve,
-            }
-        )
-    done = [t for t in trials if t["score_last"] is not None and int(t["timesteps"]) >= timesteps]
-    best = max(done, key=lambda t: float(t["score_last"])) if done else None
-    record = {
-        "env": V1_ID,
-        "split": "train",
-        "algo": algo,
-        "searcher": searcher,
-        "scheduler": scheduler,
-        "samples": samples,
-        "timesteps": timesteps,
-        "seed": seed,
-        "space": {k: list(v) for k, v in SPACES[algo].items()},
-        "metric": "IQM of the returns on the train tasks of baselines.train.V1_EVAL_SEEDS, last evaluation",
-        "best": None if best is None else best["setting"],
-        "trials": trials,
-        "wall_seconds": time.perf_counter() - t0,
-        "command": command,
-        "commit": git_commit(),
-        "versions": versions(),
-    }
-    _write_search(out, algo, record)
-    return record
-
-
-def _write_search(out: Path, algo: str, record: dict[str, Any]) -> None:
-    md = [
-        f"# {V1_ID}: {algo.upper()} hyperparameter search on the train split",
-        "",
-        f"Generated by `{record['command']}`: {record['samples']} trials of up to "
-        f"{record['timesteps']} steps, "
-        f"{record['searcher']} sampler, {record['scheduler']} scheduler, model seed {record['seed']}; "
-        f"score: {record['metric']}. Wall time {record['wall_seconds']:.0f} s.",
-        "",
-        "| trial | setting | steps run | last score | best score |",
-        "|---|---|---|---|---|",
-    ]
-    order = sorted(range(len(record["trials"])), key=lambda i: -(record["trials"][i]["score_last"] or -1e9))
-    for i in order:
-        t = record["trials"][i]
-        mark = " **(best)**" if t["setting"] == record["best"] else ""
-        last = "—" if t["score_last"] is None else f"{t['score_last']:.1f}"
-        top = "—" if t["score_best"] is None else f"{t['score_best']:.1f}"
-        md.append(f"| {i} | `{json.dumps(t['setting'])}`{mark} | {t['timesteps']} | {last} | {top} |")
-    atomic_write_group(
-        out,
-        f"search-{algo}",
-        {f"{algo}.json": json.dumps(record, indent=1) + "\n", f"{algo}.md": "\n".join(md) + "\n"},
-    )
-
-
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     from .train_settings import HYPERPARAMS_V1
 
     ap = argparse.ArgumentParser(prog="python -m baselines.ray_sweep", description=__doc__.split("\n")[0])
@@ -580,6 +321,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     for p in (r, s):
         p.add_argument("--address", default=None, help="Ray cluster (auto, ray://host:10001); default: local")
         p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray instance")
+    return ap
+
+
+def _steps(ap: argparse.ArgumentParser, items: Sequence[str]) -> dict[str, int]:
+    """Env-steps per algorithm from ``--timesteps`` (``N`` for all, ``ALGO=N`` for one) over
+    each algorithm's default (:data:`baselines.train_settings.V1_TIMESTEPS`)."""
+    from .train_settings import V1_TIMESTEPS
+
+    steps = dict(V1_TIMESTEPS)
+    for item in items:
+        algo, sep, n = item.rpartition("=")
+        try:
+            value = int(float(n))
+        except ValueError:
+            ap.error(f"--timesteps takes N or ALGO=N, got {item!r}")
+        if sep:
+            if algo not in steps:
+                ap.error(f"--timesteps: unknown algorithm {algo!r}")
+            steps[algo] = value
+        else:
+            steps = dict.fromkeys(steps, value)
+    return steps
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = _parser()
     a = ap.parse_args(argv)
     command = "python -m baselines.ray_sweep " + " ".join(argv if argv is not None else sys.argv[1:])
     if a.command == "search":
@@ -599,21 +366,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         print(f"best setting: {rec['best']}")
         return 0
-    from .train_settings import V1_TIMESTEPS
-
-    steps = dict(V1_TIMESTEPS)
-    for item in a.timesteps or []:
-        algo, sep, n = item.rpartition("=")
-        try:
-            value = int(float(n))
-        except ValueError:
-            ap.error(f"--timesteps takes N or ALGO=N, got {item!r}")
-        if sep:
-            if algo not in steps:
-                ap.error(f"--timesteps: unknown algorithm {algo!r}")
-            steps[algo] = value
-        else:
-            steps = dict.fromkeys(steps, value)
+    steps = _steps(ap, a.timesteps or [])
     try:
         trials = plan(a.algos, a.seeds, steps, _parse_grid(a.grid))
         rec = run_trials(trials, a.out, a.runs, a.address, a.retries, command, a.num_cpus)

@@ -68,9 +68,10 @@ from .agents import (
     policy_settings,
     save_policy,
 )
-from .checkpoints import BEST_RECORD, KEEP, Checkpoints, Clock, forget_best_after
+from .checkpoints import KEEP, Checkpoints, Clock, forget_best_after
 from .curves import plot_learning_curves
 from .leaderboard import ENV_ID
+from .train_callbacks import BEST_RECORD, make_callbacks
 from .train_settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, train_spec
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
@@ -86,70 +87,6 @@ def _algo_class(algo: str):
     if algo not in classes:
         raise ValueError(f"algo must be one of {sorted(classes)}, got {algo!r}")
     return classes[algo]
-
-
-def _make_callbacks(
-    run_dir: Path,
-    eval_freq: int,
-    checkpoint_freq: int,
-    history: list,
-    clock: Clock,
-    checkpoints: Checkpoints,
-    no_best: bool = False,
-    score: Callable[[Any], dict[str, Any]] | None = None,
-    on_eval: Callable[[dict[str, Any]], None] | None = None,
-):
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-
-    evaluate_model = score or train_spec(ENV_ID).evaluator(ENV_ID, {})
-
-    class LeaderboardEval(BaseCallback):
-        """Every ``eval_freq`` steps: the env's evaluation (``TrainSpec.evaluator``) with the
-        leaderboard's metrics; logs them and keeps the best model by the primary score (the return)."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.best = -np.inf if no_best else max((h["return"] for h in history), default=-np.inf)
-            self.next_eval = (history[-1]["timesteps"] if history else 0) + eval_freq
-
-        def _on_step(self) -> bool:
-            if self.num_timesteps >= self.next_eval:
-                self.next_eval += eval_freq
-                m = evaluate_model(self.model)
-                row = {"timesteps": int(self.num_timesteps), "wall_s": clock()} | m
-                history.append(row)
-                for k, v in row.items():
-                    self.logger.record(f"leaderboard/{k}", v)
-                self.logger.dump(self.num_timesteps)  # written now, not at the next episode's log
-                if m["return"] > self.best:
-                    self.best = m["return"]
-                    save_policy(self.model.policy, run_dir / f"best_{POLICY_FILE}")
-                    with atomic_path(run_dir / "best_model.zip") as tmp:
-                        self.model.save(tmp)
-                    best = {"timesteps": int(self.num_timesteps), "return": m["return"]}
-                    atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
-                atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
-                if on_eval is not None:
-                    on_eval(row)
-            return True
-
-    class Periodic(BaseCallback):
-        """A checkpoint every ``checkpoint_freq`` steps."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.last = 0
-
-        def _on_training_start(self) -> None:
-            self.last = self.num_timesteps
-
-        def _on_step(self) -> bool:
-            if self.num_timesteps - self.last >= checkpoint_freq:
-                self.last = self.num_timesteps
-                checkpoints.save(self.model, clock())
-            return True
-
-    return CallbackList([LeaderboardEval(), Periodic()])
 
 
 def _default_run_dir(algo: str, seed: int, env_id: str) -> Path:
@@ -173,56 +110,102 @@ def train(
     command: str | None = None,
     on_eval: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Train (or resume) one agent; returns its config (also written to ``run_dir``).
+    """Train (or resume) one agent on ``env_id`` (its :class:`~baselines.train_settings.TrainSpec`:
+    the training env, settings, evaluation); returns its config (also written to ``run_dir``).
 
-    ``env_id``: ``RedundantPuma-v0`` (``num_envs`` single envs, ``make_vec_env``) or
-    ``RedundantPuma-v1`` (the train split, ``num_envs`` arms of the native vector env,
-    :class:`baselines.sb3_vec.NativeVecEnv`). ``hyperparams``: SB3 keyword arguments over the
-    env's defaults (:data:`SETTINGS_BY_ENV`); ``env_kwargs``: the env's options, for training
-    and evaluation; ``on_eval``: called with each evaluation's row (a sweep's report). A
-    checkpoint is written every ``checkpoint_freq`` steps, at the end and on
-    :class:`KeyboardInterrupt` (which is then re-raised); see the module docs for ``resume``.
-    """
+    ``hyperparams``: SB3 keyword arguments over the env's defaults; ``env_kwargs``: the env's
+    options, for training and evaluation; ``on_eval``: called with each evaluation's row (a
+    sweep's report). A checkpoint is written every ``checkpoint_freq`` steps, at the end and on
+    :class:`KeyboardInterrupt` (re-raised); see the module docs for ``resume``."""
     import torch
-    from stable_baselines3.common.vec_env import VecEnv
 
-    cls = _algo_class(algo)
-    spec = train_spec(env_id)
+    cls, spec = _algo_class(algo), train_spec(env_id)
     settings = {**copy.deepcopy(spec.hyperparams[algo]), **copy.deepcopy(hyperparams or {})}
     env_kwargs = dict(env_kwargs or {})
-    for name, v in (
-        ("timesteps", timesteps),
-        ("num_envs", num_envs),
-        ("eval_freq", eval_freq),
-        ("checkpoint_freq", checkpoint_freq),
-    ):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+    _check_counts(
+        timesteps=timesteps, num_envs=num_envs, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq
+    )
     torch.set_num_threads(1)
     run_dir = Path(run_dir or _default_run_dir(algo, seed, env_id))
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = Checkpoints(run_dir / "checkpoints")
-    env: VecEnv = spec.make_env(env_id, num_envs, seed, env_kwargs)
-    history: list[dict[str, Any]] = []
-    clock = Clock()
+    env = spec.make_env(env_id, num_envs, seed, env_kwargs)
     if resume:
-        model, record = checkpoints.load_newest(cls, env, allow_empty_buffer)
-        clock = Clock(record.get("wall_time_s", 0.0))
-        done = int(model.num_timesteps)
-        if (run_dir / HISTORY_FILE).exists():
-            history = [h for h in json.loads((run_dir / HISTORY_FILE).read_text()) if h["timesteps"] <= done]
-        forgot_best = forget_best_after(run_dir, done)
-    else:
-        done, forgot_best = 0, False
-        model = cls(
-            "MlpPolicy",
-            env,
-            seed=seed,
-            device="cpu",
-            verbose=0,
-            tensorboard_log=str(run_dir / "tb"),
-            **copy.deepcopy(settings),  # SB3 writes into policy_kwargs (use_sde)
-        )
+        model, clock, history, forgot_best = _resumed(cls, env, run_dir, checkpoints, allow_empty_buffer)
+    else:  # settings copied: SB3 writes into policy_kwargs (use_sde)
+        history, clock, forgot_best = [], Clock(), False
+        model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run_dir / "tb"),
+                    **copy.deepcopy(settings))  # fmt: skip
+    eval_freq = _checked_budget(algo, timesteps, eval_freq, settings)
+    score = spec.evaluator(env_id, env_kwargs)
+    callbacks = make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best,
+                               score, on_eval)  # fmt: skip
+    remaining = max(timesteps - int(model.num_timesteps), 0)
+    _learn(model, env, remaining, callbacks, progress, resume, checkpoints, clock)
+    _save_final(model, run_dir, checkpoints, clock)
+    config = _config(algo, env_id, env_kwargs, seed, num_envs, settings, model, eval_freq, clock, history)
+    cli = (
+        f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} --num-envs {num_envs}"
+    )
+    config.update(command=command or cli + spec.cli, git_commit=git_commit(), versions=versions())
+    atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
+    atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
+    return config
+
+
+def _check_counts(**counts: object) -> None:
+    """``ValueError`` naming the first count that is no int ``>= 1``."""
+    for name, v in counts.items():
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+
+
+def _config(
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    num_envs: int,
+    settings: dict[str, Any],
+    model: Any,
+    eval_freq: int,
+    clock: Clock,
+    history: list[dict[str, Any]],
+) -> dict[str, Any]:
+    """The run's ``config.json`` (before its command and provenance)."""
+    return {
+        "algo": algo,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "timesteps": int(model.num_timesteps),
+        "seed": seed,
+        "env_seeds": [seed + i for i in range(num_envs)],
+        **train_spec(env_id).eval_record,
+        "num_envs": num_envs,
+        "hyperparams": settings,
+        "policy": policy_settings(model.policy),
+        "eval_freq": eval_freq,
+        "wall_time_s": clock(),
+        "torch_threads": 1,
+        "best_return": max((h["return"] for h in history), default=None),
+    }
+
+
+def _resumed(
+    cls: Any, env: Any, run_dir: Path, checkpoints: Checkpoints, allow_empty_buffer: bool
+) -> tuple[Any, Clock, list[dict[str, Any]], bool]:
+    """The run's newest readable checkpoint: ``(model, clock, history so far, best forgotten)``."""
+    model, record = checkpoints.load_newest(cls, env, allow_empty_buffer)
+    clock = Clock(record.get("wall_time_s", 0.0))
+    done = int(model.num_timesteps)
+    history: list[dict[str, Any]] = []
+    if (run_dir / HISTORY_FILE).exists():
+        history = [h for h in json.loads((run_dir / HISTORY_FILE).read_text()) if h["timesteps"] <= done]
+    return model, clock, history, forget_best_after(run_dir, done)
+
+
+def _checked_budget(algo: str, timesteps: int, eval_freq: int, settings: dict[str, Any]) -> int:
+    """The evaluation interval (at most ``timesteps``), with a warning for a run too short to learn."""
     if eval_freq > timesteps:
         print(f"eval_freq {eval_freq} > timesteps {timesteps}: evaluating once, at the end", file=sys.stderr)
         eval_freq = timesteps
@@ -233,11 +216,20 @@ def train(
             "run, the agent stays at its initialisation (a smoke run)",
             file=sys.stderr,
         )
-    score = spec.evaluator(env_id, env_kwargs)
-    callbacks = _make_callbacks(
-        run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best, score, on_eval
-    )
-    remaining = max(timesteps - done, 0)
+    return eval_freq
+
+
+def _learn(
+    model: Any,
+    env: Any,
+    remaining: int,
+    callbacks: Any,
+    progress: bool,
+    resume: bool,
+    checkpoints: Checkpoints,
+    clock: Clock,
+) -> None:
+    """Learn ``remaining`` steps; on :class:`KeyboardInterrupt` a checkpoint, then re-raised."""
     try:
         if remaining:
             model.learn(
@@ -256,6 +248,10 @@ def train(
         raise
     finally:
         env.close()
+
+
+def _save_final(model: Any, run_dir: Path, checkpoints: Checkpoints, clock: Clock) -> None:
+    """The final checkpoint and model, and the best policy where no evaluation ran."""
     if int(model.num_timesteps) not in checkpoints.newest_first()[:1]:
         checkpoints.save(model, clock())
     model.save(run_dir / "final_model.zip")
@@ -264,31 +260,6 @@ def train(
         model.save(run_dir / "best_model.zip")
         best = {"timesteps": int(model.num_timesteps), "return": None}
         atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
-    config = {
-        "algo": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "timesteps": int(model.num_timesteps),
-        "seed": seed,
-        "env_seeds": [seed + i for i in range(num_envs)],
-        **spec.eval_record,
-        "num_envs": num_envs,
-        "hyperparams": settings,
-        "policy": policy_settings(model.policy),
-        "eval_freq": eval_freq,
-        "wall_time_s": clock(),
-        "torch_threads": 1,
-        "best_return": max((h["return"] for h in history), default=None),
-        "command": command
-        or f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} "
-        f"--num-envs {num_envs}"
-        + spec.cli,
-        "git_commit": git_commit(),
-        "versions": versions(),
-    }
-    atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
-    atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
-    return config
 
 
 def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
@@ -303,7 +274,7 @@ def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__.split("\n")[0])
     ap.add_argument("--algo", default="sac", choices=sorted(HYPERPARAMS))
     ap.add_argument("--timesteps", type=int, default=50_000)
@@ -339,6 +310,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--plot", action="store_true", help="only draw the learning curves of the shipped agents")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = _parser()
     args = ap.parse_args(argv)
     if args.plot:
         print(f"figure: {plot_learning_curves()}")
