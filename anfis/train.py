@@ -146,35 +146,45 @@ def hybrid_train(
         if score < best:
             best, result.best_epoch = score, epoch
             best_state = copy.deepcopy(net.state_dict())
-        # step-size rule on the training error sequence
         errors.append(rmse)
-        if len(errors) >= 5:
-            d = np.sign(np.diff(errors[-5:]))
-            if np.all(d < 0):
-                step *= inc
-                errors = errors[-1:]
-            elif list(d) in ([1, -1, 1, -1], [-1, 1, -1, 1]):
-                step *= dec
-                errors = errors[-1:]
-        if epoch == epochs - 1:
+        step, errors = _adapt_step(step, errors, inc, dec)
+        if epoch == epochs - 1 or not _premise_step(net, premises, xt, yt, step):
             break
-        # backward pass: gradient of E with the consequents fixed, a step of length `step`
-        for p in premises:
-            p.grad = None
-        theta = net.consequents.detach().reshape(-1)
-        err = ((net.design_matrix(xt) @ theta - yt) ** 2).sum()
-        err.backward()
-        g = torch.cat([_grad(p).reshape(-1) for p in premises])
-        norm = torch.linalg.vector_norm(g)
-        if not torch.isfinite(norm) or norm == 0:
-            break
-        with torch.no_grad():
-            for p in premises:
-                p.sub_(step * _grad(p) / norm)
-        _constrain(net)
     net.load_state_dict(best_state)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _adapt_step(step: float, errors: list[float], inc: float, dec: float) -> tuple[float, list[float]]:
+    """Jang's step-size rule on the training error sequence: ``× inc`` after four decreases in a
+    row, ``× dec`` after two alternations (up, down, up, down); the sequence restarts then."""
+    if len(errors) >= 5:
+        d = np.sign(np.diff(errors[-5:]))
+        if np.all(d < 0):
+            return step * inc, errors[-1:]
+        if list(d) in ([1, -1, 1, -1], [-1, 1, -1, 1]):
+            return step * dec, errors[-1:]
+    return step, errors
+
+
+def _premise_step(net: ANFIS, premises: list[Any], xt: Any, yt: Any, step: float) -> bool:
+    """The backward pass: a step of length ``step`` along the gradient of ``E`` in the premise
+    parameters, the consequents fixed (then the sets constrained); ``False`` when the gradient
+    is zero or not finite (no step taken)."""
+    for p in premises:
+        p.grad = None
+    theta = net.consequents.detach().reshape(-1)
+    err = ((net.design_matrix(xt) @ theta - yt) ** 2).sum()
+    err.backward()
+    g = torch.cat([_grad(p).reshape(-1) for p in premises])
+    norm = torch.linalg.vector_norm(g)
+    if not torch.isfinite(norm) or norm == 0:
+        return False
+    with torch.no_grad():
+        for p in premises:
+            p.sub_(step * _grad(p) / norm)
+    _constrain(net)
+    return True
 
 
 # ------------------------------------------------------------------------------ the paper's nets

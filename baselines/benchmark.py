@@ -189,12 +189,7 @@ def evaluate(
     :func:`baselines.v1_scoring.v1_rows`); ``agents``, ``models``: where the agents and the v1
     ANFIS are (defaults: the shipped ones)."""
     laws.get(controller)  # ValueError naming the registered laws
-    loaders = v1_rows(controller, agents, models)
-    if rows is not None:
-        unknown = [r for r in rows if r not in loaders]
-        if unknown:
-            raise ValueError(f"unknown v1 rows {unknown}; known: {list(loaders)}")
-        loaders = {r: loaders[r] for r in rows}
+    loaders = _selected(v1_rows(controller, agents, models), rows)
     one_torch_thread()
     t0 = time.perf_counter()
     kw: dict[str, Any] = {"perturbed": perturbed}
@@ -216,28 +211,49 @@ def evaluate(
         "agents": seeds_of,
         "failed": failed,
     }
-    for set_name, eps in sets.items():
-        ref = eps.get("analytic-gradient")
-        summary = {name: summarize_row(e, ref) for name, e in eps.items()}
-        result["sets"][set_name] = {"task_seeds": TEST_SETS[set_name], "rows": summary, "episodes": eps}
-    names = list(sets["A"])
-    all_eps = {name: sets["A"][name] + sets["B"][name] for name in names}
-    result["rows"] = {name: summarize_row(e, all_eps.get("analytic-gradient")) for name, e in all_eps.items()}
+    _summarize(result, sets)
     wall = time.perf_counter() - t0
     # the swept rows' grids on the same test tasks, for the figure only (chosen on train)
     seeds = TEST_SETS["A"] + TEST_SETS["B"]
-    curves = {
+    result["curves"] = {
         name: [{"setting": g, **summarize_row(rollout(make_row(name, g), seeds, **kw), None)} for g in grid]
         for name, grid in GRIDS.items()
         if figures and name in result["rows"]
     }
-    result["curves"] = curves
     bar.close()
     stem = f"{V1_ID}{'-perturbed' if perturbed else ''}{laws.suffix(controller)}"
     run = run_record(
         result["command"], wall_seconds=wall, curves_seconds=time.perf_counter() - t0 - wall,
         policy_us_per_step=policy_us,
     )  # fmt: skip
+    _write(out, stem, result, run, figures)
+    result["run"] = run
+    return result
+
+
+def _selected(loaders: dict[str, Any], rows: Sequence[str] | None) -> dict[str, Any]:
+    """The loaders of ``rows`` (all when ``None``); ``ValueError`` naming unknown rows."""
+    if rows is None:
+        return loaders
+    unknown = [r for r in rows if r not in loaders]
+    if unknown:
+        raise ValueError(f"unknown v1 rows {unknown}; known: {list(loaders)}")
+    return {r: loaders[r] for r in rows}
+
+
+def _summarize(result: dict[str, Any], sets: dict[str, dict[str, list[dict[str, Any]]]]) -> None:
+    """Each seed set's rows and episodes, and the rows over both sets, into ``result`` (each
+    row's statistics against the analytic gradient's on the same tasks)."""
+    for set_name, eps in sets.items():
+        ref = eps.get("analytic-gradient")
+        summary = {name: summarize_row(e, ref) for name, e in eps.items()}
+        result["sets"][set_name] = {"task_seeds": TEST_SETS[set_name], "rows": summary, "episodes": eps}
+    all_eps = {name: sets["A"][name] + sets["B"][name] for name in sets["A"]}
+    result["rows"] = {name: summarize_row(e, all_eps.get("analytic-gradient")) for name, e in all_eps.items()}
+
+
+def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], figures: bool) -> None:
+    """The leaderboard's files as one group: the results, the table, the run record, the figure."""
     files: dict[str, bytes | str] = {
         f"{stem}.json": json.dumps(result, indent=1),
         f"{stem}.md": "\n".join(_markdown(result, stem, figures)) + "\n",
@@ -245,10 +261,10 @@ def evaluate(
     }
     if figures:
         title = f"{stem}: 60 test tasks; curves through the swept settings (chosen on the train split)"
-        files[f"figures/v1/{stem}-pareto.png"] = figure_png(draw_pareto(result["rows"], curves, title))
+        files[f"figures/v1/{stem}-pareto.png"] = figure_png(
+            draw_pareto(result["rows"], result["curves"], title)
+        )
     atomic_write_group(out, stem, files)
-    result["run"] = run
-    return result
 
 
 def _agent_folders(agents: Path | None) -> dict[str, list[tuple[str, Path]]]:

@@ -235,29 +235,35 @@ def rollout(
             totals[end] = u.episode_totals[end]  # type: ignore[attr-defined]
         done |= te | tr
     env.close()
-    out = []
-    for i, s in enumerate(seeds):
-        m = totals[i]
-        h_min = float(m[METRICS.h_min]) / H_MAX
-        out.append(
-            {
-                "task_seed": int(s),
-                "return": float(ret[i]),
-                "terminated": bool(term[i]),
-                "termination": str(reason[i]),
-                "success": bool(not term[i] and h_min >= SINGULAR_FRACTION),
-                "min_h": h_min,
-                "mean_h": float(sums[i, 0] / steps[i]),
-                "rms_error_mm": float(np.sqrt(m[METRICS.e_sq] / m[METRICS.steps]) * 1e3),
-                "tau_dyn_sq": float(sums[i, 1] / steps[i]),
-                "effort": float(sums[i, 2] / steps[i]),
-                "limit": float(sums[i, 3] / steps[i]),
-                "steps": int(steps[i]),
-            }
-        )
+    out = [
+        _episode(int(s), totals[i], ret[i], term[i], reason[i], sums[i], steps[i])
+        for i, s in enumerate(seeds)
+    ]
     if timing is not None:
         timing["policy_us_per_step"] = 1e6 * seconds / float(steps.max())
     return out
+
+
+def _episode(
+    seed: int, m: np.ndarray, ret: float, term: bool, reason: str, sums: np.ndarray, steps: float
+) -> dict[str, Any]:
+    """One episode's record from its totals ``m`` (:data:`METRICS`), return, end and the sums of
+    the per-step terms (h, dynamic torque, effort, limits) over its ``steps``."""
+    h_min = float(m[METRICS.h_min]) / H_MAX
+    return {
+        "task_seed": seed,
+        "return": float(ret),
+        "terminated": bool(term),
+        "termination": str(reason),
+        "success": bool(not term and h_min >= SINGULAR_FRACTION),
+        "min_h": h_min,
+        "mean_h": float(sums[0] / steps),
+        "rms_error_mm": float(np.sqrt(m[METRICS.e_sq] / m[METRICS.steps]) * 1e3),
+        "tau_dyn_sq": float(sums[1] / steps),
+        "effort": float(sums[2] / steps),
+        "limit": float(sums[3] / steps),
+        "steps": int(steps),
+    }
 
 
 def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]] | None) -> dict[str, Any]:

@@ -3,6 +3,7 @@
     python benchmarks/env_speed.py [--seconds 3] [--rounds 5] [--backend auto|numba|numpy]
                                    [--controllers]
     python benchmarks/env_speed.py --threads [--load 2] [--seconds 12] [--rounds 6]
+    python benchmarks/env_speed.py --compare ROOT [--seconds 20] [--rounds 6]
 
 Measures, in one run: env steps per second of ``RedundantPuma-v0`` (``env.unwrapped``, random
 actions, resets included) and of ``Reacher-v5``; env-steps per second of the native vector env at
@@ -17,6 +18,12 @@ default) against the serial kernel (``threads=1``) and the threaded one (``threa
 pool), each in its own vector env of v0, random actions; ``--load N`` starts ``N`` CPU-bound
 processes beside it for the measurement (and ends them, by their ids). The default should run
 within 0.9× of the better of the two in both conditions.
+
+``--compare ROOT``: this checkout against another one (a ``git worktree`` of an older commit),
+v0 and v1, the single env and the vector env at K = 256: rounds of two worker processes, one
+per checkout (``PYTHONPATH``), in alternating order; each prints one round of every case, and
+the table gives each case's rates and the per-round ratio this / that. Run it once first to
+compile the other checkout's kernels (numba caches them beside its sources).
 
 Timings are wall-clock on a shared machine whose speed drifts by 2× within minutes, so the
 measurements are interleaved: ``--rounds`` rounds each measure every environment for
@@ -120,7 +127,67 @@ def _threads(seconds: float, rounds: int, load: int) -> None:
         print(f"K = {k}, auto / better per round: {', '.join(f'{v:.2f}' for v in ratios)}")
 
 
-def main() -> None:
+#: The cases of ``--compare`` (and ``--worker``): env id and ``K`` (``None``: the single env).
+COMPARE_CASES: dict[str, tuple[str, int | None]] = {
+    "v0 single env": ("RedundantPuma-v0", None),
+    "v0 vector env, K = 256": ("RedundantPuma-v0", 256),
+    "v1 single env": ("RedundantPuma-v1", None),
+    "v1 vector env, K = 256": ("RedundantPuma-v1", 256),
+}
+
+
+def _worker(seconds: float, backend: str) -> None:
+    """One round of :data:`COMPARE_CASES` in this process (after a warm-up of each): one JSON
+    line ``{case: env-steps/s}`` on stdout, and the package measured."""
+    import json
+
+    envs: dict[str, tuple[Any, Any]] = {}
+    for name, (env_id, k) in COMPARE_CASES.items():
+        if k is None:
+            envs[name] = (gym.make(env_id, backend=backend).unwrapped, _rate_single)
+        else:
+            vec = gym.make_vec(env_id, num_envs=k, vectorization_mode="vector_entry_point", backend=backend)
+            envs[name] = (vec, _rate_vector)
+    for env, rate in envs.values():
+        rate(env, 0.3)
+    rates = {name: rate(env, seconds) for name, (env, rate) in envs.items()}
+    print(json.dumps({"package": redundant_env.__file__, "rates": rates}))
+
+
+def _compare(root: str, seconds: float, rounds: int, backend: str) -> None:
+    """This checkout against the one at ``root`` (``PYTHONPATH``), rounds of worker processes in
+    alternating order; each case's rate (median of the rounds) and this / that per round."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parents[1])
+    share = seconds / max(1, rounds)
+    per: dict[str, dict[str, list[float]]] = {"this": {}, "that": {}}
+    pkgs: dict[str, str] = {}
+    for r in range(rounds):
+        for side in ("this", "that") if r % 2 == 0 else ("that", "this"):
+            env = {**os.environ, "PYTHONPATH": here if side == "this" else str(Path(root).resolve())}
+            cmd = [sys.executable, __file__, "--worker", "--seconds", str(share), "--backend", backend]
+            out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+            rec = json.loads(out.strip().splitlines()[-1])
+            pkgs[side] = rec["package"]
+            for name, v in rec["rates"].items():
+                per[side].setdefault(name, []).append(v)
+    print(f"this: {pkgs['this']}\nthat: {pkgs['that']}\n")
+    print(f"| case | this (env-steps/s) | that | this / that (median of {rounds} rounds) | per round |")
+    print("|---|---|---|---|---|")
+    for name in COMPARE_CASES:
+        a, b = np.array(per["this"][name]), np.array(per["that"][name])
+        rounds_text = ", ".join(f"{v:.2f}" for v in a / b)
+        print(
+            f"| {name} | {np.median(a):,.0f} | {np.median(b):,.0f} | {np.median(a / b):.2f} | {rounds_text} |"
+        )
+
+
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="time per environment (s), over all rounds")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
@@ -128,7 +195,46 @@ def main() -> None:
     ap.add_argument("--controllers", action="store_true", help="also measure controller='pid', 'adaptive'")
     ap.add_argument("--threads", action="store_true", help="the thread choice: auto, serial, threaded")
     ap.add_argument("--load", type=int, default=0, help="with --threads: CPU-bound processes run beside it")
-    args = ap.parse_args()
+    ap.add_argument("--compare", metavar="ROOT", default=None, help="this checkout against the one at ROOT")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    return ap
+
+
+def _envs(backend: str, controllers: bool) -> tuple[dict[str, tuple[Any, Any]], tuple[str, ...]]:
+    envs: dict[str, tuple[Any, Any]] = {
+        "RedundantPuma-v0 single env": (gym.make("RedundantPuma-v0", backend=backend).unwrapped, _rate_single)
+    }
+    try:
+        envs["Reacher-v5 single env"] = (gym.make("Reacher-v5").unwrapped, _rate_single)
+    except Exception as exc:  # mujoco missing
+        print(f"Reacher-v5 skipped: {type(exc).__name__}: {exc}")
+    for k in (1, 16, 256):
+        env = gym.make_vec("RedundantPuma-v0", num_envs=k, backend=backend)
+        envs[f"RedundantPuma-v0 vector env, K = {k}"] = (env, _rate_vector)
+    laws = ("pid", "adaptive") if controllers else ()
+    for law in laws:
+        envs[f"RedundantPuma-v0 single env, {law}"] = (
+            gym.make("RedundantPuma-v0", backend=backend, controller=law).unwrapped,
+            _rate_single,
+        )
+        env = gym.make_vec("RedundantPuma-v0", num_envs=256, backend=backend, controller=law)
+        envs[f"RedundantPuma-v0 vector env, K = 256, {law}"] = (env, _rate_vector)
+    if "Reacher-v5 single env" in envs:
+        envs["Reacher-v5 sync vector env, K = 16"] = (
+            gym.make_vec("Reacher-v5", num_envs=16, vectorization_mode="sync"),
+            _rate_vector,
+        )
+    return envs, laws
+
+
+def main() -> None:
+    args = _parser().parse_args()
+    if args.worker:
+        _worker(args.seconds, args.backend)
+        return
+    if args.compare:
+        _compare(args.compare, args.seconds, args.rounds, args.backend)
+        return
     if args.threads:
         _threads(args.seconds, args.rounds, args.load)
         return
@@ -136,32 +242,7 @@ def main() -> None:
         f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
         f"backend {args.backend}, redundant_env from {redundant_env.__file__}"
     )
-    envs: dict[str, tuple[Any, Any]] = {
-        "RedundantPuma-v0 single env": (
-            gym.make("RedundantPuma-v0", backend=args.backend).unwrapped,
-            _rate_single,
-        )
-    }
-    try:
-        envs["Reacher-v5 single env"] = (gym.make("Reacher-v5").unwrapped, _rate_single)
-    except Exception as exc:  # mujoco missing
-        print(f"Reacher-v5 skipped: {type(exc).__name__}: {exc}")
-    for k in (1, 16, 256):
-        env = gym.make_vec("RedundantPuma-v0", num_envs=k, backend=args.backend)
-        envs[f"RedundantPuma-v0 vector env, K = {k}"] = (env, _rate_vector)
-    laws = ("pid", "adaptive") if args.controllers else ()
-    for law in laws:
-        envs[f"RedundantPuma-v0 single env, {law}"] = (
-            gym.make("RedundantPuma-v0", backend=args.backend, controller=law).unwrapped,
-            _rate_single,
-        )
-        env = gym.make_vec("RedundantPuma-v0", num_envs=256, backend=args.backend, controller=law)
-        envs[f"RedundantPuma-v0 vector env, K = 256, {law}"] = (env, _rate_vector)
-    if "Reacher-v5 single env" in envs:
-        envs["Reacher-v5 sync vector env, K = 16"] = (
-            gym.make_vec("Reacher-v5", num_envs=16, vectorization_mode="sync"),
-            _rate_vector,
-        )
+    envs, laws = _envs(args.backend, args.controllers)
     for env, rate in envs.values():  # warm-up: compilation, caches
         rate(env, 0.2)
     per_round: dict[str, list[float]] = {name: [] for name in envs}
@@ -173,14 +254,17 @@ def main() -> None:
     print(f"\n| environment | env-steps/s (median of {args.rounds} rounds) |\n|---|---|")
     for name, r in rates.items():
         print(f"| {name} | {r:,.0f} |")
+    _ratios(per_round, "Reacher-v5 single env" in envs, laws)
 
+
+def _ratios(per_round: dict[str, list[float]], reacher: bool, laws: tuple[str, ...]) -> None:
     def ratio(a: str, b: str) -> str:
         x = np.array(per_round[a]) / np.array(per_round[b])
         return f"{np.median(x):.2f} (rounds: {', '.join(f'{v:.1f}' for v in x)})"
 
     print("\nratios (median of the per-round ratios):")
     single = "RedundantPuma-v0 single env"
-    if "Reacher-v5 single env" in envs:
+    if reacher:
         print(f"  single env / Reacher-v5 single:        {ratio(single, 'Reacher-v5 single env')}")
         vec16, reacher16 = "RedundantPuma-v0 vector env, K = 16", "Reacher-v5 sync vector env, K = 16"
         print(f"  vector K=16 / Reacher-v5 sync K=16:    {ratio(vec16, reacher16)}")

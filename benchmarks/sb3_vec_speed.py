@@ -36,6 +36,7 @@ import argparse
 import platform
 import time
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -140,7 +141,7 @@ def _env_rate(model, seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def main() -> None:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="wall time over all rounds and both sides")
     ap.add_argument("--rounds", type=int, default=3)
@@ -158,6 +159,37 @@ def main() -> None:
         default="tuned",
         help="the algorithm's settings: the v1 agents' (tuned), light PPO updates, or v0's",
     )
+    return ap
+
+
+def _report(
+    algo: str, envs: int, rounds: int, kinds: dict[str, Any], per: dict[tuple[str, str], list[float]]
+) -> None:
+    print(
+        f"\n| {algo.upper()}, K = {envs}, env-steps/s (median of {rounds} rounds) "
+        "| NativeVecEnv | DummyVecEnv | ratio (median of rounds) |"
+    )
+    print("|---|---|---|---|")
+    for kind in kinds:
+        a, b = np.array(per[kind, "native"]), np.array(per[kind, "dummy"])
+        r = a / b
+        rounds = ", ".join(f"{x:.2f}" for x in r)
+        print(f"| {kind} | {np.median(a):,.0f} | {np.median(b):,.0f} | {np.median(r):.2f} ({rounds}) |")
+    if "updates" in kinds:
+        # Amdahl: a training env-step costs a rollout step plus its share of the updates; with the
+        # native side's rollout free, the ratio could be no more than this
+        u = np.median(per["updates", "native"])
+        d = np.median(per["rollout", "dummy"])
+        bound = (1 / d + 1 / u) / (1 / u)
+        share_u = (1 / u) / (1 / u + 1 / np.median(per["rollout", "native"]))
+        print(
+            f"\nupdates are {share_u:.0%} of a native training step (rollout + updates); the training "
+            f"ratio with a free native rollout would be at most {bound:.2f}"
+        )
+
+
+def main() -> None:
+    ap = _parser()
     args = ap.parse_args()
     if args.settings == "light" and args.algo != "ppo":
         ap.error("--settings light is a PPO setting")
@@ -186,27 +218,7 @@ def main() -> None:
         for kind, fn in kinds.items():
             for side, m in models.items():
                 per[kind, side].append(fn(m, share))
-    print(
-        f"\n| {args.algo.upper()}, K = {args.envs}, env-steps/s (median of {args.rounds} rounds) "
-        "| NativeVecEnv | DummyVecEnv | ratio (median of rounds) |"
-    )
-    print("|---|---|---|---|")
-    for kind in kinds:
-        a, b = np.array(per[kind, "native"]), np.array(per[kind, "dummy"])
-        r = a / b
-        rounds = ", ".join(f"{x:.2f}" for x in r)
-        print(f"| {kind} | {np.median(a):,.0f} | {np.median(b):,.0f} | {np.median(r):.2f} ({rounds}) |")
-    if "updates" in kinds:
-        # Amdahl: a training env-step costs a rollout step plus its share of the updates; with the
-        # native side's rollout free, the ratio could be no more than this
-        u = np.median(per["updates", "native"])
-        d = np.median(per["rollout", "dummy"])
-        bound = (1 / d + 1 / u) / (1 / u)
-        share_u = (1 / u) / (1 / u + 1 / np.median(per["rollout", "native"]))
-        print(
-            f"\nupdates are {share_u:.0%} of a native training step (rollout + updates); the training "
-            f"ratio with a free native rollout would be at most {bound:.2f}"
-        )
+    _report(args.algo, args.envs, args.rounds, kinds, per)
 
 
 if __name__ == "__main__":

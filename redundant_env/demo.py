@@ -81,7 +81,7 @@ def _gradient_speed(t: float, q: np.ndarray, qd: np.ndarray, st: KinematicState,
     return float(gradient_self_motion(st, alpha))
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m redundant_env.demo", description=__doc__.split("\n")[0])
     parser.add_argument(
         "--alpha",
@@ -103,18 +103,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="ALPHA",
         help="also tabulate the gradient run for these α (default list if none given)",
     )
-    args = parser.parse_args(argv)
-    if not (np.isfinite(args.alpha) and args.alpha >= 0):
-        parser.error(f"--alpha must be finite and >= 0, got {args.alpha}")
-    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
-        parser.error(f"--duration must be > 0 s, got {args.duration}")
-    from tqdm.auto import tqdm
+    return parser
 
-    t0 = time.perf_counter()
-    setup = make_task()
-    h_max = H_MAX
-    records = run_modes(setup, args.alpha, args.duration, progress=not args.no_progress)
-    summaries = {k: summarize(r, h_max) for k, r in records.items()}
+
+def _print_task(setup: TaskSetup, duration: float) -> None:
     cfg = setup.config
     c = np.round(setup.task.center, 4) + 0.0  # + 0.0 turns -0.0 into 0.0
     x0 = np.round(setup.x_singular, 4) + 0.0
@@ -124,40 +116,60 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(
         f"q0 = {np.round(setup.q_singular, 5).tolist()} rad, q_start = "
-        f"{np.round(setup.q_start, 5).tolist()} rad, h_max = {h_max:.4f} m²"
+        f"{np.round(setup.q_start, 5).tolist()} rad, h_max = {H_MAX:.4f} m²"
     )
-    print(
-        f"Kp = 400 s⁻², Kv = 40 s⁻¹, K_n = 20 s⁻¹, RK4 at 1 kHz, motor inertia on, "
-        f"{summaries[next(iter(summaries))]['duration']:.1f} s simulated\n"
-    )
-    print(format_table(summaries, h_max))
+    gains = "Kp = 400 s⁻², Kv = 40 s⁻¹, K_n = 20 s⁻¹, RK4 at 1 kHz, motor inertia on"
+    print(f"{gains}, {duration:.1f} s simulated\n")
+
+
+def _sweep(setup: TaskSetup, alphas: list[float], duration: float | None, progress: bool) -> None:
+    """The α sweep's table: the gradient run for each α."""
+    from tqdm.auto import tqdm
+
+    T = setup.duration if duration is None else duration
+    rows = []
+    for a in tqdm(alphas, desc="α sweep", disable=not progress, leave=False):
+        rec = simulate(
+            setup.task,
+            setup.q_start,
+            setup.qd_start,
+            T,
+            self_motion=functools.partial(_gradient_speed, alpha=a),
+        )
+        s = summarize(rec, H_MAX)
+        rows.append(
+            f"| {a:g} | {100 * s['min_h_frac']:.1f} % | {s['rms_error_mm']:.4f} | "
+            f"{s['mean_abs_tau_1']:.2f}, {s['mean_abs_tau_2']:.2f}, {s['mean_abs_tau_3']:.3f} | "
+            f"{max(s[f'peak_abs_tau_cmd_{j}'] for j in (1, 2, 3)):.1f} |"
+        )
+    print("\nα sweep (gradient self-motion):\n")
+    print("| α | min h / h_max | RMS error (mm) | mean abs τ1, τ2, τ3 (N·m) | peak abs τ (N·m) |")
+    print("|---|---|---|---|---|")
+    print("\n".join(rows))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not (np.isfinite(args.alpha) and args.alpha >= 0):
+        parser.error(f"--alpha must be finite and >= 0, got {args.alpha}")
+    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
+        parser.error(f"--duration must be > 0 s, got {args.duration}")
+    t0 = time.perf_counter()
+    setup = make_task()
+    records = run_modes(setup, args.alpha, args.duration, progress=not args.no_progress)
+    summaries = {k: summarize(r, H_MAX) for k, r in records.items()}
+    _print_task(setup, float(summaries[next(iter(summaries))]["duration"]))
+    print(format_table(summaries, H_MAX))
     for name, s in summaries.items():
         if s["status"] != "completed":
             print(f"note: {name} stopped early: {s['status']}")
     if args.sweep is not None:
-        alphas = args.sweep or [10.0, 25.0, 50.0, 75.0, 100.0, 200.0]
-        T = setup.duration if args.duration is None else args.duration
-        rows = []
-        for a in tqdm(alphas, desc="α sweep", disable=args.no_progress, leave=False):
-            rec = simulate(
-                setup.task,
-                setup.q_start,
-                setup.qd_start,
-                T,
-                self_motion=functools.partial(_gradient_speed, alpha=a),
-            )
-            s = summarize(rec, h_max)
-            rows.append(
-                f"| {a:g} | {100 * s['min_h_frac']:.1f} % | {s['rms_error_mm']:.4f} | "
-                f"{s['mean_abs_tau_1']:.2f}, {s['mean_abs_tau_2']:.2f}, {s['mean_abs_tau_3']:.3f} | "
-                f"{max(s[f'peak_abs_tau_cmd_{j}'] for j in (1, 2, 3)):.1f} |"
-            )
-        print("\nα sweep (gradient self-motion):\n")
-        print("| α | min h / h_max | RMS error (mm) | mean abs τ1, τ2, τ3 (N·m) | peak abs τ (N·m) |")
-        print("|---|---|---|---|---|")
-        print("\n".join(rows))
+        _sweep(
+            setup, args.sweep or [10.0, 25.0, 50.0, 75.0, 100.0, 200.0], args.duration, not args.no_progress
+        )
     if not args.no_figure:
-        save_figure(records, setup, h_max, args.figure)
+        save_figure(records, setup, H_MAX, args.figure)
         print(f"\nfigure: {args.figure}")
     print(f"wall time: {time.perf_counter() - t0:.1f} s")
     return 0

@@ -79,6 +79,25 @@ class SimulationRecord:
         return self.tau != self.tau_cmd
 
 
+def _checked_start(
+    q0: Array, qd0: Array, duration: float, dt: float, plant: PumaParams
+) -> tuple[Array, Array]:
+    """The start state as float copies; ``ValueError`` for a bad step, duration, shape or a start
+    outside the plant's joint limits."""
+    if not (math.isfinite(dt) and 0.0 < dt <= 0.1):
+        raise ValueError(f"dt must be in (0, 0.1] s, got {dt!r}")
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+    q = as_joint_array(q0, "q0").astype(float).copy()
+    qd = as_joint_array(qd0, "qd0").astype(float).copy()
+    if q.shape != (3,) or qd.shape != (3,):
+        raise ValueError("q0 and qd0 must have shape (3,)")
+    lims = None if plant.joint_limits is None else np.array(plant.joint_limits)
+    if lims is not None and np.any((q < lims[:, 0]) | (q > lims[:, 1])):
+        raise ValueError(f"q0 = {q} is outside the plant's joint limits {plant.joint_limits}")
+    return q, qd
+
+
 def simulate(
     task: Path,
     q0: Array,
@@ -98,17 +117,7 @@ def simulate(
     """
     ctrl = ComputedTorqueController() if controller is None else controller
     plant = ctrl.model if plant is None else plant
-    if not (math.isfinite(dt) and 0.0 < dt <= 0.1):
-        raise ValueError(f"dt must be in (0, 0.1] s, got {dt!r}")
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
-    q = as_joint_array(q0, "q0").astype(float).copy()
-    qd = as_joint_array(qd0, "qd0").astype(float).copy()
-    if q.shape != (3,) or qd.shape != (3,):
-        raise ValueError("q0 and qd0 must have shape (3,)")
-    lims = None if plant.joint_limits is None else np.array(plant.joint_limits)
-    if lims is not None and np.any((q < lims[:, 0]) | (q > lims[:, 1])):
-        raise ValueError(f"q0 = {q} is outside the plant's joint limits {plant.joint_limits}")
+    q, qd = _checked_start(q0, qd0, duration, dt, plant)
     n = round(duration / dt)
     eng = Engine(1, dt, 1, backend)
     eng.place(

@@ -87,15 +87,10 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
     """Advance the active arms of ``eng`` by ``eng.n_sub`` control steps (see :mod:`._compiled`
     for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status.
     ``law``, ``lp``: a packed self-motion law evaluated at every control step (0: the speeds)."""
-    groups: dict[tuple[int, int, bool], list[int]] = {}
-    for i in np.flatnonzero(active):
-        servo = bool(eng.ctrl[i, CTRL.kn] > 0.0)
-        groups.setdefault((id(eng.plants[i]), id(eng.controllers[i]), servo), []).append(int(i))
     dt = eng.dt
     eng.out[~active] = 0.0
     eng.out[~active, STEP.t] = eng.t[~active]
-    for (_, _, servo), idx_list in groups.items():
-        idx = np.array(idx_list)
+    for servo, idx in _groups(eng, active):
         plant, ctrl = eng.plants[idx[0]], eng.controllers[idx[0]]
         assert plant is not None and ctrl is not None
         C = eng.ctrl[idx[0]]
@@ -130,20 +125,8 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
             cs[a[fin]] = out.cstate[fin]  # the controller's state advances with each step that counts
             a, tc, ta = a[fin], tc[fin], ta[fin]
             x, x_d = out.state.x[fin], x_d[fin]
-            e = x_d - x
             h = out.state.h[fin]
-            m[a, METRICS.abs_tau] += np.abs(ta)
-            m[a, METRICS.tau_norm_sq] += np.sum((ta / lim) ** 2, axis=1) / 3.0
-            m[a, METRICS.tau_cmd_peak] = np.maximum(m[a, METRICS.tau_cmd_peak], np.abs(tc))
-            m[a, METRICS.saturated_steps] += np.any(ta != tc, axis=1)
-            m[a, METRICS.abs_e] += np.abs(e)
-            e2 = np.sum(e * e, axis=1)
-            m[a, METRICS.e_sq] += e2
-            m[a, METRICS.e_max] = np.maximum(m[a, METRICS.e_max], np.sqrt(e2))
-            m[a, METRICS.h_min] = np.minimum(m[a, METRICS.h_min], h)
-            m[a, METRICS.steps] += 1.0
-            m[a, METRICS.tau_dyn_sq] += np.sum(((ta - gravity_torque(q[a], plant)) / lim) ** 2, axis=1) / 3.0
-            m[a, METRICS.limit] += np.sum(barrier(joint_range(q[a], lo, hi), lstart[a]), axis=1) / 3.0
+            e2 = _accumulate(m, a, ta, tc, x_d - x, h, q[a], plant, lim, (lo, hi, lstart[a]))
             probe[a] = np.concatenate([ta, tc, x, x_d, h[:, None]], axis=1)
             over = np.any(np.abs(tc) > factor * lim, axis=1)
             st[a[over]] = Status.TORQUE
@@ -152,23 +135,82 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
             stop = over | far
             alive[a[stop]] = False
             a, ta = a[~stop], ta[~stop]
-            if a.size == 0:
-                continue
-            qn, qdn = rk4_step(q[a], qd[a], ta, dt, plant)
-            fin = np.all(np.isfinite(qn), axis=1) & np.all(np.isfinite(qdn), axis=1)
-            st[a[~fin]] = Status.NONFINITE
-            alive[a[~fin]] = False
-            a, qn, qdn = a[fin], qn[fin], qdn[fin]
-            q[a], qd[a] = qn, qdn
-            t[a] += dt
-            outside = np.any((qn < lo) | (qn > hi), axis=1)
-            st[a[outside]] = Status.JOINT_LIMIT
-            alive[a[outside]] = False
+            if a.size:
+                _integrate(a, ta, (q, qd, t), dt, plant, (lo, hi), st, alive)
         eng.q[idx], eng.qd[idx], eng.t[idx] = q, qd, t
         eng.cstate[idx] = cs
         eng.status[idx] = st
         _results(eng, idx, m, st, probe, s if law != 0 else None)
     eng.obs[:] = features(eng, eng.q + noise[:, :3], eng.qd + noise[:, 3:])
+
+
+def _groups(eng: Engine, active: NDArray[np.bool_]) -> list[tuple[bool, NDArray[np.intp]]]:
+    """The active arms in groups that share a plant, a controller and the servo's state:
+    ``(servo, arm indices)``, in the order of their first arm."""
+    groups: dict[tuple[int, int, bool], list[int]] = {}
+    for i in np.flatnonzero(active):
+        servo = bool(eng.ctrl[i, CTRL.kn] > 0.0)
+        groups.setdefault((id(eng.plants[i]), id(eng.controllers[i]), servo), []).append(int(i))
+    return [(servo, np.array(idx)) for (_, _, servo), idx in groups.items()]
+
+
+def _integrate(
+    a: NDArray[np.intp],
+    ta: Array,
+    state: tuple[Array, Array, Array],
+    dt: float,
+    plant: PumaParams,
+    limits: tuple[Array, Array],
+    st: NDArray[np.int64],
+    alive: NDArray[np.bool_],
+) -> None:
+    """One RK4 step of the arms ``a`` under the torques ``ta`` (N·m), in place in ``state``
+    ``(q, q̇, t)``; an arm whose new state is not finite keeps its old one and ends
+    (``NONFINITE``), one that leaves its joint range ends after the step (``JOINT_LIMIT``)."""
+    q, qd, t = state
+    lo, hi = limits
+    qn, qdn = rk4_step(q[a], qd[a], ta, dt, plant)
+    fin = np.all(np.isfinite(qn), axis=1) & np.all(np.isfinite(qdn), axis=1)
+    st[a[~fin]] = Status.NONFINITE
+    alive[a[~fin]] = False
+    a, qn, qdn = a[fin], qn[fin], qdn[fin]
+    q[a], qd[a] = qn, qdn
+    t[a] += dt
+    outside = np.any((qn < lo) | (qn > hi), axis=1)
+    st[a[outside]] = Status.JOINT_LIMIT
+    alive[a[outside]] = False
+
+
+def _accumulate(
+    m: Array,
+    a: NDArray[np.intp],
+    ta: Array,
+    tc: Array,
+    e: Array,
+    h: Array,
+    q: Array,
+    plant: PumaParams,
+    lim: Array,
+    limits: tuple[Array, Array, Array],
+) -> Array:
+    """Add one control step of the arms ``a`` to their sums ``m`` (:data:`METRICS`): applied and
+    commanded torque ``ta``, ``tc`` (N·m), task error ``e`` (m), ``h`` (m²) at ``q`` (rad), with
+    the actuator limits ``lim`` and the joint limits and barrier start ``limits``; returns
+    ``|e|²`` (m²)."""
+    lo, hi, lstart = limits
+    m[a, METRICS.abs_tau] += np.abs(ta)
+    m[a, METRICS.tau_norm_sq] += np.sum((ta / lim) ** 2, axis=1) / 3.0
+    m[a, METRICS.tau_cmd_peak] = np.maximum(m[a, METRICS.tau_cmd_peak], np.abs(tc))
+    m[a, METRICS.saturated_steps] += np.any(ta != tc, axis=1)
+    m[a, METRICS.abs_e] += np.abs(e)
+    e2 = np.sum(e * e, axis=1)
+    m[a, METRICS.e_sq] += e2
+    m[a, METRICS.e_max] = np.maximum(m[a, METRICS.e_max], np.sqrt(e2))
+    m[a, METRICS.h_min] = np.minimum(m[a, METRICS.h_min], h)
+    m[a, METRICS.steps] += 1.0
+    m[a, METRICS.tau_dyn_sq] += np.sum(((ta - gravity_torque(q, plant)) / lim) ** 2, axis=1) / 3.0
+    m[a, METRICS.limit] += np.sum(barrier(joint_range(q, lo, hi), lstart), axis=1) / 3.0
+    return e2
 
 
 def _results(
