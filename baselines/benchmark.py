@@ -106,7 +106,7 @@ def sweep(episodes: int, out: Path) -> dict[str, Any]:
             mark = " **(best)**" if g["setting"] == r["best"] else ""
             md.append(
                 f"| {name} | {g['setting']}{mark} | {_ci(g)} "
-                f"| {g['success']:.2f} | {g['mean_h']:.3f} | {g['limit']:.4f} | {g['effort']:.4f} |"
+                f"| {g['success']:.2f} | {g['mean_h_frac']:.3f} | {g['limit']:.4f} | {g['effort']:.4f} |"
             )
     atomic_write_group(
         out,
@@ -320,7 +320,8 @@ def _table(rows: dict[str, dict[str, Any]], title: str) -> list[str]:
         r = rows[n]
         md.append(
             f"| {k} | {n} | {_ci(r)} | {r.get('prob_improvement', float('nan')):.2f} "
-            f"| {r['success']:.2f} | {r['mean_h']:.3f} | {r['min_h']:.3f} | {r['rms_error_mm']:.3f} "
+            f"| {r['success']:.2f} | {r['mean_h_frac']:.3f} | {r['min_h_frac']:.3f} "
+            f"| {r['rms_error_mm']:.3f} "
             f"| {r['tau_dyn_sq']:.4f} | {r['effort']:.4f} | {r['limit']:.4f} |"
         )
     return [*md, ""]

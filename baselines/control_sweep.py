@@ -39,6 +39,7 @@ import redundant_env  # noqa: F401
 from redundant_env.control import laws
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
+from redundant_env.tuned import write_tuned
 
 from .leaderboard import ENV_ID
 from .metrics import iqm
@@ -229,6 +230,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m baselines.control_sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "--no-settings",
+        dest="settings",
+        action="store_false",
+        help="leave the package's tuned settings (redundant_env/data/tuned.json) as they are",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run_sweep(progress=not args.no_progress)
@@ -240,6 +247,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"control-sweep{RUN_SUFFIX}": json.dumps(run, indent=1) + "\n",
     }
     atomic_write_group(args.out, "control-sweep", files)
+    if args.settings:
+        write_tuned("control_sweep", res["best"])  # the tracking laws' defaults
     print(text)
     print(f"wall time: {run['wall_seconds']:.1f} s")
     return 0

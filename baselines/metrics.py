@@ -71,13 +71,6 @@ ESTIMANDS: dict[str, str | tuple[str, str]] = {
 SCORE_KEYS = tuple(ESTIMANDS)
 
 
-#: the scores of :func:`redundant_env.engine.episode_scores` an episode's metrics keep
-_FROM_TOTALS = (
-    "mean_abs_tau_1", "mean_abs_tau_2", "mean_abs_tau_3", "peak_abs_tau_cmd", "mean_abs_ex_mm",
-    "mean_abs_ez_mm", "rms_error_mm", "max_error_mm", "min_h", "saturated_steps",
-)  # fmt: skip
-
-
 def episode_metrics(
     totals: np.ndarray,
     rewards: Sequence[float],

@@ -29,11 +29,11 @@ def draw_pareto(rows: dict[str, dict[str, Any]], curves: dict[str, list[dict[str
         for k, (name, r) in enumerate(sorted(rows.items())):
             c = colours[k % len(colours)]
             x = max(float(r[key]), 1e-6)
-            ax.scatter([x], [r["min_h"]], s=60, color=c, edgecolor="black", zorder=3, label=name)
+            ax.scatter([x], [r["min_h_frac"]], s=60, color=c, edgecolor="black", zorder=3, label=name)
             grid = curves.get(name)
             if grid:
                 xs = [max(float(g[key]), 1e-6) for g in grid]
-                ys = [float(g["min_h"]) for g in grid]
+                ys = [float(g["min_h_frac"]) for g in grid]
                 ax.plot(xs, ys, "-", color=c, alpha=0.6, marker=".", zorder=2)
                 for g, xx, yy in zip(grid, xs, ys, strict=True):
                     ax.annotate(

@@ -43,6 +43,7 @@ from redundant_env.layout import (
     OBS_V1,
 )
 from redundant_env.policy import Policy
+from redundant_env.tuned import TUNED
 
 __all__ = [
     "ANALYTIC_ALPHA",
@@ -64,7 +65,7 @@ __all__ = [
 # the DLS score is flat over the swept grid: every setting is within 1.2 % of the best) are the
 # constants of :mod:`redundant_env.layout`, shared with the env's defaults and the demo.
 #: Coefficient of ``constant-drift`` (times ``max_self_motion_speed`` rad/s), the best of the sweep.
-CONSTANT_DRIFT = 0.1
+CONSTANT_DRIFT = TUNED["sweep"]["constant"]
 #: The env's default ``max_self_motion_speed`` (rad/s): action 1.
 S_MAX = MAX_SELF_MOTION_SPEED
 

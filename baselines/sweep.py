@@ -27,6 +27,7 @@ import gymnasium as gym
 import redundant_env  # noqa: F401
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
+from redundant_env.tuned import write_tuned
 
 from .leaderboard import ENV_ID
 from .policies import AnalyticGradientPolicy, ConstantPolicy, DampedLeastSquaresPolicy
@@ -143,6 +144,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m baselines.sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "--no-settings",
+        dest="settings",
+        action="store_false",
+        help="leave the package's tuned settings (redundant_env/data/tuned.json) as they are",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run_sweeps(progress=not args.no_progress)
@@ -157,6 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"sweeps{RUN_SUFFIX}": json.dumps(run, indent=1) + "\n",
         },
     )
+    if args.settings:
+        write_tuned("sweep", res["best"])  # the defaults of the env and the baselines
     print(text)
     print(f"wall time: {run['wall_seconds']:.1f} s")
     return 0

@@ -98,7 +98,7 @@ V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 V0_TIMESTEPS, V0_NUM_ENVS = 50_000, 1
 
 
-_V1_TERMS = ("min_h", "rms_error_mm", "limit", "effort")
+_V1_TERMS = ("min_h_frac", "rms_error_mm", "limit", "effort")
 
 
 def _score_v0(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:

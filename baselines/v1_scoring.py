@@ -256,8 +256,8 @@ def _episode(
         "terminated": bool(term),
         "termination": str(reason),
         "success": bool(not term and h_min >= SINGULAR_FRACTION),
-        "min_h": h_min,
-        "mean_h": float(sums[0] / steps),
+        "min_h_frac": h_min,
+        "mean_h_frac": float(sums[0] / steps),
         "rms_error_mm": float(np.sqrt(m[METRICS.e_sq] / m[METRICS.steps]) * 1e3),
         "tau_dyn_sq": float(sums[1] / steps),
         "effort": float(sums[2] / steps),
@@ -284,9 +284,9 @@ def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]
         "success_ci": [flo, fhi],
         **{
             k_: float(np.mean([e[k_] for e in episodes]))
-            for k_ in ("min_h", "mean_h", "rms_error_mm", "tau_dyn_sq", "effort", "limit")
+            for k_ in ("min_h_frac", "mean_h_frac", "rms_error_mm", "tau_dyn_sq", "effort", "limit")
         },
-        "worst_min_h": float(min(e["min_h"] for e in episodes)),
+        "worst_min_h_frac": float(min(e["min_h_frac"] for e in episodes)),
     }
     if reference is not None:
         y = np.array([e["return"] for e in reference])

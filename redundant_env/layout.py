@@ -22,6 +22,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from .robot.kinematics import max_manipulability
+from .tuned import TUNED
 
 __all__ = [
     "ADAPT",
@@ -39,7 +40,6 @@ __all__ = [
     "MAX_SELF_MOTION_SPEED",
     "METRICS",
     "METRIC_MAXES",
-    "METRIC_MINS",
     "METRIC_SUMS",
     "N_BASE",
     "OBS",
@@ -238,7 +238,6 @@ METRIC_SUMS = (
     "abs_tau", "tau_norm_sq", "saturated_steps", "abs_e", "e_sq", "steps", "tau_dyn_sq", "limit", "effort",
 )  # fmt: skip
 METRIC_MAXES = ("tau_cmd_peak", "e_max")
-METRIC_MINS = ("h_min",)
 
 
 def indices(layout: Layout, names: Sequence[str]) -> tuple[int, ...]:
@@ -304,19 +303,20 @@ H_MAX: float = float(max_manipulability()[0])
 #: Null-space speed of action 1 (rad/s), the env's default ``max_self_motion_speed``.
 MAX_SELF_MOTION_SPEED = 8.0
 #: α of the analytic gradient (rad/s per m²/rad of n·∇h), the best primary score of the sweep
-#: in ``leaderboards/sweeps.md`` (``python -m baselines.sweep``); the demo's default too.
-ANALYTIC_ALPHA = 75.0
+#: in ``leaderboards/sweeps.md`` (``python -m baselines.sweep``, :mod:`redundant_env.tuned`); the
+#: demo's default too.
+ANALYTIC_ALPHA = TUNED["sweep"]["alpha"]
 #: λ_max (m) and h_t (m²) of damped least squares, the best of the same sweep.
-DLS_LAMBDA_MAX = 0.002
-DLS_THRESHOLD = 0.002
+DLS_LAMBDA_MAX = TUNED["sweep"]["lambda_max"]
+DLS_THRESHOLD = TUNED["sweep"]["threshold"]
 #: The integral law's ``K_i`` (s⁻³) and anti-windup bound (m·s), and the adaptive law's ``γ``
 #: (1/J): the best of ``python -m baselines.control_sweep`` (``leaderboards/control-sweep.md``).
-INTEGRAL_GAIN = 8000.0
+INTEGRAL_GAIN = TUNED["control_sweep"]["ki"]
+INTEGRAL_LIMIT = TUNED["control_sweep"]["integral_limit"]
+ADAPTATION_GAIN = TUNED["control_sweep"]["adaptation_gain"]
 #: The adaptive law's ``Λ`` and ``k_D`` (s⁻¹): the error dynamics ``(s + Λ)(s + k_D)`` equal
 #: those of computed torque with ``Kp = Λ k_D = 400 s⁻²`` and ``Kv = Λ + k_D = 40 s⁻¹``.
 ADAPTIVE_LAMBDA = 20.0
 ADAPTIVE_KD = 20.0
-INTEGRAL_LIMIT = 0.0005
-ADAPTATION_GAIN = 200.0
 #: The largest unknown payload the adaptive law's estimate may assume, kg.
 PAYLOAD_BOUND = 2.0

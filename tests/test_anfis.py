@@ -284,3 +284,22 @@ def test_a_net_with_a_zero_premise_width_is_refused(tmp_path, kind, col):
         ANFIS.load(path)
     with pytest.raises(ValueError, match="width"):
         make_mf(kind, 3).__class__(torch.tensor(prem))
+
+
+def test_the_shipped_training_data_loads_and_checks_its_shapes(tmp_path):
+    """``load_dataset`` reads what ``python -m anfis.train`` writes (no pickle) and refuses a
+    file with a missing array."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from anfis.data import DEFAULT_DATA, load_dataset
+
+    shipped = Path(__file__).resolve().parents[1] / "anfis" / "models" / DEFAULT_DATA
+    data = load_dataset(shipped)
+    n = data["h"].shape[0]
+    assert n > 0 and data["qd_n"].shape == (n, 3) and data["n"].shape == (n, 3)
+    broken = {k: v for k, v in data.items() if k != "h_check"}
+    np.savez(tmp_path / "broken.npz", **broken)
+    with pytest.raises(ValueError, match="missing array h_check"):
+        load_dataset(tmp_path / "broken.npz")

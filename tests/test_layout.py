@@ -98,3 +98,23 @@ def test_the_numpy_backend_runs_with_numba_absent():
     )
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["50", "auto", "False"]
+
+
+def test_tuned_settings_are_the_committed_sweeps_best(tmp_path):
+    """``redundant_env/data/tuned.json`` holds the ``best`` of both committed sweeps, and its
+    reader refuses a damaged file; the writer replaces one section and keeps the other."""
+    import json
+    from pathlib import Path
+
+    from redundant_env.tuned import TUNED, read_tuned, write_tuned
+
+    boards = Path(__file__).resolve().parents[1] / "leaderboards"
+    assert dict(TUNED["sweep"]) == json.loads((boards / "sweeps.json").read_text())["best"]
+    assert dict(TUNED["control_sweep"]) == json.loads((boards / "control-sweep.json").read_text())["best"]
+    path = tmp_path / "tuned.json"
+    write_tuned("sweep", {"alpha": 1}, path)
+    write_tuned("control_sweep", {"ki": 2.0}, path)
+    assert read_tuned(path) == {"sweep": {"alpha": 1.0}, "control_sweep": {"ki": 2.0}}
+    path.write_text('{"sweep": {"alpha": NaN}}')
+    with pytest.raises(ValueError, match="finite numbers"):
+        read_tuned(path)

@@ -306,11 +306,6 @@ class PumaParams:
         return DynamicsConstants(J=J, w=w, p=p, r=r, motor=motor)
 
     @property
-    def link_lengths(self) -> np.ndarray:
-        """Joint-to-next-joint vectors ``l_j`` in body frames, shape (3, 2), m."""
-        return np.array([[self.a2, 0.0], [self.a3, self.d4], [0.0, self.d6]])
-
-    @property
     def torque_limit_array(self) -> np.ndarray:
         """Torque limits as an array, N·m."""
         return np.array(self.torque_limits)
