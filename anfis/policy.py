@@ -85,7 +85,7 @@ def shape_inputs(obs: np.ndarray) -> np.ndarray:
 
 
 class V1Policy(Policy):
-    """One net ``(θ3, θ5) -> s`` trained on ``RedundantPuma-v1`` (``baselines.anfis_v1``)."""
+    """One net ``(θ3, θ5) -> s`` trained on ``RedundantPuma-v1`` (``baselines.training.anfis_v1``)."""
 
     name = "anfis-v1"
 

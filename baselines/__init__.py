@@ -1,8 +1,9 @@
-"""Baseline redundancy-resolution policies, their evaluation and the leaderboard.
+"""Baseline redundancy-resolution policies, their evaluation and the leaderboards.
 
-:mod:`~baselines.policies` (the classical rows), :mod:`~baselines.evaluate` (scores every policy
-and writes ``leaderboards/``), :mod:`~baselines.metrics` (episode scores, IQM and bootstrap CIs),
-:mod:`~baselines.sweep` (the baselines' parameters), :mod:`~baselines.train` (stable-baselines3
-agents), :mod:`~baselines.agents` (the shipped agents' safe format) and
-:mod:`~baselines.readme_tables` (the README's generated tables).
+In layers: :mod:`~baselines.policies` (the classical rows and the SB3 adapter),
+:mod:`~baselines.agents` (the shipped agents' safe format), :mod:`~baselines.scoring` (episode
+scores and statistics, the leaderboards, the v1 benchmark), :mod:`~baselines.training`
+(stable-baselines3 agents, Ray, rl-zoo3) and :mod:`~baselines.tuning` (the classical methods'
+sweeps), and :mod:`~baselines.evaluate` on top (scores every policy on ``RedundantPuma-v0`` and
+writes ``leaderboards/``).
 """

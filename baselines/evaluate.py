@@ -7,13 +7,13 @@
     python -m baselines.evaluate --env v1 [--task random-mismatch] [--policies NAME ...]
                                  [--agents DIR] [--anfis-models DIR] [--no-figures]   # RedundantPuma-v1
 
-``--env v1`` runs :mod:`baselines.benchmark` (the v1 test split, its own rows, statistics and
+``--env v1`` runs :mod:`baselines.scoring.benchmark` (the v1 test split, its own rows, statistics and
 figure) with every flag that applies to it; ``--episodes`` and ``--task random`` do not (the v1
 leaderboard scores its fixed test tasks) and are refused with a message.
 
 For each policy, episodes with seeds ``0 … N-1`` on the chosen task; per episode the metrics of
-:func:`baselines.metrics.episode_metrics`; per policy each column by the estimand of
-:data:`baselines.metrics.ESTIMANDS` (interquartile mean with a 95 % stratified-bootstrap CI for
+:func:`baselines.scoring.metrics.episode_metrics`; per policy each column by the estimand of
+:data:`baselines.scoring.metrics.ESTIMANDS` (interquartile mean with a 95 % stratified-bootstrap CI for
 the scores, the plain fraction with a Wilson CI for success, the worst episode for peak torque
 and min h). Written as one group (``redundant_env.files.atomic_write_group``): a crash or a kill
 never leaves a half-written leaderboard, nor a new ``.json`` beside an old ``.md``:
@@ -64,7 +64,8 @@ from redundant_env.layout import H_MAX
 from redundant_env.provenance import run_record
 
 from .agents import AGENTS
-from .leaderboard import (
+from .policies import classical_policies
+from .scoring.leaderboard import (
     ENV_ID,
     machine_part,
     policy_time_markdown,
@@ -74,10 +75,9 @@ from .leaderboard import (
     stem,
     write_leaderboard,
 )
-from .metrics import aggregate
-from .policies import classical_policies
-from .rows import AgentTrace, Entry, available_entries, puma, run_episode, shown
-from .runtime import Progress, one_torch_thread
+from .scoring.metrics import aggregate
+from .scoring.rows import AgentTrace, Entry, available_entries, puma, run_episode, shown
+from .scoring.runtime import Progress, one_torch_thread
 
 __all__ = [
     "ENV_ID",
@@ -152,7 +152,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="rows to evaluate (default: all): the classical baselines "
         f"({', '.join(p.name for p in classical_policies())}), anfis, anfis-miso and one row per "
-        "algorithm of the shipped agents (v1: its own rows, `python -m baselines.benchmark`)",
+        "algorithm of the shipped agents (v1: its own rows, `python -m baselines.scoring.benchmark`)",
     )
     parser.add_argument(
         "--agents",
@@ -191,7 +191,7 @@ def _parser() -> argparse.ArgumentParser:
         choices=["v0", "v1"],
         default="v0",
         help="v0: the paper's task (this evaluator); v1: the benchmark's test split, as "
-        "`python -m baselines.benchmark evaluate` (--task random-mismatch: its perturbed variant)",
+        "`python -m baselines.scoring.benchmark evaluate` (--task random-mismatch: its perturbed variant)",
     )
     return parser
 
@@ -268,7 +268,7 @@ def _main_v1(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         parser.error("--episodes applies to v0: the v1 leaderboard scores its fixed 60 test tasks")
     if args.task == "random":
         parser.error("--task random is a v0 suite; v1's variant is --task random-mismatch (perturbed plants)")
-    from .benchmark import main as benchmark_main
+    from .scoring.benchmark import main as benchmark_main
 
     argv = ["evaluate", "--out", str(args.out), "--controller", args.controller]
     argv += ["--perturbed"] if args.task == "random-mismatch" else []

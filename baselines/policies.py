@@ -8,7 +8,7 @@ Rows of the leaderboard:
 
 * ``no-avoidance`` — coefficient 0: the paper's Figure 1.
 * ``analytic-gradient`` — ``q̇_n = α (n·∇h) n`` (paper eqs. 7-10), ``α`` from the sweep of
-  ``python -m baselines.sweep`` (``leaderboards/sweeps.md``): :data:`ANALYTIC_ALPHA`.
+  ``python -m baselines.tuning.sweep`` (``leaderboards/sweeps.md``): :data:`ANALYTIC_ALPHA`.
 * ``damped-least-squares`` — the singularity-robust inverse ``J* = Jᵀ(J Jᵀ + λ² I)⁻¹``
   (Nakamura & Hanafusa 1986; Wampler 1986) with ``λ² = λ²_max (1 - h/h_t)²`` below ``h_t``,
   in place of ``J⁺``, and no self-motion; ``λ_max``, ``h_t`` from the same sweep
@@ -61,7 +61,7 @@ __all__ = [
     "classical_policies",
 ]
 
-# ANALYTIC_ALPHA, DLS_LAMBDA_MAX and DLS_THRESHOLD (the best of ``python -m baselines.sweep``;
+# ANALYTIC_ALPHA, DLS_LAMBDA_MAX and DLS_THRESHOLD (the best of ``python -m baselines.tuning.sweep``;
 # the DLS score is flat over the swept grid: every setting is within 1.2 % of the best) are the
 # constants of :mod:`redundant_env.layout`, shared with the env's defaults and the demo.
 #: Coefficient of ``constant-drift`` (times ``max_self_motion_speed`` rad/s), the best of the sweep.

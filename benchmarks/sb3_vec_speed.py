@@ -5,7 +5,7 @@
 
 PPO (or SAC, ``--algo sac``) on
 ``RedundantPuma-v1`` with ``K = --envs`` sub-envs, once through
-:class:`baselines.sb3_vec.NativeVecEnv` (one engine call for all ``K`` arms) and once through
+:class:`baselines.training.sb3_vec.NativeVecEnv` (one engine call for all ``K`` arms) and once through
 ``DummyVecEnv`` of ``K`` single envs (``K`` Python env objects), both in ``VecMonitor``, the
 same PPO settings and seed. Three rates per side, env-steps per second:
 
@@ -20,11 +20,11 @@ A round measures each rate of each side for ``seconds / rounds / (2 × rates)`` 
 over rounds, a ratio the median of the per-round ratios (both sides measured within the same
 minute on this shared machine). ``torch`` uses one thread. Settings (``--settings``):
 
-* ``tuned``: the v1 agents' settings (:data:`baselines.train_settings.HYPERPARAMS_V1`, the best of the
+* ``tuned``: the v1 agents' settings (:data:`baselines.training.settings.HYPERPARAMS_V1`, the best of the
   search on the train split);
 * ``light`` (PPO only): ``n_steps=64``, ``batch_size=1024``, ``n_epochs=4``, little update work
   per env-step;
-* ``v0``: the v0 agents' settings (:data:`baselines.train_settings.HYPERPARAMS`).
+* ``v0``: the v0 agents' settings (:data:`baselines.training.settings.HYPERPARAMS`).
 
 SAC starts learning at once (``learning_starts=0``). With more update work per env-step the
 training ratio falls towards 1, since the updates cost the same on both sides.
@@ -59,7 +59,7 @@ def _model(env, envs: int):
 
     from stable_baselines3 import PPO, SAC
 
-    from baselines.train_settings import HYPERPARAMS, HYPERPARAMS_V1
+    from baselines.training.settings import HYPERPARAMS, HYPERPARAMS_V1
 
     table = HYPERPARAMS_V1 if SETTINGS == "tuned" else HYPERPARAMS
     if ALGO == "sac":
@@ -75,7 +75,7 @@ def _model(env, envs: int):
 def _native(envs: int):
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from baselines.sb3_vec import NativeVecEnv
+    from baselines.training.sb3_vec import NativeVecEnv
 
     return VecMonitor(NativeVecEnv("RedundantPuma-v1", envs, info_keys=INFO_KEYS))
 

@@ -27,8 +27,8 @@ import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env ids)
 from anfis.policy import MODELS, V1Policy
-from baselines.benchmark import SETTINGS
 from baselines.policies import MultiCriterionPolicy
+from baselines.scoring.benchmark import SETTINGS
 from redundant_env.engine import pack_params
 from redundant_env.engine.laws import anfis_law, gradient_law
 from redundant_env.robot.params import PumaParams

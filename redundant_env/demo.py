@@ -29,7 +29,7 @@ from .robot.kinematics import KinematicState
 from .simulate import SelfMotion, SimulationRecord, simulate, summarize
 from .tasks.circle import TaskSetup, make_task
 
-#: the analytic baseline's α (``python -m baselines.sweep``)
+#: the analytic baseline's α (``python -m baselines.tuning.sweep``)
 DEFAULT_ALPHA = ANALYTIC_ALPHA
 DEFAULT_FIGURE = Path("leaderboards/figures/core_demo.png")
 

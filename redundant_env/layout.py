@@ -303,14 +303,14 @@ H_MAX: float = float(max_manipulability()[0])
 #: Null-space speed of action 1 (rad/s), the env's default ``max_self_motion_speed``.
 MAX_SELF_MOTION_SPEED = 8.0
 #: α of the analytic gradient (rad/s per m²/rad of n·∇h), the best primary score of the sweep
-#: in ``leaderboards/sweeps.md`` (``python -m baselines.sweep``, :mod:`redundant_env.tuned`); the
+#: in ``leaderboards/sweeps.md`` (``python -m baselines.tuning.sweep``, :mod:`redundant_env.tuned`); the
 #: demo's default too.
 ANALYTIC_ALPHA = TUNED["sweep"]["alpha"]
 #: λ_max (m) and h_t (m²) of damped least squares, the best of the same sweep.
 DLS_LAMBDA_MAX = TUNED["sweep"]["lambda_max"]
 DLS_THRESHOLD = TUNED["sweep"]["threshold"]
 #: The integral law's ``K_i`` (s⁻³) and anti-windup bound (m·s), and the adaptive law's ``γ``
-#: (1/J): the best of ``python -m baselines.control_sweep`` (``leaderboards/control-sweep.md``).
+#: (1/J): the best of ``python -m baselines.tuning.control_sweep`` (``leaderboards/control-sweep.md``).
 INTEGRAL_GAIN = TUNED["control_sweep"]["ki"]
 INTEGRAL_LIMIT = TUNED["control_sweep"]["integral_limit"]
 ADAPTATION_GAIN = TUNED["control_sweep"]["adaptation_gain"]

@@ -1,8 +1,8 @@
 """Tuned settings as data: the best of the committed sweeps, read from ``data/tuned.json``.
 
-``python -m baselines.sweep`` writes its section (``sweep``: the analytic gradient's ``alpha``,
+``python -m baselines.tuning.sweep`` writes its section (``sweep``: the analytic gradient's ``alpha``,
 damped least squares' ``lambda_max`` and ``threshold``, the constant drift's ``constant``) and
-``python -m baselines.control_sweep`` its own (``control_sweep``: the integral law's ``ki`` and
+``python -m baselines.tuning.control_sweep`` its own (``control_sweep``: the integral law's ``ki`` and
 ``integral_limit``, the adaptive law's ``adaptation_gain``), each the ``best`` of the results it
 writes to ``leaderboards/``; the env's and the baselines' defaults are read from here
 (:mod:`redundant_env.layout`). A test checks the file against the committed sweeps.

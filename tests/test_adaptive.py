@@ -14,7 +14,7 @@ from conftest import accels, joints, rates
 from hypothesis import given
 
 import redundant_env  # noqa: F401
-from baselines.robustness import CASES, random_action_episodes
+from baselines.tuning.robustness import CASES, random_action_episodes
 from redundant_env.control.adaptive import (
     BASE_PARAMETERS,
     AdaptiveController,
@@ -208,7 +208,7 @@ def test_three_laps_with_an_unknown_payload_converge():
     """A constant 1 kg payload unknown to the model, three laps of the default circle with the
     analytic self-motion: under the adaptive law the last lap's RMS error is below 10 % of the
     first lap's; under computed torque it does not shrink."""
-    from baselines.control_sweep import lap_errors
+    from baselines.tuning.control_sweep import lap_errors
 
     adaptive = lap_errors("adaptive")
     assert adaptive[2] < 0.1 * adaptive[0], adaptive

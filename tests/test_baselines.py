@@ -10,8 +10,6 @@ import numpy as np
 import pytest
 
 from baselines import evaluate as ev
-from baselines import leaderboard
-from baselines.metrics import bootstrap_iqm, episode_metrics, iqm
 from baselines.policies import (
     ANALYTIC_ALPHA,
     CONSTANT_DRIFT,
@@ -24,6 +22,8 @@ from baselines.policies import (
     RandomPolicy,
     SB3Policy,
 )
+from baselines.scoring import leaderboard
+from baselines.scoring.metrics import bootstrap_iqm, episode_metrics, iqm
 from redundant_env.control.computed_torque import gradient_self_motion
 from redundant_env.envs.config import EnvConfig
 from redundant_env.layout import METRICS
@@ -89,7 +89,7 @@ def test_iqm_and_bootstrap_on_known_data():
 
 
 def test_aggregate_resamples_runs_within_episodes():
-    from baselines.metrics import aggregate
+    from baselines.scoring.metrics import aggregate
 
     # three runs, each scoring the same in every episode: the interval comes from the runs
     eps = [{"seed": e, "stratum": str(r), "return": float(r)} for r in range(3) for e in range(10)]
@@ -104,7 +104,7 @@ def test_aggregate_resamples_runs_within_episodes():
 def test_aggregate_does_not_hide_failures():
     """One episode in ten terminates near the singularity: the IQM of the return cannot see it
     (it drops the worst quarter), so success and the worst-case columns must."""
-    from baselines.metrics import aggregate
+    from baselines.scoring.metrics import aggregate
 
     eps = [
         {"seed": e, "return": 390.0, "success": 1.0, "min_h_frac": 0.3, "peak_abs_tau_cmd": 50.0}
@@ -316,8 +316,8 @@ def test_committed_leaderboard_shows_the_paper_contrast():
 
 
 def test_readme_tables_match_the_leaderboards(tmp_path):
-    """The README embeds the generated tables verbatim (``python -m baselines.readme_tables``)."""
-    from baselines.readme_tables import update
+    """The README embeds the generated tables verbatim (``python -m baselines.scoring.readme_tables``)."""
+    from baselines.scoring.readme_tables import update
 
     copy = tmp_path / "README.md"
     copy.write_text((ROOT / "README.md").read_text())

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines.benchmark import GRIDS, SETTINGS, TEST_SETS, V1_ID, rollout, summarize_row
 from baselines.policies import ConstantPolicy, MultiCriterionPolicy, NoAvoidancePolicy
+from baselines.scoring.benchmark import GRIDS, SETTINGS, TEST_SETS, V1_ID, rollout, summarize_row
 from redundant_env.tasks.suite import SPLITS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +59,7 @@ def test_multi_criterion_with_k_zero_is_the_analytic_gradient():
 
 
 def test_other_controllers_have_no_dls_row_and_keep_its_own_under_pinv():
-    from baselines.benchmark import classical_rows
+    from baselines.scoring.benchmark import classical_rows
 
     assert "damped-least-squares" in {p.name for p in classical_rows()}
     assert "damped-least-squares" not in {p.name for p in classical_rows("adaptive")}
@@ -92,9 +92,9 @@ def test_committed_perturbed_table_under_adaptive_control_ranks_as_the_nominal_o
 def test_v1_agent_rows_and_curves(tmp_path):
     """An agent trained on v1 (train split) and shipped: its folder becomes a leaderboard row
     with its seeds as strata, and its history a learning curve."""
-    from baselines.benchmark import agent_rows, rollout_agents, summarize_row
-    from baselines.curves import plot_v1_learning_curves, v1_learning_curves
-    from baselines.train import ship, train
+    from baselines.scoring.benchmark import agent_rows, rollout_agents, summarize_row
+    from baselines.scoring.curves import plot_v1_learning_curves, v1_learning_curves
+    from baselines.training.train import ship, train
 
     agents = tmp_path / "v1"
     for seed in (0, 1):
@@ -158,8 +158,8 @@ def _planted(tmp_path: Path) -> Path:
 def test_one_bad_agent_fails_only_its_row(tmp_path, monkeypatch):
     """A truncated agent and a NaN-weight agent fail their rows with the reason; a policy that
     raises mid-episode fails its row; a damaged v1 ANFIS too; every other row is written."""
-    from baselines import benchmark, v1_scoring
     from baselines.policies import CallablePolicy
+    from baselines.scoring import benchmark, v1_scoring
 
     def explode(obs):
         raise RuntimeError("boom")
@@ -196,7 +196,7 @@ def test_the_evaluator_cli_honours_or_refuses_each_flag_on_v1(tmp_path):
     written = json.loads((out / f"{V1_ID}.json").read_text())
     assert set(written["rows"]) == {"constant-drift", "no-avoidance"}
     assert written["command"] == (
-        "python -m baselines.benchmark evaluate --policies constant-drift no-avoidance --no-figures"
+        "python -m baselines.scoring.benchmark evaluate --policies constant-drift no-avoidance --no-figures"
     )
     assert not (out / "figures").exists()
     for bad in (["--episodes", "3"], ["--task", "random"], ["--policies", "nonexistent"]):
@@ -223,7 +223,7 @@ def test_a_written_table_holds_nothing_that_depends_on_the_machine(tmp_path):
     versions or timings (those go to ``<stem>.run.json``, which git ignores)."""
     import re
 
-    from baselines import benchmark
+    from baselines.scoring import benchmark
 
     benchmark.evaluate(tmp_path, rows=["constant-drift"], figures=False, progress=False)
     assert not _keys(json.loads((tmp_path / f"{V1_ID}.json").read_text())) & MACHINE_KEYS
@@ -237,7 +237,7 @@ def test_the_v1_evaluator_shows_progress_and_runs_torch_on_one_thread(tmp_path, 
     """It ran 27 minutes silent on a busy machine, its torch models on every core."""
     import torch
 
-    from baselines import benchmark
+    from baselines.scoring import benchmark
 
     torch.set_num_threads(2)
     benchmark.evaluate(tmp_path, rows=["constant-drift", "anfis-v1"], figures=False)

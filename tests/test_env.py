@@ -563,7 +563,7 @@ def test_is_success_at_the_end_is_the_leaderboards_success(env_id):
     """``info["is_success"]`` (as Gymnasium-Robotics and panda-gym set it; SB3 logs it as the
     success rate) at an episode's last step is the leaderboard's success."""
     from baselines.policies import AnalyticGradientPolicy, ConstantPolicy, NoAvoidancePolicy
-    from baselines.v1_scoring import rollout
+    from baselines.scoring.v1_scoring import rollout
 
     v1 = env_id.endswith("v1")
     policies = [AnalyticGradientPolicy(300.0 if v1 else 75.0), NoAvoidancePolicy(), ConstantPolicy(0.03)]

@@ -47,8 +47,10 @@ def test_the_contracts_hold():
         ("redundant_env/control/computed_torque.py", "from . import adaptive", "control:"),
         ("redundant_env/tasks/circle.py", "from . import suite", "tasks:"),
         ("redundant_env/envs/episode.py", "from . import env", "envs:"),
-        ("baselines/metrics.py", "from redundant_env.engine import _compiled", "Private modules"),
-        ("baselines/agents.py", "from . import evaluate", "No import cycles"),
+        ("baselines/scoring/metrics.py", "from redundant_env.engine import _compiled", "Private modules"),
+        ("baselines/scoring/metrics.py", "from . import rows", "No import cycles"),
+        ("baselines/policies.py", "from . import scoring", "baselines in layers"),
+        ("baselines/agents/store.py", "from ..training import train", "baselines in layers"),
     ],
 )
 def test_a_back_edge_breaks_the_build(tmp_path, module, line, contract):

@@ -28,7 +28,7 @@ BAD_ACTIONS = [
 @pytest.mark.parametrize("actions", BAD_ACTIONS, ids=lambda a: f"{a.dtype}{a.shape}")
 def test_the_sb3_adapter_refuses_what_the_env_refuses(actions):
     pytest.importorskip("stable_baselines3")
-    from baselines.sb3_vec import NativeVecEnv
+    from baselines.training.sb3_vec import NativeVecEnv
 
     venv = gym.make_vec("RedundantPuma-v1", num_envs=4)
     venv.reset(seed=0)
@@ -44,7 +44,7 @@ def test_the_sb3_adapter_refuses_what_the_env_refuses(actions):
 def test_the_sb3_adapter_keeps_float64_actions_finite():
     """``1e300`` is a finite action that the env clips to 1; a float32 cast made it ``inf``."""
     pytest.importorskip("stable_baselines3")
-    from baselines.sb3_vec import NativeVecEnv
+    from baselines.training.sb3_vec import NativeVecEnv
 
     env = NativeVecEnv("RedundantPuma-v1", num_envs=2)
     env.seed(0)

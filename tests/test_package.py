@@ -12,8 +12,8 @@ import redundant_env
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPTS = {
     "redundant-puma-evaluate": "baselines.evaluate:main",
-    "redundant-puma-train": "baselines.train:main",
-    "redundant-puma-sweep": "baselines.sweep:main",
+    "redundant-puma-train": "baselines.training.train:main",
+    "redundant-puma-sweep": "baselines.tuning.sweep:main",
     "redundant-puma-agents": "baselines.agents:main",
     "redundant-puma-demo": "redundant_env.demo:main",
     "redundant-puma-anfis-train": "anfis.train:main",

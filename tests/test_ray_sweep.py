@@ -1,4 +1,4 @@
-"""``baselines.ray_sweep``: a local Ray sweep gathers its trials, skips them when rerun, records
+"""``baselines.training.ray_sweep``: a local Ray sweep gathers its trials, skips them when rerun, records
 and retries failures, and refuses to overwrite another trial's folder."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import pytest
 pytest.importorskip("ray", reason='the Ray sweep needs the tune extra: pip install "redundant-puma[tune]"')
 
 from baselines.agents import CONFIG_FILE, HISTORY_FILE, POLICY_FILE, load_policy
-from baselines.ray_sweep import SPACES, _parse_grid, plan, run_trials, split_setting, trial_key
-from baselines.train_settings import HYPERPARAMS_V1
+from baselines.training.ray_sweep import SPACES, _parse_grid, plan, run_trials, split_setting, trial_key
+from baselines.training.settings import HYPERPARAMS_V1
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +95,8 @@ def test_plan_grid_and_settings():
 def test_a_retried_trial_resumes_from_its_own_checkpoint(tmp_path):
     """A retry on the node of the first attempt continues its run (its own run folder, by trial
     key); a trial with other settings aimed at the same output folder starts afresh."""
-    from baselines.ray_sweep import _train_trial
-    from baselines.train import train
+    from baselines.training.ray_sweep import _train_trial
+    from baselines.training.train import train
 
     runs = tmp_path / "runs"
     (trial,) = plan(["sac"], [0], {"sac": 300}, eval_freq={"sac": 150})

@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
-from baselines.sb3_vec import NativeVecEnv
+from baselines.training.sb3_vec import NativeVecEnv
 
 
 def _dummy(env_id, n, **kw):

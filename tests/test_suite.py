@@ -293,7 +293,7 @@ def test_v0_leaderboards_regenerate_unchanged(board, task):
     from pathlib import Path
 
     from baselines.policies import classical_policies
-    from baselines.rows import run_episode
+    from baselines.scoring.rows import run_episode
 
     data = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / board).read_text())
     for policy in classical_policies():

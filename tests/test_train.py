@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from baselines import agents as ag
-from baselines import train as tr
 from baselines.policies import SB3Policy
-from baselines.rows import run_episode
+from baselines.scoring.rows import run_episode
+from baselines.training import train as tr
 
 ARGS = ["--algo", "sac", "--seed", "3", "--eval-freq", "200", "--no-progress"]
 
@@ -169,8 +169,8 @@ def test_a_run_shorter_than_the_evaluation_period_is_still_evaluated(tmp_path, c
 def test_shipped_v1_settings_are_the_committed_searches_best():
     import json
 
-    from baselines.ray_sweep import SEARCHES, SPACES, tuned
-    from baselines.train_settings import HYPERPARAMS_V1, V1_NUM_ENVS
+    from baselines.training.ray_sweep import SEARCHES, SPACES, tuned
+    from baselines.training.settings import HYPERPARAMS_V1, V1_NUM_ENVS
 
     searched = sorted(p.stem for p in SEARCHES.glob("*.json"))
     assert "ppo" in searched
@@ -184,13 +184,13 @@ def test_shipped_v1_settings_are_the_committed_searches_best():
 
 
 def test_rerunning_the_agents_sweep_retrains_nothing_until_the_settings_change(monkeypatch):
-    """The committed v1 agents are the trials of ``python -m baselines.ray_sweep run``: a rerun
+    """The committed v1 agents are the trials of ``python -m baselines.training.ray_sweep run``: a rerun
     finds every one finished; with other shipped settings each folder is another trial."""
     import pytest
 
-    from baselines import train_settings as train_mod
-    from baselines.ray_sweep import V1_AGENTS, _finished, plan
-    from baselines.train_settings import V1_TIMESTEPS
+    from baselines.training import settings as train_mod
+    from baselines.training.ray_sweep import V1_AGENTS, _finished, plan
+    from baselines.training.settings import V1_TIMESTEPS
 
     trials = plan(["ppo", "sac", "td3"], [0, 1, 2, 3, 4], V1_TIMESTEPS)
     assert all(_finished(V1_AGENTS, t) for t in trials)

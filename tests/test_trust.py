@@ -18,6 +18,7 @@ import pytest
 
 from baselines import agents as ag
 from baselines import evaluate as ev
+from baselines.agents import format as ag_format
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "leaderboards" / "agents" / "sac-seed0"
@@ -316,7 +317,7 @@ def test_a_folder_whose_name_and_config_disagree_is_refused(tmp_path):
 )
 @pytest.mark.parametrize("n_critics", [1, 3])
 def test_the_declared_shapes_are_those_sb3_builds(algo, net_arch, n_critics):
-    from baselines.policy_shapes import check_settings, expected_shapes
+    from baselines.agents.shapes import check_settings, expected_shapes
 
     second = "vf" if algo == "ppo" else "qf"
     if isinstance(net_arch, dict) and second not in net_arch:
@@ -324,14 +325,14 @@ def test_the_declared_shapes_are_those_sb3_builds(algo, net_arch, n_critics):
     env = gym.make("RedundantPuma-v1")
     kwargs = {"net_arch": net_arch} | ({} if algo == "ppo" else {"n_critics": n_critics})
     check_settings(algo, kwargs)
-    module, name = ag._POLICY_CLASSES[algo]
-    policy = ag._import(module, name)(env.observation_space, env.action_space, lambda _: 0.0, **kwargs)
+    module, name = ag_format._POLICY_CLASSES[algo]
+    policy = ag_format._import(module, name)(env.observation_space, env.action_space, lambda _: 0.0, **kwargs)
     built = {k: tuple(v.shape) for k, v in policy.state_dict().items()}
     assert built == expected_shapes(algo, kwargs, 24, 1)
 
 
 def test_every_shipped_agent_declares_the_network_its_file_holds():
-    from baselines.policy_shapes import expected_shapes, header_shapes
+    from baselines.agents.shapes import expected_shapes, header_shapes
 
     for root, obs_dim in ((ROOT / "leaderboards" / "agents", 21), (V1_SHIPPED, 24)):
         for algo, runs in ag.discover(root).items():

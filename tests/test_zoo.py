@@ -12,14 +12,14 @@ import sys
 import pytest
 import yaml
 
-from baselines.train_settings import HYPERPARAMS, SETTINGS_BY_ENV
-from baselines.zoo import ENV_IDS, ZOO_DIR, budget, render_yaml
+from baselines.training.settings import HYPERPARAMS, SETTINGS_BY_ENV
+from baselines.training.zoo import ENV_IDS, ZOO_DIR, budget, render_yaml
 
 
 @pytest.mark.parametrize("algo", sorted(HYPERPARAMS))
 def test_the_shipped_files_are_the_settings_table(algo):
     path = ZOO_DIR / f"{algo}.yml"
-    assert path.read_text() == render_yaml(algo), "run `python -m baselines.zoo --write`"
+    assert path.read_text() == render_yaml(algo), "run `python -m baselines.training.zoo --write`"
     data = yaml.safe_load(path.read_text())
     assert set(data) == set(ENV_IDS)
     for env_id, entry in data.items():
@@ -76,7 +76,7 @@ def test_training_leaves_the_settings_table_alone(tmp_path):
     """SB3 writes ``use_sde`` into the ``policy_kwargs`` it is given: training must pass a copy."""
     import copy
 
-    from baselines.train import train
+    from baselines.training.train import train
 
     before = copy.deepcopy(HYPERPARAMS)
     train("sac", 64, seed=0, run_dir=tmp_path / "run", eval_freq=64, checkpoint_freq=10_000, progress=False)

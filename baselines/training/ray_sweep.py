@@ -1,22 +1,22 @@
 """Agent sweeps on Ray: trials of (algorithm × seed × setting) on ``RedundantPuma-v1``.
 
-    python -m baselines.ray_sweep run    [--algos sac td3 ppo] [--seeds 0 1 2 3 4] [--timesteps N]
+    python -m baselines.training.ray_sweep run    [--algos sac td3 ppo] [--seeds 0 1 2 3 4] [--timesteps N]
                                          [--grid KEY=V1,V2 ...] [--address ADDR] [--out DIR]
-    python -m baselines.ray_sweep search --algo ppo [--samples 8] [--timesteps N]
+    python -m baselines.training.ray_sweep search --algo ppo [--samples 8] [--timesteps N]
                                          [--searcher optuna|random] [--scheduler asha|fifo]
 
 Needs the ``tune`` extra (``pip install "redundant-puma[tune]"``: ``ray[tune]`` and Optuna).
 
-**run** trains every trial as :func:`baselines.train.train` does, on the v1 train split, one CPU
+**run** trains every trial as :func:`baselines.training.train.train` does, on the v1 train split, one CPU
 per trial, as Ray tasks: on a local Ray instance (``ray.init()``, one trial per core) by default,
 on a cluster with ``--address`` (``auto`` or ``ray://host:10001``). A trial's setting is the
-algorithm's shipped one (:data:`baselines.train_settings.HYPERPARAMS_V1`) or, with ``--grid``, each point
+algorithm's shipped one (:data:`baselines.training.settings.HYPERPARAMS_V1`) or, with ``--grid``, each point
 of the grid over it. Each finished trial returns its artefacts to the driver (the best policy in
 the safe format, ``config.json``, ``history.json``: the files of :mod:`baselines.agents`, so no
 file system is shared with the workers), which writes them, one folder at a time (a temporary
 folder, then a rename), to ``<out>/<algo>-seed<S>/`` (``--grid``:
 ``<out>/<algo>-<setting>/<algo>-seed<S>/``); ``<out>`` defaults to ``leaderboards/agents/v1``,
-where ``python -m baselines.benchmark evaluate`` finds them. ``sweep.json`` in ``<out>`` records
+where ``python -m baselines.scoring.benchmark evaluate`` finds them. ``sweep.json`` in ``<out>`` records
 every trial's status.
 
 * **Rerunning skips finished trials**: a trial is finished when its folder holds a
@@ -29,7 +29,7 @@ every trial's status.
   runs where the first attempt ran (``<runs>/<folder>.<trial key>/``, the trial's own); a
   trial that still fails is recorded as failed, and the next run of the command trains it again.
 
-**search** tunes one algorithm with Ray Tune (:mod:`baselines.ray_search`).
+**search** tunes one algorithm with Ray Tune (:mod:`baselines.training.ray_search`).
 """
 
 from __future__ import annotations
@@ -51,13 +51,13 @@ from typing import Any
 from redundant_env.files import atomic_write_text, folder_mode
 from redundant_env.provenance import git_commit, versions
 
-from .agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
+from ..agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
+from ..scoring.v1_scoring import V1_ID
 from .ray_search import SEARCHES, SPACES, _ray, search, split_setting, tuned
-from .v1_scoring import V1_ID
 
 __all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search", "trial_key", "tuned"]
 
-#: Where the v1 agents are shipped (``python -m baselines.benchmark evaluate`` reads them).
+#: Where the v1 agents are shipped (``python -m baselines.scoring.benchmark evaluate`` reads them).
 V1_AGENTS = AGENTS / "v1"
 
 
@@ -106,7 +106,7 @@ def plan(
     eval_freq: dict[str, int] | None = None,
 ) -> list[Trial]:
     """The trials of a run: every algorithm × grid point (or the shipped setting) × seed."""
-    from .train_settings import HYPERPARAMS_V1
+    from .settings import HYPERPARAMS_V1
 
     out: list[Trial] = []
     for algo in algos:
@@ -213,7 +213,7 @@ def run_trials(
     runs: Path = Path("runs") / "ray",
     address: str | None = None,
     retries: int = 1,
-    command: str = "python -m baselines.ray_sweep run",
+    command: str = "python -m baselines.training.ray_sweep run",
     num_cpus: int | None = None,
 ) -> dict[str, Any]:
     """Run the trials that ``out`` does not hold yet on Ray; gather each finished one into
@@ -289,9 +289,11 @@ def _merge_record(
 
 
 def _parser() -> argparse.ArgumentParser:
-    from .train_settings import HYPERPARAMS_V1
+    from .settings import HYPERPARAMS_V1
 
-    ap = argparse.ArgumentParser(prog="python -m baselines.ray_sweep", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m baselines.training.ray_sweep", description=__doc__.split("\n")[0]
+    )
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="train algorithm × seed × setting trials and gather them")
     r.add_argument("--algos", nargs="+", default=sorted(HYPERPARAMS_V1), choices=sorted(HYPERPARAMS_V1))
@@ -326,8 +328,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def _steps(ap: argparse.ArgumentParser, items: Sequence[str]) -> dict[str, int]:
     """Env-steps per algorithm from ``--timesteps`` (``N`` for all, ``ALGO=N`` for one) over
-    each algorithm's default (:data:`baselines.train_settings.V1_TIMESTEPS`)."""
-    from .train_settings import V1_TIMESTEPS
+    each algorithm's default (:data:`baselines.training.settings.V1_TIMESTEPS`)."""
+    from .settings import V1_TIMESTEPS
 
     steps = dict(V1_TIMESTEPS)
     for item in items:
@@ -348,7 +350,7 @@ def _steps(ap: argparse.ArgumentParser, items: Sequence[str]) -> dict[str, int]:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = _parser()
     a = ap.parse_args(argv)
-    command = "python -m baselines.ray_sweep " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m baselines.training.ray_sweep " + " ".join(argv if argv is not None else sys.argv[1:])
     if a.command == "search":
         rec = search(
             a.algo,

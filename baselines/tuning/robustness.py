@@ -1,4 +1,5 @@
-"""The tracking controllers under random actions on perturbed plants: ``python -m baselines.robustness``.
+"""The tracking controllers under random actions on perturbed plants
+(``python -m baselines.tuning.robustness``).
 
 A stress test, not a score: every episode runs uniform random actions (the same sequence for
 every controller), through the vector env, on the perturbed plants of ``RedundantPuma-v1``
@@ -38,7 +39,7 @@ from redundant_env.files import atomic_write_group
 from redundant_env.layout import H_MAX
 from redundant_env.provenance import RUN_SUFFIX, run_record
 
-from .runtime import Progress
+from ..scoring.runtime import Progress
 
 __all__ = ["CASES", "LAWS", "compare", "main", "random_action_episodes"]
 
@@ -167,7 +168,9 @@ def render(res: dict[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baselines.robustness", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m baselines.tuning.robustness", description=__doc__.split("\n")[0]
+    )
     ap.add_argument("--episodes", type=int, default=500, help="episodes per controller, plant and env")
     ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     ap.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
@@ -176,7 +179,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--episodes must be >= 1")
     t0 = time.perf_counter()
     res = run(args.episodes, progress=not args.no_progress)
-    command = "python -m baselines.robustness"
+    command = "python -m baselines.tuning.robustness"
     command += "" if args.episodes == 500 else f" --episodes {args.episodes}"
     res["command"] = command
     text = render(res)

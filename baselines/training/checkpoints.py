@@ -18,7 +18,7 @@ from typing import Any
 
 from redundant_env.files import atomic_path, atomic_write_text, recover
 
-from .agents import POLICY_FILE
+from ..agents import POLICY_FILE
 
 __all__ = ["BEST_RECORD", "KEEP", "Checkpoints", "Clock", "forget_best_after"]
 

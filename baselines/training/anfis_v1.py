@@ -1,9 +1,9 @@
 """Train the ANFIS of ``RedundantPuma-v1`` on the train split and save it.
 
-    python -m baselines.anfis_v1 [--out anfis/models/v1.json]
+    python -m baselines.training.anfis_v1 [--out anfis/models/v1.json]
 
 Data: the states visited by the multi-criterion law (:class:`baselines.policies.MultiCriterionPolicy`
-at its swept setting, :data:`baselines.benchmark.SETTINGS`) on train tasks 0–31, and on tasks
+at its swept setting, :data:`baselines.scoring.benchmark.SETTINGS`) on train tasks 0–31, and on tasks
 32–63 with Gaussian noise (σ = 0.05 of the action) added to its actions so that the data also
 cover states next to its path; every sixth agent step. The target at each state is the law's
 null-space speed ``s`` (rad/s). Check data: train tasks 64–79 (noise σ = 0.02). The test split
@@ -28,8 +28,8 @@ from anfis.policy import MODELS, shape_inputs
 from anfis.train import hybrid_train
 from redundant_env.layout import MAX_SELF_MOTION_SPEED
 
-from .policies import MultiCriterionPolicy
-from .v1_scoring import SETTINGS
+from ..policies import MultiCriterionPolicy
+from ..scoring.v1_scoring import SETTINGS
 
 __all__ = ["collect", "main", "train"]
 
@@ -87,7 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=MODELS / "v1.json")
     a = ap.parse_args(argv)
     net, info = train()
-    net.save(a.out, extra={"command": "python -m baselines.anfis_v1", "target": "multi-criterion", **info})
+    net.save(
+        a.out, extra={"command": "python -m baselines.training.anfis_v1", "target": "multi-criterion", **info}
+    )
     rel = info["check_rmse_relative"]
     print(f"{a.out}: check RMSE {info['check_rmse_rad_s']:.3f} rad/s ({rel:.0%} of the spread)")
     return 0

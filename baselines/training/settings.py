@@ -1,9 +1,9 @@
 """The training settings of each env version: the SB3 settings tables, the budgets, and a
 :class:`TrainSpec` per env id (its settings, budget, training env, evaluation and run folder).
 
-:func:`baselines.train.train` reads everything env-specific from the spec of its ``env_id``
-(:data:`TRAIN_SPECS`); rl-zoo3's files (:mod:`baselines.zoo`) and the Ray sweep
-(:mod:`baselines.ray_sweep`) read the same tables.
+:func:`baselines.training.train.train` reads everything env-specific from the spec of its ``env_id``
+(:data:`TRAIN_SPECS`); rl-zoo3's files (:mod:`baselines.training.zoo`) and the Ray sweep
+(:mod:`baselines.training.ray_sweep`) read the same tables.
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .leaderboard import ENV_ID
-from .metrics import iqm
-from .policies import SB3Policy
-from .rows import run_episode
-from .v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
+from ..policies import SB3Policy
+from ..scoring.leaderboard import ENV_ID
+from ..scoring.metrics import iqm
+from ..scoring.rows import run_episode
+from ..scoring.v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
 
 __all__ = [
     "HYPERPARAMS",
@@ -60,7 +60,7 @@ HYPERPARAMS: dict[str, dict[str, Any]] = {
     },
 }
 #: The settings on ``RedundantPuma-v1`` (the train split): the best of each algorithm's search
-#: (``python -m baselines.ray_sweep search``, ``leaderboards/searches/<algo>.json``; a test checks
+#: (``python -m baselines.training.ray_sweep search``, ``leaderboards/searches/<algo>.json``; a test checks
 #: that they agree) over the search's starting point, v0's settings (PPO: ``n_steps`` 256 and
 #: ``batch_size`` 256 per env of :data:`V1_NUM_ENVS`).
 HYPERPARAMS_V1: dict[str, dict[str, Any]] = {
@@ -88,7 +88,7 @@ SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
     ENV_ID: HYPERPARAMS,
     V1_ID: HYPERPARAMS_V1,
 }
-#: Env-steps of each algorithm's v1 agents (``python -m baselines.ray_sweep run``).
+#: Env-steps of each algorithm's v1 agents (``python -m baselines.training.ray_sweep run``).
 V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
 #: Default number of training arms on v1 per algorithm (one compiled vector env).
 V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
@@ -162,7 +162,7 @@ class TrainSpec:
         make_env: ``(env_id, num_envs, seed, env_kwargs) -> VecEnv``.
         evaluator: ``(env_id, env_kwargs) -> (model -> metrics)``, the callback's evaluation.
         eval_record: what the evaluation ran on, for the run's config.
-        cli: the flag ``python -m baselines.train`` needs for this env (``""``: the default).
+        cli: the flag ``python -m baselines.training.train`` needs for this env (``""``: the default).
     """
 
     env_id: str

@@ -1,4 +1,4 @@
-"""The sweep behind the tracking controllers' gains: ``python -m baselines.control_sweep``.
+"""The sweep behind the tracking controllers' gains: ``python -m baselines.tuning.control_sweep``.
 
 * ``pid``: the integral gain ``K_i`` ∈ :data:`INTEGRAL_GAINS` (s⁻³) × the anti-windup bound
   ∈ :data:`INTEGRAL_LIMITS` (m·s), at the computed-torque gains ``Kp = 400 s⁻²``, ``Kv = 40 s⁻¹``
@@ -41,13 +41,13 @@ from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
 from redundant_env.tuned import write_tuned
 
-from .leaderboard import ENV_ID
-from .metrics import iqm
-from .policies import AnalyticGradientPolicy
-from .rows import run_episode
-from .runtime import Progress
+from ..policies import AnalyticGradientPolicy
+from ..scoring.leaderboard import ENV_ID
+from ..scoring.metrics import iqm
+from ..scoring.rows import run_episode
+from ..scoring.runtime import Progress
 
-COMMAND = "python -m baselines.control_sweep"
+COMMAND = "python -m baselines.tuning.control_sweep"
 
 __all__ = [
     "ADAPTATION_GAINS",
@@ -227,7 +227,9 @@ def render(res: dict[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baselines.control_sweep", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m baselines.tuning.control_sweep", description=__doc__.split("\n")[0]
+    )
     ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument(

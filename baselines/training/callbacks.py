@@ -12,10 +12,10 @@ import numpy as np
 
 from redundant_env.files import atomic_path, atomic_write_text
 
-from .agents import HISTORY_FILE, POLICY_FILE, save_policy
+from ..agents import HISTORY_FILE, POLICY_FILE, save_policy
+from ..scoring.leaderboard import ENV_ID
 from .checkpoints import BEST_RECORD, Checkpoints, Clock
-from .leaderboard import ENV_ID
-from .train_settings import train_spec
+from .settings import train_spec
 
 __all__ = ["BEST_RECORD", "make_callbacks"]
 

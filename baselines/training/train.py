@@ -1,25 +1,25 @@
 """Train stable-baselines3 agents on ``RedundantPuma-v0`` or ``-v1`` and ship them to the leaderboard.
 
-    python -m baselines.train --algo sac --timesteps 50000 --seed 0 [--num-envs 1]
+    python -m baselines.training.train --algo sac --timesteps 50000 --seed 0 [--num-envs 1]
                               [--run-dir runs/sac-seed0] [--ship leaderboards/agents]
                               [--resume [--allow-empty-buffer]]
-    python -m baselines.train --env RedundantPuma-v1 --algo ppo --timesteps 500000 --seed 0
+    python -m baselines.training.train --env RedundantPuma-v1 --algo ppo --timesteps 500000 --seed 0
                               [--ship leaderboards/agents/v1]
-    python -m baselines.train --plot            # the learning-curve figure of the shipped v0 agents
+    python -m baselines.training.train --plot            # the learning-curve figure of the shipped v0 agents
 
 On ``RedundantPuma-v1`` a run trains on the train split (tasks drawn at each reset) in
-:class:`baselines.sb3_vec.NativeVecEnv` (``--num-envs`` arms in one compiled call; default
+:class:`baselines.training.sb3_vec.NativeVecEnv` (``--num-envs`` arms in one compiled call; default
 :data:`V1_NUM_ENVS`), with the settings :data:`HYPERPARAMS_V1` (the best of the searches of
-``python -m baselines.ray_sweep search``), and its evaluation callback scores the IQM of the
+``python -m baselines.training.ray_sweep search``), and its evaluation callback scores the IQM of the
 returns on the train tasks :data:`V1_EVAL_SEEDS` (one vector env, deterministic actions); the
-test split is never seen. ``python -m baselines.ray_sweep run`` runs the v1 agents' seeds.
+test split is never seen. ``python -m baselines.training.ray_sweep run`` runs the v1 agents' seeds.
 
 SAC, TD3 and PPO share one code path; their settings are :data:`HYPERPARAMS` (one table, here).
 A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints (``checkpoints/``),
 ``best_policy.safetensors`` and ``best_model.zip`` (the best by the leaderboard's primary
 score), ``config.json`` and ``history.json``. Every ``--eval-freq`` steps an evaluation callback
 plays the default task on a separate env with the leaderboard's own episode metrics
-(:func:`baselines.rows.run_episode`), logs them and keeps the best model. ``--ship`` copies
+(:func:`baselines.scoring.rows.run_episode`), logs them and keeps the best model. ``--ship`` copies
 the best policy's weights, ``config.json`` (algo, settings, the policy's constructor settings,
 seeds, steps, wall time, versions, git commit) and ``history.json`` to
 ``<ship>/<algo>-seed<S>/`` in the format of :mod:`baselines.agents` (no pickle), where
@@ -60,7 +60,7 @@ import redundant_env  # noqa: F401
 from redundant_env.files import atomic_path, atomic_write_text
 from redundant_env.provenance import git_commit, versions
 
-from .agents import (
+from ..agents import (
     AGENTS,
     CONFIG_FILE,
     HISTORY_FILE,
@@ -68,11 +68,11 @@ from .agents import (
     policy_settings,
     save_policy,
 )
+from ..scoring.curves import plot_learning_curves
+from ..scoring.leaderboard import ENV_ID
+from .callbacks import BEST_RECORD, make_callbacks
 from .checkpoints import KEEP, Checkpoints, Clock, forget_best_after
-from .curves import plot_learning_curves
-from .leaderboard import ENV_ID
-from .train_callbacks import BEST_RECORD, make_callbacks
-from .train_settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, train_spec
+from .settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, train_spec
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 
@@ -110,7 +110,7 @@ def train(
     command: str | None = None,
     on_eval: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Train (or resume) one agent on ``env_id`` (its :class:`~baselines.train_settings.TrainSpec`:
+    """Train (or resume) one agent on ``env_id`` (its :class:`~baselines.training.settings.TrainSpec`:
     the training env, settings, evaluation); returns its config (also written to ``run_dir``).
 
     ``hyperparams``: SB3 keyword arguments over the env's defaults; ``env_kwargs``: the env's
@@ -144,9 +144,8 @@ def train(
     _learn(model, env, remaining, callbacks, progress, resume, checkpoints, clock)
     _save_final(model, run_dir, checkpoints, clock)
     config = _config(algo, env_id, env_kwargs, seed, num_envs, settings, model, eval_freq, clock, history)
-    cli = (
-        f"python -m baselines.train --algo {algo} --timesteps {timesteps} --seed {seed} --num-envs {num_envs}"
-    )
+    cli = f"python -m baselines.training.train --algo {algo} --timesteps {timesteps} --seed {seed}"
+    cli += f" --num-envs {num_envs}"
     config.update(command=command or cli + spec.cli, git_commit=git_commit(), versions=versions())
     atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
     atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
@@ -275,7 +274,9 @@ def ship(run_dir: Path, dest: Path = AGENTS) -> Path:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m baselines.training.train", description=__doc__.split("\n")[0]
+    )
     ap.add_argument("--algo", default="sac", choices=sorted(HYPERPARAMS))
     ap.add_argument("--timesteps", type=int, default=50_000)
     ap.add_argument("--seed", type=int, default=0)

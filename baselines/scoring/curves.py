@@ -1,6 +1,6 @@
 """The learning curves of the shipped agents, against the classical rows of the leaderboard: the
-v0 figure (``python -m baselines.train --plot``) and the v1 curves with their data
-(``python -m baselines.benchmark curves``)."""
+v0 figure (``python -m baselines.training.train --plot``) and the v1 curves with their data
+(``python -m baselines.scoring.benchmark curves``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 from redundant_env.files import atomic_savefig, atomic_write_group, figure_png, read_consistent
 from redundant_env.provenance import RUN_SUFFIX, run_record
 
-from .agents import AGENTS, LEADERBOARDS
+from ..agents import AGENTS, LEADERBOARDS
 from .leaderboard import ENV_ID
 from .metrics import bootstrap_iqm
 from .runtime import one_torch_thread
@@ -115,7 +115,7 @@ def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
     seeds of their score (the IQM of the returns on the train tasks of
     :data:`V1_EVAL_SEEDS`) with its 95 % bootstrap CI over seeds; and the
     classical rows' and the ANFIS's score on the same train tasks (their horizontal lines)."""
-    from .agents import discover, read_json
+    from ..agents import discover, read_json
     from .metrics import iqm
 
     root = Path(agents) if agents is not None else v1_agents_folder()
@@ -141,12 +141,12 @@ def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
 
 
 def write_curves(out: Path) -> dict[str, Any]:
-    """``python -m baselines.benchmark curves``: the shipped v1 agents' learning curves (IQM over
+    """``python -m baselines.scoring.benchmark curves``: the shipped v1 agents' learning curves (IQM over
     seeds, 95 % CIs) against the classical rows on the same train tasks, as JSON and a figure."""
     from .curves import plot_v1_learning_curves
 
     data = v1_learning_curves()
-    data["command"] = "python -m baselines.benchmark curves"
+    data["command"] = "python -m baselines.scoring.benchmark curves"
     stem = f"{V1_ID}-learning-curves"
     fig = plot_v1_learning_curves(data, f"{V1_ID}: agents (train split) against the classical rows")
     atomic_write_group(

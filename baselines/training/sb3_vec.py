@@ -6,7 +6,7 @@ one after the other. :class:`NativeVecEnv` puts the project's Gymnasium vector e
 
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
-    from baselines.sb3_vec import NativeVecEnv
+    from baselines.training.sb3_vec import NativeVecEnv
 
     env = VecMonitor(NativeVecEnv("RedundantPuma-v1", num_envs=64))
     PPO("MlpPolicy", env, seed=0).learn(100_000)

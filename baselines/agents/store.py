@@ -33,7 +33,7 @@ import gymnasium as gym
 
 from redundant_env.files import atomic_write_text
 
-from .agent_format import (
+from .format import (
     _FOLDER,
     _POLICY_CLASSES,
     AGENTS,
@@ -49,7 +49,7 @@ from .agent_format import (
     read_json,
     save_policy,
 )
-from .policy_shapes import check_settings, expected_shapes, header_shapes
+from .shapes import check_settings, expected_shapes, header_shapes
 
 __all__ = [
     "AGENTS",
@@ -236,7 +236,7 @@ def import_sb3_zip(
     """Convert an SB3 ``.zip`` into a shipped agent folder ``dest/<algo>-seed<S>/``.
 
     **Unpickles the zip**: only for files you made or trust. A ``config.json`` beside the zip
-    (as :mod:`baselines.train` writes) supplies ``algo``, ``seed``, ``env_id`` and the
+    (as :mod:`baselines.training.train` writes) supplies ``algo``, ``seed``, ``env_id`` and the
     provenance, and a ``history.json`` beside it is copied. The env is ``env_id`` (checked
     against the model's observation space), the config's, or the one whose observation space
     the model's has (v0: 21 features, v1: 24).

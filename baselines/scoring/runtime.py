@@ -7,7 +7,7 @@ stays clean); ``--no-progress`` turns it off.
 :func:`one_torch_thread`: the evaluators run small networks (two layers of 64–128) one batch per
 step, where torch's threads cost more than they give and fight other work for the cores: one
 PPO agent on 10 tasks took 12.6 s with one thread and 75.3 s with two on a busy 2-core
-machine. Training sets the same (``baselines.train``).
+machine. Training sets the same (``baselines.training.train``).
 """
 
 from __future__ import annotations

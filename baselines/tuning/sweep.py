@@ -1,4 +1,4 @@
-"""The documented sweeps behind the baselines' parameters: ``python -m baselines.sweep``.
+"""The documented sweeps behind the baselines' parameters: ``python -m baselines.tuning.sweep``.
 
 * ``analytic-gradient``: α ∈ :data:`ALPHAS` (rad/s per m²/rad of n·∇h);
 * ``damped-least-squares``: λ_max ∈ :data:`LAMBDAS` (m) × h_t ∈ :data:`THRESHOLDS` (m²);
@@ -29,12 +29,12 @@ from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
 from redundant_env.tuned import write_tuned
 
-from .leaderboard import ENV_ID
-from .policies import AnalyticGradientPolicy, ConstantPolicy, DampedLeastSquaresPolicy
-from .rows import run_episode
-from .runtime import Progress
+from ..policies import AnalyticGradientPolicy, ConstantPolicy, DampedLeastSquaresPolicy
+from ..scoring.leaderboard import ENV_ID
+from ..scoring.rows import run_episode
+from ..scoring.runtime import Progress
 
-COMMAND = "python -m baselines.sweep"
+COMMAND = "python -m baselines.tuning.sweep"
 
 ALPHAS = (10.0, 25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0, 1000.0)
 LAMBDAS = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
@@ -141,7 +141,7 @@ def render(res: dict[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baselines.sweep", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m baselines.tuning.sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument(

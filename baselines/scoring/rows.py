@@ -3,7 +3,7 @@
 An :class:`Entry` is a row: a name, a loader that builds its policies (one per stratum, e.g. per
 training seed) when the row runs, not before, and a note. :func:`available_entries` lists every
 row the evaluator knows without reading any artefact. :func:`run_episode` runs one episode of a
-policy and returns its metrics (:func:`baselines.metrics.episode_metrics`) and, for the figures,
+policy and returns its metrics (:func:`baselines.scoring.metrics.episode_metrics`) and, for the figures,
 an agent-rate trace.
 """
 
@@ -21,9 +21,9 @@ import numpy as np
 from redundant_env.envs.env import RedundantPumaEnv
 from redundant_env.layout import H_MAX, STEP
 
-from .agents import AGENTS
+from ..agents import AGENTS
+from ..policies import Policy, SB3Policy, classical_policies
 from .metrics import episode_metrics
-from .policies import Policy, SB3Policy, classical_policies
 
 __all__ = ["AgentTrace", "Entry", "anfis_models", "available_entries", "puma", "run_episode", "shown"]
 
@@ -138,7 +138,7 @@ def _anfis_loader(models: Path, files: tuple[str, ...], build: str) -> Callable[
 
 def _agent_loader(algo: str, runs: list[tuple[str, Path]], agents: Path) -> Callable[[], list[Policy]]:
     def load() -> list[Policy]:
-        from .agents import load_policy
+        from ..agents import load_policy
 
         return [SB3Policy(load_policy(folder, agents)[0], f"{algo}-seed{seed}") for seed, folder in runs]
 
@@ -153,7 +153,7 @@ def available_entries(agents: Path = AGENTS, models: Path | None = None) -> dict
     algorithm, its training seeds as strata), found by folder name (``<algo>-seed<S>``) in the
     safe format of :mod:`baselines.agents`.
     """
-    from .agents import discover
+    from ..agents import discover
 
     models = anfis_models() if models is None else Path(models)
     entries = {p.name: Entry.single(p) for p in classical_policies()}

@@ -10,7 +10,7 @@ tasks are given by seed, ``reset(options={"task_seeds": …})``, so every row se
 tasks); per episode the return (the primary score), success (no termination and ``min h >= 5 %``
 of ``h_max``, as the env's ``info["is_success"]``), ``min h``, and the means of the score's
 terms. :func:`summarize_row`: the IQM of the returns with its 95 % percentile-bootstrap CI
-(:func:`baselines.metrics.bootstrap_iqm`, ``scipy.stats.bootstrap``; an agent row's training
+(:func:`baselines.scoring.metrics.bootstrap_iqm`, ``scipy.stats.bootstrap``; an agent row's training
 seeds are its strata), the success fraction, and the probability of improvement over
 ``analytic-gradient``, ``P(X > Y) + ½ P(X = Y)`` over pairs of episodes (the Mann–Whitney ``U``
 divided by ``n m``, ``scipy.stats.mannwhitneyu``).
@@ -34,8 +34,7 @@ from redundant_env.envs.spec import V1
 from redundant_env.layout import H_MAX, METRICS
 from redundant_env.tasks.suite import SPLITS
 
-from .metrics import bootstrap_iqm, wilson_interval
-from .policies import (
+from ..policies import (
     AnalyticGradientPolicy,
     ConstantPolicy,
     DampedLeastSquaresPolicy,
@@ -44,6 +43,7 @@ from .policies import (
     Policy,
     RandomPolicy,
 )
+from .metrics import bootstrap_iqm, wilson_interval
 from .rows import anfis_models
 
 __all__ = [
@@ -68,7 +68,7 @@ __all__ = [
 V1_ID = "RedundantPuma-v1"
 #: Success: the episode runs to its end and ``min h`` stays above this fraction of ``h_max``.
 SINGULAR_FRACTION = V1.success_min_h_fraction
-#: The best setting of each swept row on the train split (``python -m baselines.benchmark sweep``).
+#: The best setting of each swept row on the train split (``python -m baselines.scoring.benchmark sweep``).
 SETTINGS: dict[str, dict[str, float]] = {
     "analytic-gradient": {"alpha": 300.0},
     "multi-criterion": {"alpha": 150.0, "k": 1.0},
@@ -91,7 +91,7 @@ _MAKERS: dict[str, Callable[..., Policy]] = {
     "damped-least-squares": DampedLeastSquaresPolicy,
 }
 #: The train tasks that an agent's training evaluation scores (IQM of their returns,
-#: ``baselines.train``); the classical rows were tuned on train tasks 0–31.
+#: ``baselines.training.train``); the classical rows were tuned on train tasks 0–31.
 V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
 #: Test seeds of the leaderboard: two disjoint sets of 30 (the ranking must agree on both).
 TEST_SETS = {
@@ -114,7 +114,7 @@ def classical_rows(controller: str = "pinv") -> list[Policy]:
 
 
 def learned_rows(models: Path | None = None) -> list[Policy]:
-    """The learned rows whose files exist: the ANFIS of ``python -m baselines.anfis_v1``."""
+    """The learned rows whose files exist: the ANFIS of ``python -m baselines.training.anfis_v1``."""
     from anfis.policy import MODELS, V1Policy
 
     folder = MODELS if models is None else Path(models)
@@ -122,8 +122,8 @@ def learned_rows(models: Path | None = None) -> list[Policy]:
 
 
 def v1_agents_folder() -> Path:
-    """Where the shipped v1 agents are (``python -m baselines.ray_sweep run`` gathers them there)."""
-    from .agents import AGENTS
+    """Where the shipped v1 agents are (``python -m baselines.training.ray_sweep run`` gathers them there)."""
+    from ..agents import AGENTS
 
     return AGENTS / "v1"
 
@@ -133,8 +133,8 @@ RowLoader = Callable[[], list[tuple[int | None, Policy]]]
 
 
 def _load_agents(algo: str, runs: list[tuple[str, Path]], root: Path) -> list[tuple[int | None, Policy]]:
-    from .agents import load_policy
-    from .policies import SB3Policy
+    from ..agents import load_policy
+    from ..policies import SB3Policy
 
     out: list[tuple[int | None, Policy]] = []
     for seed, folder in runs:
@@ -160,7 +160,7 @@ def v1_rows(
     fails its own row): the classical rows at their swept settings, ``anfis-v1`` if
     ``models/v1.json`` exists (default ``anfis/models``), one row per agent algorithm in
     ``agents`` (default ``leaderboards/agents/v1``; folders found by name, nothing opened)."""
-    from .agents import discover
+    from ..agents import discover
 
     rows: dict[str, RowLoader] = {p.name: functools.partial(_single, p) for p in classical_rows(controller)}
     folder = anfis_models() if models is None else Path(models)
@@ -175,7 +175,7 @@ def v1_rows(
 def agent_rows(agents: Path | None = None) -> dict[str, list[tuple[int, Policy]]]:
     """``{algo: [(training seed, policy), ...]}`` of the shipped v1 agents (safe format,
     :func:`baselines.agents.load_policy`), loaded now; one leaderboard row per algorithm."""
-    from .agents import discover
+    from ..agents import discover
 
     root = Path(agents) if agents is not None else v1_agents_folder()
     return {

@@ -1,4 +1,4 @@
-"""Copy the generated leaderboard tables into the README: ``python -m baselines.readme_tables``.
+"""Copy the generated leaderboard tables into the README: ``python -m baselines.scoring.readme_tables``.
 
 The README embeds each table between ``<!-- table:FILE -->`` and ``<!-- /table -->`` markers,
 ``FILE`` being a Markdown file under ``leaderboards/`` (``FILE#Section``: its section

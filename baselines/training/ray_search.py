@@ -1,15 +1,15 @@
-"""Hyperparameter search on Ray Tune (``python -m baselines.ray_sweep search``) and what the
+"""Hyperparameter search on Ray Tune (``python -m baselines.training.ray_sweep search``) and what the
 sweep's runs share with it: the search spaces, a setting's split into SB3 arguments and the
 number of envs, and the best setting of a search record.
 
 **search** tunes one algorithm on the train split with Ray Tune: Optuna's TPE sampler
 (``--searcher optuna``; ``random`` samples the same space uniformly) over :data:`SPACES`, with
 ASHA early stopping (``--scheduler asha``) on the primary score of the evaluation callback (IQM
-of the returns on train tasks :data:`baselines.train.V1_EVAL_SEEDS`). The test split is never
+of the returns on train tasks :data:`baselines.scoring.v1_scoring.V1_EVAL_SEEDS`). The test split is never
 used. Results go to ``<out>/<algo>.json`` and ``.md`` (every trial's setting, score and curve,
 and the best setting); rerunning the command resumes an interrupted search
 (``Tuner.restore``, errored trials rerun). The shipped settings are the best of the committed
-search (a test checks that :data:`baselines.train_settings.HYPERPARAMS_V1` agrees).
+search (a test checks that :data:`baselines.training.settings.HYPERPARAMS_V1` agrees).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from typing import Any
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import git_commit, versions
 
-from .agents import AGENTS
-from .v1_scoring import V1_ID
+from ..agents import AGENTS
+from ..scoring.v1_scoring import V1_ID
 
 __all__ = ["SEARCHES", "SPACES", "search", "split_setting", "tuned"]
 
@@ -63,14 +63,16 @@ def _ray():
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - exercised without the extra
-        raise SystemExit('baselines.ray_sweep needs Ray Tune: pip install "redundant-puma[tune]"') from exc
+        raise SystemExit(
+            'baselines.training.ray_sweep needs Ray Tune: pip install "redundant-puma[tune]"'
+        ) from exc
     return ray
 
 
 def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
     """``(SB3 settings, num_envs)`` that a search record's best setting makes: the best over the
-    search's starting point (:data:`baselines.train_settings.SEARCH_BASE_V1`)."""
-    from .train_settings import SEARCH_BASE_V1
+    search's starting point (:data:`baselines.training.settings.SEARCH_BASE_V1`)."""
+    from .settings import SEARCH_BASE_V1
 
     hyper, num_envs = split_setting(record["best"], record["algo"])
     return {**SEARCH_BASE_V1[record["algo"]], **hyper}, num_envs
@@ -79,7 +81,7 @@ def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
 def split_setting(setting: dict[str, Any], algo: str) -> tuple[dict[str, Any], int]:
     """``(SB3 keyword arguments, num_envs)`` of a sweep setting (``net_arch`` into
     ``policy_kwargs``, ``num_envs`` apart; the rest as SB3 arguments)."""
-    from .train_settings import V1_NUM_ENVS
+    from .settings import V1_NUM_ENVS
 
     kw = {k: v for k, v in setting.items() if k not in _NOT_SB3}
     if "net_arch" in setting:
@@ -117,8 +119,8 @@ def _search_trainable(config: dict[str, Any]) -> None:
     """A Tune trial: train with the sampled setting, reporting each evaluation."""
     from ray import tune
 
+    from .settings import SEARCH_BASE_V1
     from .train import train
-    from .train_settings import SEARCH_BASE_V1
 
     algo = config["algo"]
     hyper, num_envs = split_setting(_decode(algo, config), algo)
@@ -155,7 +157,7 @@ def search(
     address: str | None = None,
     num_cpus: int | None = None,
     eval_freq: int | None = None,
-    command: str = "python -m baselines.ray_sweep search",
+    command: str = "python -m baselines.training.ray_sweep search",
 ) -> dict[str, Any]:
     """Tune ``algo`` on the v1 train split; write ``out/<algo>.json`` and ``.md``; return the record."""
     ray = _ray()
@@ -186,7 +188,8 @@ def search(
         "timesteps": timesteps,
         "seed": seed,
         "space": {k: list(v) for k, v in SPACES[algo].items()},
-        "metric": "IQM of the returns on the train tasks of baselines.train.V1_EVAL_SEEDS, last evaluation",
+        "metric": "IQM of the returns on the train tasks of baselines.scoring.v1_scoring.V1_EVAL_SEEDS, "
+        "last evaluation",
         "best": None if best is None else best["setting"],
         "trials": trials,
         "wall_seconds": time.perf_counter() - t0,

@@ -28,7 +28,7 @@ __all__ = [
 
 
 def _leaderboards() -> Path:
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the baselines package
     repo = here.parent
     if (repo / "pyproject.toml").is_file() and (repo / "leaderboards").is_dir():
         return repo / "leaderboards"  # a checkout (or an editable install of one)
