@@ -102,7 +102,7 @@ def evaluate(
     progress: bool = True,
     command: str = "",
     env_kwargs: dict[str, Any] | None = None,
-    controller: str = "pinv",
+    controller: str = laws.DEFAULT_LAW,
 ) -> dict[str, Any]:
     """Run the entries under the tracking ``controller`` and (if ``out``) write the leaderboard
     files; returns the results."""
@@ -180,7 +180,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--controller",
         choices=list(laws.LAWS),
-        default="pinv",
+        default=laws.DEFAULT_LAW,
         help="the tracking controller under every row (default: the paper's computed torque)",
     )
     parser.add_argument("--out", type=Path, default=Path("leaderboards"), help="output folder")

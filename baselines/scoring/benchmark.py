@@ -176,7 +176,7 @@ def _run_rows(
 def evaluate(
     out: Path,
     perturbed: bool = False,
-    controller: str = "pinv",
+    controller: str = laws.DEFAULT_LAW,
     rows: Sequence[str] | None = None,
     agents: Path | None = None,
     models: Path | None = None,
@@ -341,7 +341,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         choices=list(laws.LAWS),
-        default="pinv",
+        default=laws.DEFAULT_LAW,
         help="the tracking controller under every row",
     )
     ap.add_argument("--policies", nargs="+", default=None, metavar="NAME", help="evaluate: the rows to run")

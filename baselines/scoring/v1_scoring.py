@@ -105,7 +105,7 @@ def make_row(name: str, setting: dict[str, float]) -> Policy:
     return _MAKERS[name](**setting)
 
 
-def classical_rows(controller: str = "pinv") -> list[Policy]:
+def classical_rows(controller: str = laws.DEFAULT_LAW) -> list[Policy]:
     """The classical rows of the v1 leaderboard at their swept settings (under a ``controller``
     other than ``pinv``: without ``damped-least-squares``, a controller of its own)."""
     rows: list[Policy] = [NoAvoidancePolicy(), RandomPolicy()]
@@ -154,7 +154,7 @@ def _load_anfis(models: Path) -> list[tuple[int | None, Policy]]:
 
 
 def v1_rows(
-    controller: str = "pinv", agents: Path | None = None, models: Path | None = None
+    controller: str = laws.DEFAULT_LAW, agents: Path | None = None, models: Path | None = None
 ) -> dict[str, RowLoader]:
     """Every row of the v1 leaderboard by name, loaded only when it runs (a bad artefact then
     fails its own row): the classical rows at their swept settings, ``anfis-v1`` if

@@ -136,6 +136,7 @@ class Engine:
         self.obs = np.zeros((n, OBS_V1.size))
         self.obs_scale = OBS_SCALE
         self._zero_noise = np.zeros((n, 6))
+        self._all_active = np.ones(n, dtype=bool)  # the mask of every call without one (not written)
         self.plants: list[PumaParams | None] = [None] * n
         self.models: list[PumaParams | None] = [None] * n
         self.controllers: list[Controller | None] = [None] * n
@@ -270,7 +271,7 @@ class Engine:
             raise ValueError(f"law kind must be 0, 1 or 2, got {kind!r}")
         mode = self.mode
         self.s[:] = speed
-        act = np.ones(self.n, dtype=bool) if active is None else active
+        act = self._all_active if active is None else active
         self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept
         nz = self._zero_noise if noise is None else noise
         if self._kernels is not None:
@@ -282,6 +283,11 @@ class Engine:
                 self.totals, self.out, self.obs, self.status, kind, lp, mode, self.cstate,
             )  # fmt: skip
             warm = name in WARM
+            if chooser.fixed is not None and warm:  # a fixed kernel: nothing to measure
+                if threaded:
+                    c.set_threads(chooser.threads)
+                fn(*args)
+                return self.out
             if threaded:
                 c.set_threads(chooser.threads)
             t0 = time.perf_counter()

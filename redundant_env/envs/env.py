@@ -205,7 +205,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
         obs = core.engine.obs[0, : core.n_obs].astype(np.float32)
         reward = row[STEP.reward]
         info_ = info(row, self.SPEC.info_fields)
-        info_["is_success"] = bool(core.success(np.array([terminated]))[0])
+        info_["is_success"] = core.arm_success(0, terminated)
         core.controller_state(info_, 0)
         if self.render_mode == "human":
             self.render()

@@ -47,6 +47,18 @@ def _info_fields(names: Mapping[str, type]) -> list[tuple[str, Any, type]]:
     return hit[1]
 
 
+#: the single env's plan of each spec's ``info``: ``(key, STEP field, type, is a slice)``
+_PLAN: dict[int, tuple[Mapping[str, type], list[tuple[str, Any, type, bool]]]] = {}
+
+
+def _info_plan(names: Mapping[str, type]) -> list[tuple[str, Any, type, bool]]:
+    hit = _PLAN.get(id(names))
+    if hit is None or hit[0] is not names:
+        plan = [(k, f, typ, isinstance(f, slice)) for k, f, typ in _info_fields(names)]
+        hit = _PLAN[id(names)] = (names, plan)
+    return hit[1]
+
+
 def infos(out: np.ndarray, names: Mapping[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows
     (views of ``out``, which the engine allocates afresh at every step; counts as ints)."""
@@ -60,8 +72,8 @@ def infos(out: np.ndarray, names: Mapping[str, type] = INFO_FIELDS) -> dict[str,
 def info(row: list[float], names: Mapping[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list."""
     d: dict[str, Any] = {}
-    for k, f, typ in _info_fields(names):
-        d[k] = np.array(row[f]) if isinstance(f, slice) else typ(row[f])
+    for k, f, typ, wide in _info_plan(names):
+        d[k] = np.array(row[f]) if wide else typ(row[f])
     d["termination"] = REASONS[int(row[STEP.status])]
     return d
 
@@ -223,6 +235,10 @@ class EpisodeCore:
         ``terminated`` and the episode's ``min h`` at or above :attr:`success_h` (at the end of an
         episode, whether it counts as a success; SB3 logs it as the success rate)."""
         return ~terminated & (self.engine.totals[:, METRICS.h_min] >= self.success_h)
+
+    def arm_success(self, arm: int, terminated: bool) -> bool:
+        """:meth:`success` of one arm, as a bool (the single env's ``info["is_success"]``)."""
+        return not terminated and bool(self.engine.totals[arm, METRICS.h_min] >= self.success_h)
 
     def controller_state(self, info_: dict[str, Any], arm: int | None = None) -> None:
         """Add the controller's own state to ``info_``: ``theta_hat`` (the adaptive law's
