@@ -20,10 +20,11 @@ processes beside it for the measurement (and ends them, by their ids). The defau
 within 0.9× of the better of the two in both conditions.
 
 ``--compare ROOT``: this checkout against another one (a ``git worktree`` of an older commit),
-v0 and v1, the single env and the vector env at K = 256: rounds of two worker processes, one
-per checkout (``PYTHONPATH``), in alternating order; each prints one round of every case, and
-the table gives each case's rates and the per-round ratio this / that. Run it once first to
-compile the other checkout's kernels (numba caches them beside its sources).
+v0 and v1, the single env and the vector env at K = 256: two warm worker processes, one per
+checkout (``PYTHONPATH``), measure each case in turn, one at a time, ``--rounds`` times in
+alternating order (``--seconds`` in all); the table gives each case's rates and the per-round
+ratio this / that. Run it once first to compile the other checkout's kernels (numba caches them
+beside its sources).
 
 Timings are wall-clock on a shared machine whose speed drifts by 2× within minutes, so the
 measurements are interleaved: ``--rounds`` rounds each measure every environment for
@@ -136,10 +137,11 @@ COMPARE_CASES: dict[str, tuple[str, int | None]] = {
 }
 
 
-def _worker(seconds: float, backend: str) -> None:
-    """One round of :data:`COMPARE_CASES` in this process (after a warm-up of each): one JSON
-    line ``{case: env-steps/s}`` on stdout, and the package measured."""
+def _worker(backend: str) -> None:
+    """A measuring process: builds :data:`COMPARE_CASES` once (warmed up), then for each line
+    ``{"case": name, "seconds": s}`` on stdin answers one line ``{"rate": env-steps/s}``."""
     import json
+    import sys
 
     envs: dict[str, tuple[Any, Any]] = {}
     for name, (env_id, k) in COMPARE_CASES.items():
@@ -149,13 +151,17 @@ def _worker(seconds: float, backend: str) -> None:
             vec = gym.make_vec(env_id, num_envs=k, vectorization_mode="vector_entry_point", backend=backend)
             envs[name] = (vec, _rate_vector)
     for env, rate in envs.values():
-        rate(env, 0.3)
-    rates = {name: rate(env, seconds) for name, (env, rate) in envs.items()}
-    print(json.dumps({"package": redundant_env.__file__, "rates": rates}))
+        rate(env, 0.5)
+    print(json.dumps({"package": redundant_env.__file__}), flush=True)
+    for line in sys.stdin:
+        ask = json.loads(line)
+        env, rate = envs[ask["case"]]
+        print(json.dumps({"rate": rate(env, float(ask["seconds"]))}), flush=True)
 
 
 def _compare(root: str, seconds: float, rounds: int, backend: str) -> None:
-    """This checkout against the one at ``root`` (``PYTHONPATH``), rounds of worker processes in
+    """This checkout against the one at ``root`` (``PYTHONPATH``): two warm worker processes, one
+    per checkout, measure each case in turn (only one runs at a time), ``rounds`` times in
     alternating order; each case's rate (median of the rounds) and this / that per round."""
     import json
     import os
@@ -164,18 +170,29 @@ def _compare(root: str, seconds: float, rounds: int, backend: str) -> None:
     from pathlib import Path
 
     here = str(Path(__file__).resolve().parents[1])
-    share = seconds / max(1, rounds)
+    share = seconds / max(1, rounds) / len(COMPARE_CASES) / 2
+    workers, pkgs = {}, {}
+    for side, path in (("this", here), ("that", str(Path(root).resolve()))):
+        cmd = [sys.executable, __file__, "--worker", "--backend", backend]
+        env = {**os.environ, "PYTHONPATH": path}
+        workers[side] = subprocess.Popen(
+            cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+        )
+        pkgs[side] = json.loads(workers[side].stdout.readline())["package"]  # type: ignore[union-attr]
     per: dict[str, dict[str, list[float]]] = {"this": {}, "that": {}}
-    pkgs: dict[str, str] = {}
-    for r in range(rounds):
-        for side in ("this", "that") if r % 2 == 0 else ("that", "this"):
-            env = {**os.environ, "PYTHONPATH": here if side == "this" else str(Path(root).resolve())}
-            cmd = [sys.executable, __file__, "--worker", "--seconds", str(share), "--backend", backend]
-            out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
-            rec = json.loads(out.strip().splitlines()[-1])
-            pkgs[side] = rec["package"]
-            for name, v in rec["rates"].items():
-                per[side].setdefault(name, []).append(v)
+    try:
+        for r in range(rounds):
+            for name in COMPARE_CASES:
+                for side in ("this", "that") if r % 2 == 0 else ("that", "this"):
+                    w = workers[side]
+                    w.stdin.write(json.dumps({"case": name, "seconds": share}) + "\n")  # type: ignore[union-attr]
+                    w.stdin.flush()  # type: ignore[union-attr]
+                    rate = json.loads(w.stdout.readline())["rate"]  # type: ignore[union-attr]
+                    per[side].setdefault(name, []).append(rate)
+    finally:
+        for w in workers.values():
+            w.stdin.close()  # type: ignore[union-attr]
+            w.wait()
     print(f"this: {pkgs['this']}\nthat: {pkgs['that']}\n")
     print(f"| case | this (env-steps/s) | that | this / that (median of {rounds} rounds) | per round |")
     print("|---|---|---|---|---|")
@@ -230,7 +247,7 @@ def _envs(backend: str, controllers: bool) -> tuple[dict[str, tuple[Any, Any]], 
 def main() -> None:
     args = _parser().parse_args()
     if args.worker:
-        _worker(args.seconds, args.backend)
+        _worker(args.backend)
         return
     if args.compare:
         _compare(args.compare, args.seconds, args.rounds, args.backend)
