@@ -44,6 +44,7 @@ from ..layout import (
     PATH,
     REWARD,
     STEP,
+    Status,
     indices,
 )
 from ._adaptive import adaptive_control
@@ -81,7 +82,11 @@ _RQ = 0  # q (3)
 _RV = 3  # q̇ (3)
 _RT = 6  # t
 _RS = 7  # self-motion speed s
-_RST = 8  # status: 0 running, > 0 ended in this call, -1 inactive arm
+_RST = 8  # status: 0 running, > 0 ended in this call (a layout.Status code), -1 inactive arm
+#: the status codes as the rows hold them (floats; compile-time constants of the kernels)
+_ST_OK, _ST_TORQUE, _ST_TRACKING = float(Status.OK), float(Status.TORQUE), float(Status.TRACKING)
+_ST_NONFINITE, _ST_JOINT_LIMIT = float(Status.NONFINITE), float(Status.JOINT_LIMIT)
+_INACTIVE = -1.0  # an arm this call does not run
 _RM = 9  # metric sums of this call
 _RPR = _RM + NM  # the last control step: τ (3), τ_cmd (3), x (2), x_d (2), h
 _RNZ = _RPR + 11  # measurement noise of the observation: q (3), q̇ (3)
@@ -209,7 +214,7 @@ def _control_integral(W, Pb, nb, dt):
     clipped at ``±i_max``) where the command is finite."""
     B = BLOCK
     for j in range(nb):
-        alive = W[_RST * B + j] == 0.0
+        alive = W[_RST * B + j] == _ST_OK
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
         M = _ld_params(Pb, _BMD * B + j)
@@ -239,7 +244,7 @@ def _control_adaptive(W, Pb, nb, dt):
     the estimate advanced by one projected Euler step where the command is finite."""
     B = BLOCK
     for j in range(nb):
-        alive = W[_RST * B + j] == 0.0
+        alive = W[_RST * B + j] == _ST_OK
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
         C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
@@ -290,7 +295,7 @@ def _advance_arm(
     hd = 0.5 * dt
     s6 = dt / 6.0
     st = W[_RST * B + j]
-    alive = st == 0.0
+    alive = st == _ST_OK
     P = _ld_params(Pb, _BP * B + j)
     M = _ld_params(Pb, _BMD * B + j)
     C = _ld_ctrl(Pb, _BC * B + j)
@@ -328,12 +333,12 @@ def _advance_arm(
     out_lim = (n1 < C[_QLO]) | (n2 < C[_QLO + 1]) | (n3 < C[_QLO + 2])
     out_lim = out_lim | (n1 > C[_QHI]) | (n2 > C[_QHI + 1]) | (n3 > C[_QHI + 2])
     # status of this step (the first failing check wins; codes of layout.Status)
-    new = 0.0
-    new = 4.0 if out_lim else new
-    new = 3.0 if not fin_n else new
-    new = 2.0 if over_e else new
-    new = 1.0 if over_tau else new
-    new = 3.0 if not fin_tc else new
+    new = _ST_OK
+    new = _ST_JOINT_LIMIT if out_lim else new
+    new = _ST_NONFINITE if not fin_n else new
+    new = _ST_TRACKING if over_e else new
+    new = _ST_TORQUE if over_tau else new
+    new = _ST_NONFINITE if not fin_tc else new
     W[_RST * B + j] = new if alive else st
     W[_RQ * B + j] = n1 if upd else q1
     W[(_RQ + 1) * B + j] = n2 if upd else q2
@@ -390,7 +395,7 @@ def _law_speeds(W, Pb, nb, law, LP, S):
     step itself (:func:`_block_step`) is unchanged: it reads the speed row as always."""
     B = BLOCK
     for j in range(nb):
-        if W[_RST * B + j] != 0.0:
+        if W[_RST * B + j] != _ST_OK:
             continue
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         if law == 1:
@@ -484,7 +489,7 @@ def _advance_block(
         W[(_RM + _M_H) * B + j] = np.inf
         for k in range(11):
             W[(_RPR + k) * B + j] = 0.0
-        W[_RST * B + j] = 0.0 if active[i] else -1.0
+        W[_RST * B + j] = _ST_OK if active[i] else _INACTIVE
         for k in range(6):
             W[(_RNZ + k) * B + j] = noise[i, k]
         for k in range(NX):
@@ -540,7 +545,7 @@ def _advance_block(
                 Pb[r + _W_H * B] * min(hmin / Pb[r + _W_HS * B], 1.0)
                 - Pb[r + _W_E * B] * (math.sqrt(o[_S_E2]) * 1e3)
                 - Pb[r + _W_T * B] * o[_S_TN]
-                - Pb[r + _W_P * B] * (1.0 if st != 0.0 else 0.0)
+                - Pb[r + _W_P * B] * (1.0 if st != _ST_OK else 0.0)
                 - Pb[r + _W_D * B] * o[_S_TD]
                 - Pb[r + _W_S * B] * ef
                 - Pb[r + _W_L * B] * o[_S_LIM]
