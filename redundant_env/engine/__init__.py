@@ -147,6 +147,7 @@ class Engine:
             blocks = (n + self._kernels.BLOCK - 1) // self._kernels.BLOCK
             self._blk = np.zeros((blocks, self._kernels.PARAM_ROWS * self._kernels.BLOCK))
             self._blk_view = self._blk.reshape(blocks, self._kernels.PARAM_ROWS, self._kernels.BLOCK)
+            self._state = self._step_state()
         self._ctrl_rows: dict[tuple, tuple[Controller, Array, Array]] = {}
         self._modes = np.zeros(n, dtype=np.int64)
         self._mode: int | None = 0  # the one law of every arm (None: to be checked)
@@ -162,6 +163,7 @@ class Engine:
         state["_kernels"] = None
         state["_packed"], state["_ctrl_rows"] = {}, {}
         state.pop("_blk_view", None)  # a view of _blk: pickled on its own it would be a copy
+        state.pop("_state", None)  # the compiled step's tuple of these arrays: rebuilt
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -170,6 +172,15 @@ class Engine:
             self._kernels = load_kernels()
             k = self._kernels
             self._blk_view = self._blk.reshape(self._blk.shape[0], k.PARAM_ROWS, k.BLOCK)
+            self._state = self._step_state()
+
+    def _step_state(self) -> Any:
+        """The compiled step's state: these very arrays (written in place, never rebound)."""
+        assert self._kernels is not None
+        return self._kernels.StepState(
+            self.q, self.qd, self.t, self.s, self._blk, self.obs_scale, self.totals, self.obs, self.status,
+            self.cstate,
+        )  # fmt: skip
 
     def _pack(self, p: PumaParams) -> Array:
         hit = self._packed.get(id(p))
@@ -278,10 +289,7 @@ class Engine:
             c, chooser = self._kernels, self.kernel_threads
             threaded = chooser.pick()
             fn, name = (c.step_parallel, "step_parallel") if threaded else (c.step, "step")
-            args = (
-                self.q, self.qd, self.t, self.s, self._blk, self.n_sub, self.dt, act, nz, self.obs_scale,
-                self.totals, self.out, self.obs, self.status, kind, lp, mode, self.cstate,
-            )  # fmt: skip
+            args = (self._state, self.out, act, nz, self.n_sub, self.dt, kind, lp, mode)
             warm = name in WARM
             if chooser.fixed is not None and warm:  # a fixed kernel: nothing to measure
                 if threaded:

@@ -29,6 +29,7 @@ reproduces single envs exactly (tested).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -574,12 +575,35 @@ def _advance_block(
             ob[k] = W[(_ROB + k) * B + j] * scale[k]
 
 
+class StepState(NamedTuple):
+    """The arrays a compiled step works on in place, kept by the engine across calls: the state
+    of every arm (``q``, ``qd`` rad, rad/s; ``t`` s; ``s`` the null-space speeds, rad/s), the
+    parameter rows block by block (``blk``), the observation's scale and the observation
+    (``scale``, ``obs``, :data:`~redundant_env.layout.OBS_V1`), the episode sums (``totals``,
+    :data:`~redundant_env.layout.METRICS`), the last status of each arm (``status``,
+    :class:`~redundant_env.layout.Status`) and the controllers' states (``cs``,
+    :data:`~redundant_env.layout.CSTATE`)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    t: np.ndarray
+    s: np.ndarray
+    blk: np.ndarray
+    scale: np.ndarray
+    totals: np.ndarray
+    obs: np.ndarray
+    status: np.ndarray
+    cs: np.ndarray
+
+
 @vjit
-def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs):
-    """Advance every active arm by up to ``n_sub`` control steps of ``dt`` in place (``q``,
-    ``qd``, ``t``, ``totals``); write ``out`` (:data:`STEP` rows), ``status`` (active arms)
-    and ``obs`` (every arm). ``blk`` holds the parameter rows block by block (kept by the engine);
-    ``cs``: the controller states (:data:`~redundant_env.layout.CSTATE`), advanced in place."""
+def step(S, out, active, noise, n_sub, dt, law, LP, mode):
+    """Advance every ``active`` arm of the state ``S`` (:class:`StepState`) by up to ``n_sub``
+    control steps of ``dt`` s, in place; write ``out`` (:data:`STEP` rows), the status of the
+    active arms and every arm's observation. ``noise``: the observation's measurement noise
+    ``(n, 6)``; ``law``, ``LP``: a packed self-motion law (0: the speeds ``S.s``); ``mode``: the
+    torque law (:class:`~redundant_env.layout.ControlMode`)."""
+    q, qd, t, s, blk, scale, totals, obs, status, cs = S
     n = q.shape[0]
     for b in range((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
@@ -590,10 +614,9 @@ def step(q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, st
 
 
 @pjit
-def step_parallel(
-    q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs
-):
+def step_parallel(S, out, active, noise, n_sub, dt, law, LP, mode):
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
+    q, qd, t, s, blk, scale, totals, obs, status, cs = S
     n = q.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
