@@ -32,30 +32,19 @@ __all__ = [
 _REASON_TABLE = np.array([REASONS[k] for k in sorted(REASONS)], dtype=object)
 
 
-def _fields(names: Mapping[str, type]) -> list[tuple[str, Any, type]]:
-    return [(k, getattr(STEP, k), typ) for k, typ in names.items()]
+def _fields(names: Mapping[str, type]) -> list[tuple[str, Any, type, bool]]:
+    return [(k, getattr(STEP, k), typ, isinstance(getattr(STEP, k), slice)) for k, typ in names.items()]
 
 
-#: the STEP fields of each spec's ``info`` keys, by the id of the keys' mapping (kept alive here)
-_INFO: dict[int, tuple[Mapping[str, type], list[tuple[str, Any, type]]]] = {}
+#: ``(key, STEP field, type, is a slice)`` of each spec's ``info`` keys, by the id of the keys'
+#: mapping (kept alive here)
+_INFO: dict[int, tuple[Mapping[str, type], list[tuple[str, Any, type, bool]]]] = {}
 
 
-def _info_fields(names: Mapping[str, type]) -> list[tuple[str, Any, type]]:
+def _info_fields(names: Mapping[str, type]) -> list[tuple[str, Any, type, bool]]:
     hit = _INFO.get(id(names))
     if hit is None or hit[0] is not names:
         hit = _INFO[id(names)] = (names, _fields(names))
-    return hit[1]
-
-
-#: the single env's plan of each spec's ``info``: ``(key, STEP field, type, is a slice)``
-_PLAN: dict[int, tuple[Mapping[str, type], list[tuple[str, Any, type, bool]]]] = {}
-
-
-def _info_plan(names: Mapping[str, type]) -> list[tuple[str, Any, type, bool]]:
-    hit = _PLAN.get(id(names))
-    if hit is None or hit[0] is not names:
-        plan = [(k, f, typ, isinstance(f, slice)) for k, f, typ in _info_fields(names)]
-        hit = _PLAN[id(names)] = (names, plan)
     return hit[1]
 
 
@@ -63,7 +52,7 @@ def infos(out: np.ndarray, names: Mapping[str, type] = INFO_FIELDS) -> dict[str,
     """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows
     (views of ``out``, which the engine allocates afresh at every step; counts as ints)."""
     d: dict[str, Any] = {
-        k: out[:, f].astype(np.int64) if typ is int else out[:, f] for k, f, typ in _info_fields(names)
+        k: out[:, f].astype(np.int64) if typ is int else out[:, f] for k, f, typ, _ in _info_fields(names)
     }
     d["termination"] = _REASON_TABLE[out[:, STEP.status].astype(np.int64)]
     return d
@@ -72,7 +61,7 @@ def infos(out: np.ndarray, names: Mapping[str, type] = INFO_FIELDS) -> dict[str,
 def info(row: list[float], names: Mapping[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list."""
     d: dict[str, Any] = {}
-    for k, f, typ, wide in _info_plan(names):
+    for k, f, typ, wide in _info_fields(names):
         d[k] = np.array(row[f]) if wide else typ(row[f])
     d["termination"] = REASONS[int(row[STEP.status])]
     return d
