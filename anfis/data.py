@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from redundant_env.control.computed_torque import gradient_self_motion
+from redundant_env.control.self_motion import gradient_self_motion
 from redundant_env.files import atomic_path
 from redundant_env.robot.kinematics import manipulability_and_gradient
 from redundant_env.simulate import simulate

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from redundant_env.control.self_motion import AnfisLaw
 from redundant_env.layout import H_MAX, MAX_SELF_MOTION_SPEED, OBS, OBS_V1
 from redundant_env.policy import Policy
 
@@ -99,14 +100,12 @@ class V1Policy(Policy):
     def from_folder(cls, folder: Path = MODELS) -> V1Policy:
         return cls(ANFIS.load(folder / "v1.json"))
 
-    def engine_law(self) -> tuple[int, np.ndarray]:
+    def engine_law(self) -> AnfisLaw:
         """The net as the engine's ANFIS law (``Engine.step(..., law=...)``: evaluated from the
         state at every control step)."""
-        from redundant_env.engine import pack_anfis_law
-
         prem = [mf.params.detach().numpy() for mf in self.net.memberships]
         theta = self.net.consequents.detach().numpy().reshape(self.net.n_rules, 3)
-        return pack_anfis_law(self.net.lo.numpy(), self.net.hi.numpy(), (prem[0], prem[1]), theta, self.s_max)
+        return AnfisLaw(self.net.lo.numpy(), self.net.hi.numpy(), (prem[0], prem[1]), theta, self.s_max)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if obs.shape[1] < OBS_V1.size:

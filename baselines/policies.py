@@ -33,14 +33,13 @@ from typing import Any
 
 import numpy as np
 
+from redundant_env.control.self_motion import GradientLaw
 from redundant_env.layout import (
     ANALYTIC_ALPHA,
     DLS_LAMBDA_MAX,
     DLS_THRESHOLD,
     H_MAX,
     MAX_SELF_MOTION_SPEED,
-    OBS,
-    OBS_V1,
 )
 from redundant_env.policy import Policy
 from redundant_env.tuned import TUNED
@@ -94,10 +93,15 @@ class AnalyticGradientPolicy(Policy):
             raise ValueError(f"s_max must be finite and > 0, got {s_max!r}")
         self.alpha = float(alpha)
         self.s_max = float(s_max)
-        self._k = self.alpha * H_MAX / self.s_max
+        self.law = GradientLaw(self.alpha, H_MAX, None, self.s_max)
+
+    def engine_law(self) -> GradientLaw:
+        """This law as the engine's gradient law (``Engine.step(..., law=...)``: evaluated from
+        the state at every control step)."""
+        return self.law
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip(self._k * obs[:, OBS.n_grad_h, None], -1.0, 1.0)
+        return self.law.action(obs)
 
 
 class MultiCriterionPolicy(Policy):
@@ -131,24 +135,16 @@ class MultiCriterionPolicy(Policy):
         if half.shape != (3,) or not np.all(half > 0):
             raise ValueError(f"half_ranges must be 3 numbers > 0 rad (inf: no limit), got {half_ranges!r}")
         self.alpha, self.k, self.s_max = float(alpha), float(k), float(s_max)
-        self._c = (2.0 / 3.0) * self.k / half  # ∂/∂q_j of k (1/3) Σ u² is (2/3) k u_j / half_j
-        self._a = self.alpha * H_MAX / self.s_max
+        c = (2.0 / 3.0) * self.k / half  # ∂/∂q_j of k (1/3) Σ u² is (2/3) k u_j / half_j
+        self.law = GradientLaw(self.alpha, H_MAX, (float(c[0]), float(c[1]), float(c[2])), self.s_max)
 
-    def engine_law(self) -> tuple[int, np.ndarray]:
+    def engine_law(self) -> GradientLaw:
         """This law as the engine's gradient law (``Engine.step(..., law=...)``: evaluated from
         the state at every control step)."""
-        from redundant_env.engine import pack_gradient_law
-
-        return pack_gradient_law(self.alpha, H_MAX, self._c, self.s_max)
+        return self.law
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        if obs.shape[1] < OBS_V1.size:
-            raise ValueError(
-                f"multi-criterion needs the v1 observation ({OBS_V1.size} fields), got {obs.shape[1]}"
-            )
-        u, n = obs[:, OBS_V1.q_range], obs[:, OBS.n]
-        n_grad_w = obs[:, OBS.n_grad_h] - np.sum(n * u * self._c, axis=1)
-        return np.clip(self._a * n_grad_w[:, None], -1.0, 1.0).astype(np.float32)
+        return self.law.action(obs)
 
 
 class DampedLeastSquaresPolicy(NoAvoidancePolicy):

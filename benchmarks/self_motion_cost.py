@@ -74,9 +74,9 @@ def main() -> None:
     laws = {"none": None, "gradient": grad_law, "anfis": an_law}
     zero = np.zeros(K)
     cases = {
-        "batch: analytic gradient (k = 0)": partial(gradient_law, q, M, ctrl, grad_law[1], out),
-        "batch: multi-criterion gradient": partial(gradient_law, q, M, ctrl, mc_law[1], out),
-        "batch: ANFIS (5 x 7 bell sets)": partial(anfis_law, x, an_law[1], out),
+        "batch: analytic gradient (k = 0)": partial(gradient_law, q, M, ctrl, grad_law.row, out),
+        "batch: multi-criterion gradient": partial(gradient_law, q, M, ctrl, mc_law.row, out),
+        "batch: ANFIS (5 x 7 bell sets)": partial(anfis_law, x, an_law.row, out),
         "python: MultiCriterionPolicy.act (numpy)": partial(law.act, obs),
         "python: V1Policy.act (ANFIS, torch)": partial(net.act, obs),
         **{f"engine step, law: {n}": partial(e.step, zero, None, None, laws[n]) for n, e in engines.items()},

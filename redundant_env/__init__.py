@@ -9,7 +9,8 @@ evaluates), :mod:`~.tasks` (the paper's circle, random circles, the v1 suite) an
 :mod:`~.layout` (constants and named data layouts), :mod:`~.files`, :mod:`~.provenance`.
 """
 
-from .control.computed_torque import ComputedTorqueController, gradient_self_motion
+from .control.computed_torque import ComputedTorqueController
+from .control.self_motion import gradient_self_motion
 from .robot.kinematics import kinematic_state, manipulability, manipulability_gradient
 from .robot.params import PumaParams
 from .simulate import SimulationRecord, simulate, summarize

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .control.computed_torque import ComputedTorqueController, gradient_self_motion
+from .control.computed_torque import ComputedTorqueController
+from .control.self_motion import gradient_self_motion
 from .figures import save_figure
 from .layout import ANALYTIC_ALPHA, H_MAX
 from .robot.kinematics import KinematicState

@@ -50,6 +50,7 @@ __all__ = [
     "PAYLOAD_BOUND",
     "REASONS",
     "REWARD",
+    "REWARD_TERMS",
     "STEP",
     "ControlMode",
     "Layout",
@@ -249,7 +250,7 @@ def indices(layout: Layout, names: Sequence[str]) -> tuple[int, ...]:
 #: reward, the last control step's signed torques, tool point, target and h, and the means of
 #: the v1 score's terms: ``tau_dyn_sq`` (``Σ_j ((τ_j − g_j(q)) / τmax_j)² / 3``, the torque
 #: beyond the plant's gravity load), ``limit`` (the joint-limit barrier, mean over the joints)
-#: and ``effort`` (``(s / s_max)²``).
+#: and ``effort`` (``(s / s_max)²``), then the reward's weighted terms (:data:`REWARD_TERMS`).
 STEP = Layout(
     "step result",
     [
@@ -258,8 +259,16 @@ STEP = Layout(
         ("reward", 1), ("status", 1), ("t", 1), ("self_motion", 1),
         ("tau", 3), ("tau_cmd", 3), ("x", 2), ("x_d", 2), ("h", 1),
         ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1),
-    ],
+    ]
+    + [(name, 1) for name in ("reward_manipulability", "reward_error", "reward_torque", "reward_termination",
+                              "reward_dynamic_torque", "reward_self_motion", "reward_joint_limits")],
 )  # fmt: skip
+#: The reward's weighted terms (the :data:`STEP` fields, and ``info`` keys, of those names): the
+#: reward is their sum, in this order. Each is its weight times its term, with the sign it adds
+#: with: ``w_h min(h_min / h_safe, 1)``, ``−w_e RMS|e| / 1 mm``, ``−w_τ mean Σ(τ/τmax)²/3``,
+#: ``−penalty · ended``, ``−w_dyn mean Σ((τ − g)/τmax)²/3``, ``−w_s (s / s_max)²``,
+#: ``−w_lim mean barrier``.
+REWARD_TERMS: tuple[str, ...] = tuple(STEP.names[STEP.names.index("reward_manipulability") :])
 
 #: The observation of ``RedundantPuma-v0``, in its documented units (mm for errors, ``h`` and
 #: ``n·∇h`` over :data:`H_MAX`).

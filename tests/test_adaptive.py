@@ -24,7 +24,8 @@ from redundant_env.control.adaptive import (
     regressor,
 )
 from redundant_env.control.computed_torque import ComputedTorqueController
-from redundant_env.engine import Engine, episode_scores, pack_gradient_law
+from redundant_env.control.self_motion import GradientLaw
+from redundant_env.engine import Engine, episode_scores
 from redundant_env.engine.paths import evaluate
 from redundant_env.layout import CSTATE, H_MAX, N_BASE
 from redundant_env.robot.dynamics import coriolis_matrix, gravity_torque, inertia_matrix
@@ -181,7 +182,7 @@ def test_with_the_true_model_and_no_adaptation_the_adaptive_law_tracks_like_comp
         e = Engine(1, 1e-3, 10)
         e.place(0, s.q_start, s.qd_start, s.task, MODEL, ctrl)
         for _ in range(400):
-            e.step(np.zeros(1), law=pack_gradient_law(75.0, H_MAX))
+            e.step(np.zeros(1), law=GradientLaw(75.0, H_MAX))
         rms[name] = episode_scores(e.totals[0])["rms_error_mm"]
     assert rms["ad"] < 0.01 and rms["ct"] < 0.01  # micrometres, as the paper's law
 

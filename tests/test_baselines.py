@@ -24,7 +24,7 @@ from baselines.policies import (
 )
 from baselines.scoring import leaderboard
 from baselines.scoring.metrics import bootstrap_iqm, episode_metrics, iqm
-from redundant_env.control.computed_torque import gradient_self_motion
+from redundant_env.control.self_motion import gradient_self_motion
 from redundant_env.envs.config import EnvConfig
 from redundant_env.layout import METRICS
 from redundant_env.robot.kinematics import kinematic_state

@@ -8,7 +8,8 @@ from conftest import joints, rates
 from hypothesis import given
 from hypothesis import strategies as st
 
-from redundant_env.control.computed_torque import ComputedTorqueController, gradient_self_motion
+from redundant_env.control.computed_torque import ComputedTorqueController
+from redundant_env.control.self_motion import gradient_self_motion
 from redundant_env.robot.dynamics import gravity_torque, inertia_matrix, velocity_product
 from redundant_env.robot.kinematics import (
     forward_kinematics,

@@ -312,3 +312,57 @@ def test_a_slow_first_call_is_announced_once(monkeypatch, capsys):
     with E.first_call("fast kernel"):
         pass  # a cache hit: nothing to say
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_the_reward_is_the_sum_of_its_weighted_terms(backend):
+    """Every term of the v1 score on: the engine reports each weighted term (the ``info`` keys of
+    :data:`REWARD_TERMS`) and the reward is their sum, on a terminating episode too."""
+    from redundant_env.layout import REWARD_TERMS
+
+    e = Engine(2, 1e-3, 10, backend)
+    for i in range(2):
+        e.place(i, SETUP.q_start, SETUP.qd_start, SETUP.task, MODEL, ComputedTorqueController(model=MODEL),
+                5.0, 0.02, REWARD_V1)  # fmt: skip
+    seen = np.zeros(len(REWARD_TERMS), bool)
+    for k in range(300):
+        out = e.step(np.array([0.3, -0.5]))
+        terms = np.stack([out[:, STEP.start(n)] for n in REWARD_TERMS], 1)
+        np.testing.assert_allclose(out[:, STEP.reward], terms.sum(1), rtol=1e-12, atol=1e-12, err_msg=str(k))
+        seen |= np.any(terms != 0.0, axis=0)
+        if np.any(e.status != 0):
+            break
+    assert seen[[0, 1, 4, 5]].all()  # the terms with a weight and a term (no joint limits here)
+
+
+def test_the_row_loaders_are_generated_from_the_current_layouts():
+    """``_loaders.py`` is what ``python -m redundant_env.engine.codegen`` writes for the layouts
+    as they are (the kernels' tuples have one slot per layout slot)."""
+    from redundant_env.engine import codegen
+
+    assert codegen.TARGET.read_text(encoding="utf-8") == codegen.render()
+    assert codegen.main(["--check"]) == 0
+    assert "W[o + 28 * b]" in codegen.render()  # PARAMS: 29 slots
+
+
+def test_a_law_must_be_a_self_motion_law_and_valid():
+    from redundant_env.control.self_motion import AnfisLaw, GradientLaw
+
+    e = Engine(1, 1e-3, 10, "numpy")
+    e.place(
+        0, SETUP.q_start, SETUP.qd_start, SETUP.task, MODEL, ComputedTorqueController(model=MODEL), 5.0, 0.02
+    )
+    with pytest.raises(ValueError, match="SelfMotionLaw"):
+        e.step(np.zeros(1), law=(1, np.zeros(6)))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="alpha"):
+        GradientLaw(float("nan"), H_MAX)
+    with pytest.raises(ValueError, match="c must be"):
+        GradientLaw(1.0, H_MAX, (1.0, -1.0, 0.0))
+    with pytest.raises(ValueError, match="s_max"):
+        GradientLaw(1.0, H_MAX, s_max=0.0)
+    with pytest.raises(ValueError, match="premises"):
+        AnfisLaw((0, 0), (1, 1), (np.ones((2, 3)), np.ones((2, 3))), np.ones((3, 3)))
+    with pytest.raises(ValueError, match="hi > lo"):
+        AnfisLaw((0, 1), (1, 1), (np.ones((2, 3)), np.ones((2, 3))), np.ones((4, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        AnfisLaw((0, 0), (1, 1), (np.ones((2, 3)), np.full((2, 3), np.inf)), np.ones((4, 3)))

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from redundant_env.control.computed_torque import ComputedTorqueController, gradient_self_motion
+from redundant_env.control.computed_torque import ComputedTorqueController
+from redundant_env.control.self_motion import gradient_self_motion
 from redundant_env.engine import rk4_step
 from redundant_env.robot.dynamics import total_energy
 from redundant_env.robot.kinematics import forward_kinematics, max_manipulability

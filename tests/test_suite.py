@@ -228,7 +228,6 @@ def test_the_compiled_laws_equal_the_policies_and_the_numpy_reference():
     and the Python policies compute the same speeds."""
     from anfis.policy import MODELS, V1Policy, shape_inputs
     from redundant_env.engine import pack_params
-    from redundant_env.engine._numpy import law_speed
     from redundant_env.engine.laws import anfis_law, gradient_law
     from redundant_env.layout import CTRL
     from redundant_env.layout import MAX_SELF_MOTION_SPEED as S
@@ -237,15 +236,15 @@ def test_the_compiled_laws_equal_the_policies_and_the_numpy_reference():
     q, ctrl = eng.q.copy(), eng.ctrl[0]
     lo, hi = ctrl[CTRL.q_lo], ctrl[CTRL.q_hi]
     out = np.empty(8)
-    kind, lp = law.engine_law()
-    gradient_law(q, pack_params(P), ctrl, lp, out)
+    gl = law.engine_law()
+    gradient_law(q, pack_params(P), ctrl, gl.row, out)
     np.testing.assert_allclose(out, law.act(obs)[:, 0] * S, rtol=1e-4, atol=1e-5)  # obs are float32
-    np.testing.assert_allclose(out, law_speed(kind, lp, q, P, lo, hi), rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(out, gl.speed(q, P, lo, hi), rtol=1e-9, atol=1e-10)
     net = V1Policy.from_folder(MODELS)
-    kind, lp = net.engine_law()
-    anfis_law(q[:, 1:], lp, out)
+    al = net.engine_law()
+    anfis_law(q[:, 1:], al.row, out)
     np.testing.assert_allclose(out, np.clip(net.net.predict(shape_inputs(obs)), -S, S), rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(out, law_speed(kind, lp, q, P, lo, hi), rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(out, al.speed(q, P, lo, hi), rtol=1e-9, atol=1e-10)
 
 
 @_NEEDS_NUMBA

@@ -37,7 +37,6 @@ stable (Routh–Hurwitz).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,20 +59,9 @@ __all__ = [
     "ComputedTorqueController",
     "ControlOutput",
     "as_self_motion",
-    "gradient_self_motion",
 ]
 
 Array = NDArray[np.float64]
-
-
-def gradient_self_motion(state: KinematicState, alpha: float) -> Array:
-    """The analytic self-motion speed ``s = α (n · ∇h)`` (rad/s) of paper eqs. 7-10.
-
-    ``alpha`` (rad/s per m²/rad of ``n·∇h``) must be finite and >= 0; ``s n = α (I - J⁺J) ∇h``.
-    """
-    if not math.isfinite(alpha) or alpha < 0.0:
-        raise ValueError(f"alpha must be finite and >= 0, got {alpha!r}")
-    return alpha * np.einsum("...i,...i->...", state.n, state.grad_h)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -22,19 +22,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..control.base import TrackingLaw as Controller
+from ..control.self_motion import SelfMotionLaw
 from ..layout import ADAPT, CSTATE, CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
 from ..robot.params import PumaParams
 from . import _numpy
 from ._numpy import rk4_step
 from .backend import ANNOUNCE_AFTER_S, BACKENDS, HAVE_NUMBA, WARM, first_call, load_kernels, resolve_backend
 from .paths import Path
-from .rows import (
-    pack_anfis_law,
-    pack_controller,
-    pack_gradient_law,
-    pack_params,
-    pack_reward,
-)
+from .rows import pack_controller, pack_params, pack_reward
 from .scores import episode_scores
 from .threads import KernelThreads
 
@@ -45,9 +40,7 @@ __all__ = [
     "Engine",
     "episode_scores",
     "first_call",
-    "pack_anfis_law",
     "pack_controller",
-    "pack_gradient_law",
     "pack_params",
     "pack_reward",
     "resolve_backend",
@@ -263,7 +256,7 @@ class Engine:
         speed: ArrayLike,
         active: NDArray[np.bool_] | None = None,
         noise: Array | None = None,
-        law: tuple[int, Array] | None = None,
+        law: SelfMotionLaw | None = None,
     ) -> Array:
         """Advance the ``active`` arms (default all) by ``n_sub`` control steps with the null-space
         speeds ``speed`` (rad/s, one per arm).
@@ -273,13 +266,14 @@ class Engine:
         the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)`` rad, rad/s; default none).
         A non-finite speed ends that arm's call with ``Status.NONFINITE`` and keeps its state.
 
-        ``law`` (:func:`pack_gradient_law`, :func:`pack_anfis_law`): the null-space speed is that
+        ``law`` (a :class:`~redundant_env.control.self_motion.SelfMotionLaw`: the gradient or
+        the ANFIS law): the null-space speed is that
         law's, evaluated from the state at every control step, and ``speed`` is ignored; the
         step's ``self_motion`` is the law's speed at its last control step, its ``effort`` the
         mean over the control steps."""
-        kind, lp = (0, _NO_LAW) if law is None else law
-        if kind not in (0, 1, 2):
-            raise ValueError(f"law kind must be 0, 1 or 2, got {kind!r}")
+        if law is not None and not isinstance(law, SelfMotionLaw):
+            raise ValueError(f"law must be a SelfMotionLaw (GradientLaw, AnfisLaw) or None, got {law!r}")
+        kind, lp = (0, _NO_LAW) if law is None else (law.kind, law.row)
         mode = self.mode
         self.s[:] = speed
         act = self._all_active if active is None else active
@@ -306,7 +300,7 @@ class Engine:
                     fn(*args)
             chooser.record(time.perf_counter() - t0, counted=warm)
         else:
-            _numpy.step(self, act, nz, kind, lp)
+            _numpy.step(self, act, nz, law)
         return self.out
 
     def observe(self, noise: Array | None = None) -> Array:

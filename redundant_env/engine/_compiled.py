@@ -44,6 +44,7 @@ from ..layout import (
     PARAMS,
     PATH,
     REWARD,
+    REWARD_TERMS,
     STEP,
     Status,
     indices,
@@ -51,14 +52,13 @@ from ..layout import (
 from ._adaptive import adaptive_control
 from ._jit import ijit, pjit, prange, vjit
 from ._jit import set_threads as set_threads  # the engine sets the threaded kernel's width
+from ._loaders import BLOCK, ld_ctrl, ld_estimate, ld_params, ld_path, st_features
 from ._scalar import (
-    anfis_speed,
     barrier,
     control,
     features,
     finite,
     forward_dynamics,
-    gradient_speed,
     gravity,
     joint_range,
     kin,
@@ -66,8 +66,8 @@ from ._scalar import (
     solve_rows,
     trig,
 )
+from .laws import anfis_speed, gradient_speed
 
-BLOCK = 32
 NP, NC, NT, NR, NM, NO = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size, OBS_V1.size
 NA, NX = ADAPT.size, CSTATE.size
 # parameter rows of a block (stride BLOCK), kept by the engine between calls (:data:`PARAM_ROWS`)
@@ -125,51 +125,6 @@ _W_H, _W_HS, _W_E, _W_T, _W_P = REWARD.w_h, REWARD.h_safe, REWARD.w_e, REWARD.w_
 _W_D, _W_S, _W_SM, _W_L, _W_LS = REWARD.w_dyn, REWARD.w_s, REWARD.s_max, REWARD.w_lim, REWARD.lim_start
 
 
-@ijit
-def _ld_path(W, o):
-    """A path row from block scratch column ``o``, as a tuple."""
-    b = BLOCK
-    return (
-        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
-        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
-        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b],
-    )  # fmt: skip
-
-
-@ijit
-def _ld_params(W, o):
-    """A robot row from block scratch column ``o``, as a tuple."""
-    b = BLOCK
-    return (
-        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
-        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
-        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b], W[o + 16 * b], W[o + 17 * b], W[o + 18 * b],
-        W[o + 19 * b], W[o + 20 * b], W[o + 21 * b], W[o + 22 * b], W[o + 23 * b], W[o + 24 * b],
-        W[o + 25 * b], W[o + 26 * b], W[o + 27 * b], W[o + 28 * b],
-    )  # fmt: skip
-
-
-@ijit
-def _ld_ctrl(W, o):
-    """A controller row from block scratch column ``o``, as a tuple."""
-    b = BLOCK
-    return (
-        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
-        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b], W[o + 11 * b], W[o + 12 * b],
-        W[o + 13 * b], W[o + 14 * b], W[o + 15 * b], W[o + 16 * b], W[o + 17 * b], W[o + 18 * b],
-    )  # fmt: skip
-
-
-@ijit
-def _ld_estimate(W, o):
-    """The estimate ``θ̂`` (11) from block scratch column ``o``, as a tuple."""
-    b = BLOCK
-    return (
-        W[o], W[o + b], W[o + 2 * b], W[o + 3 * b], W[o + 4 * b], W[o + 5 * b], W[o + 6 * b],
-        W[o + 7 * b], W[o + 8 * b], W[o + 9 * b], W[o + 10 * b],
-    )  # fmt: skip
-
-
 @vjit
 def _block_step(W, Pb, nb, dt):
     """One control step of computed torque for the arms ``0 .. nb-1`` of a block (scratch
@@ -179,9 +134,9 @@ def _block_step(W, Pb, nb, dt):
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
         ti = W[_RT * B + j]
-        M = _ld_params(Pb, _BMD * B + j)
-        C = _ld_ctrl(Pb, _BC * B + j)
-        T = _ld_path(Pb, _BTK * B + j)
+        M = ld_params(Pb, _BMD * B + j)
+        C = ld_ctrl(Pb, _BC * B + j)
+        T = ld_path(Pb, _BTK * B + j)
         C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
         tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz = control(
             C1, S1, C2, S2, C3, S3, v1, v2, v3, ti, T, M, C, W[_RS * B + j], 0.0, 0.0
@@ -218,13 +173,13 @@ def _control_integral(W, Pb, nb, dt):
         alive = W[_RST * B + j] == _ST_OK
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         v1, v2, v3 = W[_RV * B + j], W[(_RV + 1) * B + j], W[(_RV + 2) * B + j]
-        M = _ld_params(Pb, _BMD * B + j)
-        C = _ld_ctrl(Pb, _BC * B + j)
+        M = ld_params(Pb, _BMD * B + j)
+        C = ld_ctrl(Pb, _BC * B + j)
         C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
         ix, iz = W[(_RX + _XI) * B + j], W[(_RX + _XI + 1) * B + j]
         ki = C[_KI]
         tc1, tc2, tc3, ex, ez, h, x, z, xdx, xdz = control(
-            C1, S1, C2, S2, C3, S3, v1, v2, v3, W[_RT * B + j], _ld_path(Pb, _BTK * B + j), M, C,
+            C1, S1, C2, S2, C3, S3, v1, v2, v3, W[_RT * B + j], ld_path(Pb, _BTK * B + j), M, C,
             W[_RS * B + j], ki * ix, ki * iz,
         )  # fmt: skip
         L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
@@ -251,12 +206,12 @@ def _control_adaptive(W, Pb, nb, dt):
         C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
         ot = (_RX + _XT) * B + j
         osf = (_RX + _XSF) * B + j
-        th = _ld_estimate(W, ot)
-        C = _ld_ctrl(Pb, _BC * B + j)
+        th = ld_estimate(W, ot)
+        C = ld_ctrl(Pb, _BC * B + j)
         sp, sf = W[_RS * B + j], W[osf]
         r = adaptive_control(
-            C1, S1, C2, S2, C3, S3, v1, v2, v3, W[_RT * B + j], _ld_path(Pb, _BTK * B + j),
-            _ld_params(Pb, _BMD * B + j), C, sp, th, sf,
+            C1, S1, C2, S2, C3, S3, v1, v2, v3, W[_RT * B + j], ld_path(Pb, _BTK * B + j),
+            ld_params(Pb, _BMD * B + j), C, sp, th, sf,
         )  # fmt: skip
         keep = alive & finite(r[0]) & finite(r[1]) & finite(r[2])
         nsf = sf + min(dt * C[_KN], 1.0) * (sp - sf)  # the self-motion filter, one Euler step
@@ -297,9 +252,9 @@ def _advance_arm(
     s6 = dt / 6.0
     st = W[_RST * B + j]
     alive = st == _ST_OK
-    P = _ld_params(Pb, _BP * B + j)
-    M = _ld_params(Pb, _BMD * B + j)
-    C = _ld_ctrl(Pb, _BC * B + j)
+    P = ld_params(Pb, _BP * B + j)
+    M = ld_params(Pb, _BMD * B + j)
+    C = ld_ctrl(Pb, _BC * B + j)
     L1, L2, L3 = M[_TLIM], M[_TLIM + 1], M[_TLIM + 2]
     fin_tc = finite(tc1) & finite(tc2) & finite(tc3)
     sat = C[_SAT] > 0.5
@@ -401,7 +356,7 @@ def _law_speeds(W, Pb, nb, law, LP, S):
         q1, q2, q3 = W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j]
         if law == 1:
             C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
-            M, C = _ld_params(Pb, _BMD * B + j), _ld_ctrl(Pb, _BC * B + j)
+            M, C = ld_params(Pb, _BMD * B + j), ld_ctrl(Pb, _BC * B + j)
             sp = gradient_speed(q1, q2, q3, C1, S1, C2, S2, C3, S3, M, C, LP)
         else:
             sp = anfis_speed(q2, q3, LP, S, j, B)
@@ -420,33 +375,10 @@ def _block_features(W, Pb, nb):
             W[_RQ * B + j] + W[_RNZ * B + j], W[(_RQ + 1) * B + j] + W[(_RNZ + 1) * B + j],
             W[(_RQ + 2) * B + j] + W[(_RNZ + 2) * B + j], W[_RV * B + j] + W[(_RNZ + 3) * B + j],
             W[(_RV + 1) * B + j] + W[(_RNZ + 4) * B + j], W[(_RV + 2) * B + j] + W[(_RNZ + 5) * B + j],
-            W[_RT * B + j], _ld_path(Pb, _BTK * B + j), _ld_params(Pb, _BMD * B + j),
-            _ld_ctrl(Pb, _BC * B + j),
+            W[_RT * B + j], ld_path(Pb, _BTK * B + j), ld_params(Pb, _BMD * B + j),
+            ld_ctrl(Pb, _BC * B + j),
         )  # fmt: skip
-        W[(_ROB + 0) * B + j] = f[0]
-        W[(_ROB + 1) * B + j] = f[1]
-        W[(_ROB + 2) * B + j] = f[2]
-        W[(_ROB + 3) * B + j] = f[3]
-        W[(_ROB + 4) * B + j] = f[4]
-        W[(_ROB + 5) * B + j] = f[5]
-        W[(_ROB + 6) * B + j] = f[6]
-        W[(_ROB + 7) * B + j] = f[7]
-        W[(_ROB + 8) * B + j] = f[8]
-        W[(_ROB + 9) * B + j] = f[9]
-        W[(_ROB + 10) * B + j] = f[10]
-        W[(_ROB + 11) * B + j] = f[11]
-        W[(_ROB + 12) * B + j] = f[12]
-        W[(_ROB + 13) * B + j] = f[13]
-        W[(_ROB + 14) * B + j] = f[14]
-        W[(_ROB + 15) * B + j] = f[15]
-        W[(_ROB + 16) * B + j] = f[16]
-        W[(_ROB + 17) * B + j] = f[17]
-        W[(_ROB + 18) * B + j] = f[18]
-        W[(_ROB + 19) * B + j] = f[19]
-        W[(_ROB + 20) * B + j] = f[20]
-        W[(_ROB + 21) * B + j] = f[21]
-        W[(_ROB + 22) * B + j] = f[22]
-        W[(_ROB + 23) * B + j] = f[23]
+        st_features(W, _ROB * B + j, f)
 
 
 _S_TAU, _S_PK, _S_TN, _S_SAT = (
@@ -464,6 +396,8 @@ _S_E, _S_E2, _S_EMAX, _S_H, _S_N = (
 )
 _S_R, _S_ST, _S_T, _S_S, _S_PR = STEP.reward, STEP.status, STEP.t, STEP.self_motion, STEP.start("tau")
 _S_TD, _S_LIM, _S_EF = STEP.tau_dyn_sq, STEP.limit, STEP.effort
+_S_RW, _N_RW = STEP.start(REWARD_TERMS[0]), len(REWARD_TERMS)
+assert indices(STEP, REWARD_TERMS) == tuple(range(_S_RW, _S_RW + _N_RW)) and _N_RW == 7
 
 
 @vjit
@@ -542,15 +476,18 @@ def _advance_block(
             o[_S_TD] = W[(_RM + _M_TD) * B + j] / nn
             o[_S_LIM] = W[(_RM + _M_LIM) * B + j] / nn
             o[_S_EF] = ef
-            o[_S_R] = (
-                Pb[r + _W_H * B] * min(hmin / Pb[r + _W_HS * B], 1.0)
-                - Pb[r + _W_E * B] * (math.sqrt(o[_S_E2]) * 1e3)
-                - Pb[r + _W_T * B] * o[_S_TN]
-                - Pb[r + _W_P * B] * (1.0 if st != _ST_OK else 0.0)
-                - Pb[r + _W_D * B] * o[_S_TD]
-                - Pb[r + _W_S * B] * ef
-                - Pb[r + _W_L * B] * o[_S_LIM]
-            )
+            # the reward's weighted terms (REWARD_TERMS), then their sum
+            o[_S_RW] = Pb[r + _W_H * B] * min(hmin / Pb[r + _W_HS * B], 1.0)
+            o[_S_RW + 1] = -Pb[r + _W_E * B] * (math.sqrt(o[_S_E2]) * 1e3)
+            o[_S_RW + 2] = -Pb[r + _W_T * B] * o[_S_TN]
+            o[_S_RW + 3] = -Pb[r + _W_P * B] * (1.0 if st != _ST_OK else 0.0)
+            o[_S_RW + 4] = -Pb[r + _W_D * B] * o[_S_TD]
+            o[_S_RW + 5] = -Pb[r + _W_S * B] * ef
+            o[_S_RW + 6] = -Pb[r + _W_L * B] * o[_S_LIM]
+            rw = 0.0
+            for k in range(_N_RW):
+                rw += o[_S_RW + k]
+            o[_S_R] = rw
             o[_S_ST] = st
             status[i] = int(st)
             o[_S_T] = t[i]
@@ -633,8 +570,8 @@ def observe(q, qd, t, blk, scale, obs):
     for i in range(q.shape[0]):
         Pb, j = blk[i // B], i % B
         f = features(
-            q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], t[i], _ld_path(Pb, _BTK * B + j),
-            _ld_params(Pb, _BMD * B + j), _ld_ctrl(Pb, _BC * B + j),
+            q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2], t[i], ld_path(Pb, _BTK * B + j),
+            ld_params(Pb, _BMD * B + j), ld_ctrl(Pb, _BC * B + j),
         )  # fmt: skip
         ob = obs[i]
         for k in range(NO):

@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..layout import CTRL, METRIC_MAXES, METRICS, OBS_V1, REWARD, STEP, Status, indices
+from ..control.self_motion import SelfMotionLaw, joint_range
+from ..layout import CTRL, METRIC_MAXES, METRICS, OBS_V1, REWARD, REWARD_TERMS, STEP, Status, indices
 from ..robot.dynamics import forward_dynamics, gravity_torque
 from ..robot.kinematics import jacobian, kinematic_state, pseudo_inverse
 from ..robot.params import PumaParams
@@ -20,7 +21,7 @@ from .paths import evaluate, phase
 if TYPE_CHECKING:
     from . import Engine
 
-__all__ = ["barrier", "features", "joint_range", "law_speed", "resolved_rate", "rk4_step", "step"]
+__all__ = ["barrier", "features", "joint_range", "resolved_rate", "rk4_step", "step"]
 
 Array = NDArray[np.float64]
 _SUMS_MAX = indices(METRICS, METRIC_MAXES)
@@ -44,49 +45,16 @@ def rk4_step(q: Array, qd: Array, tau: Array, dt: float, params: PumaParams) -> 
     return q_next, qd_next
 
 
-def joint_range(q: Array, lo: Array, hi: Array) -> Array:
-    """``(q − mid) / half`` per joint (−1 … 1 between the limits ``lo < hi``, rad); 0 for a joint
-    whose limits are infinite."""
-    has = np.isfinite(lo) & np.isfinite(hi)
-    mid = np.where(has, 0.5 * (np.where(has, lo, 0.0) + np.where(has, hi, 0.0)), 0.0)
-    inv = np.where(has, 2.0 / np.where(has, hi - lo, 1.0), 0.0)
-    return (q - mid) * inv
-
-
 def barrier(u: Array, start: Array | float) -> Array:
     """Joint-limit nearness ``(max(0, |u| − start) / (1 − start))²`` (0 inside, 1 at the limit)."""
     d = np.maximum(np.abs(u) - start, 0.0) / (1.0 - start)
     return d * d
 
 
-def law_speed(kind: int, lp: Array, q: Array, model: PumaParams, lo: Array, hi: Array) -> Array:
-    """The null-space speed (rad/s) of a packed law (:mod:`.rows`) at configurations ``q``."""
-    if kind == 1:
-        st = kinematic_state(q, np.zeros_like(q), model)
-        u = joint_range(q, lo, hi)
-        ndh = np.einsum("ki,ki->k", st.n, st.grad_h)
-        v = lp[0] * (ndh - lp[1] * np.sum(lp[2:5] * st.n * u, axis=1))
-        return np.clip(v, -lp[5], lp[5])
-    m1, m2 = int(lp[5]), int(lp[6])
-    o1, o2 = 7, 7 + 3 * m1
-    z1 = (q[:, 1] - lp[1]) / (lp[2] - lp[1])
-    z2 = (q[:, 2] - lp[3]) / (lp[4] - lp[3])
-
-    def bell(z: Array, o: int, m: int) -> Array:
-        a, b, c = lp[o : o + m], lp[o + m : o + 2 * m], lp[o + 2 * m : o + 3 * m]
-        return 1.0 / (1.0 + (((z[:, None] - c) / a) ** 2) ** b)
-
-    w = (bell(z1, o1, m1)[:, :, None] * bell(z2, o2, m2)[:, None, :]).reshape(len(q), -1)
-    th = lp[o2 + 3 * m2 :].reshape(m1 * m2, 3)
-    y = th[:, 0] + th[:, 1] * z1[:, None] + th[:, 2] * z2[:, None]
-    v = np.sum(w * y, axis=1) / np.maximum(np.sum(w, axis=1), 1e-300)
-    return np.clip(v, -lp[0], lp[0])
-
-
-def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp: Array | None = None) -> None:
+def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: SelfMotionLaw | None = None) -> None:
     """Advance the active arms of ``eng`` by ``eng.n_sub`` control steps (see :mod:`._compiled`
     for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status.
-    ``law``, ``lp``: a packed self-motion law evaluated at every control step (0: the speeds)."""
+    ``law``: a self-motion law evaluated at every control step (``None``: the speeds)."""
     dt = eng.dt
     eng.out[~active] = 0.0
     eng.out[~active, STEP.t] = eng.t[~active]
@@ -112,9 +80,8 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
             if a.size == 0:
                 break
             x_d, v_d, a_d = evaluate(rows[a], t[a])
-            if law != 0:  # before the step, for every running arm (as the compiled law)
-                assert lp is not None
-                s[a] = law_speed(law, lp, q[a], ctrl.model, lo, hi)
+            if law is not None:  # before the step, for every running arm (as the compiled law)
+                s[a] = law.speed(q[a], ctrl.model, lo, hi)
                 m[a, METRICS.effort] += (s[a] / s_max[a]) ** 2
             out = ctrl.command(q[a], qd[a], x_d, v_d, a_d, s[a] if servo else None, cstate=cs[a], dt=dt)
             tc, ta = out.tau_cmd, out.tau
@@ -140,7 +107,7 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: int = 0, lp:
         eng.q[idx], eng.qd[idx], eng.t[idx] = q, qd, t
         eng.cstate[idx] = cs
         eng.status[idx] = st
-        _results(eng, idx, m, st, probe, s if law != 0 else None)
+        _results(eng, idx, m, st, probe, s if law is not None else None)
     eng.obs[:] = features(eng, eng.q + noise[:, :3], eng.qd + noise[:, 3:])
 
 
@@ -242,15 +209,20 @@ def _results(
     o[:, STEP.tau_dyn_sq] = m[:, METRICS.tau_dyn_sq] / nn
     o[:, STEP.limit] = m[:, METRICS.limit] / nn
     o[:, STEP.effort] = ef
-    o[:, STEP.reward] = (
-        R[:, REWARD.w_h] * np.minimum(h_min / R[:, REWARD.h_safe], 1.0)
-        - R[:, REWARD.w_e] * (np.sqrt(o[:, STEP.e_sq_mean]) * 1e3)
-        - R[:, REWARD.w_tau] * o[:, STEP.tau_norm_sq]
-        - R[:, REWARD.penalty] * (st != 0)
-        - R[:, REWARD.w_dyn] * o[:, STEP.tau_dyn_sq]
-        - R[:, REWARD.w_s] * ef
-        - R[:, REWARD.w_lim] * o[:, STEP.limit]
+    terms = (  # the reward's weighted terms (REWARD_TERMS), then their sum
+        R[:, REWARD.w_h] * np.minimum(h_min / R[:, REWARD.h_safe], 1.0),
+        -R[:, REWARD.w_e] * (np.sqrt(o[:, STEP.e_sq_mean]) * 1e3),
+        -R[:, REWARD.w_tau] * o[:, STEP.tau_norm_sq],
+        -R[:, REWARD.penalty] * (st != 0),
+        -R[:, REWARD.w_dyn] * o[:, STEP.tau_dyn_sq],
+        -R[:, REWARD.w_s] * ef,
+        -R[:, REWARD.w_lim] * o[:, STEP.limit],
     )
+    rw = np.zeros(len(idx))
+    for name, term in zip(REWARD_TERMS, terms, strict=True):
+        o[:, STEP.start(name)] = term
+        rw += term
+    o[:, STEP.reward] = rw
     o[:, STEP.status] = st
     o[:, STEP.t] = eng.t[idx]
     o[:, STEP.self_motion] = eng.s[idx] if law_s is None else law_s

@@ -1,20 +1,19 @@
-"""Packing of robots, controllers and rewards into the engine's rows (named layouts)."""
+"""Packing of robots, controllers and rewards into the engine's rows (named layouts; a
+self-motion law packs its own row: :mod:`redundant_env.control.self_motion`)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from ..control.base import TrackingLaw
 from ..layout import ADAPT, CTRL, PARAMS, REWARD
 from ..robot.params import PumaParams
 
 __all__ = [
-    "pack_anfis_law",
     "pack_controller",
-    "pack_gradient_law",
     "pack_params",
     "pack_reward",
 ]
@@ -89,37 +88,3 @@ def pack_reward(
     row[REWARD.w_dyn], row[REWARD.w_s], row[REWARD.s_max] = w_dyn, w_s, s_max
     row[REWARD.w_lim], row[REWARD.lim_start] = w_lim, lim_start
     return row
-
-
-def pack_gradient_law(
-    alpha: float, h_max: float, c: ArrayLike = (0.0, 0.0, 0.0), s_max: float = 8.0
-) -> tuple[int, Array]:
-    """The engine's gradient law ``s = clip(α (n·∇h − h_max Σ_j c_j n_j u_j), ±s_max)`` (rad/s):
-    ``α`` in rad/s per m²/rad, ``c`` the joint-range weights per joint (``0``: the paper's
-    analytic gradient), ``u_j`` each joint's position in its range (the controller row's
-    limits)."""
-    cc = np.asarray(c, dtype=float)
-    if cc.shape != (3,) or not np.all(np.isfinite(cc)) or not (math.isfinite(alpha) and s_max > 0):
-        raise ValueError(
-            f"gradient law: alpha finite, c three finite numbers, s_max > 0; got {alpha!r}, {c!r}, {s_max!r}"
-        )
-    return 1, np.array([alpha, h_max, *cc, s_max], dtype=float)
-
-
-def pack_anfis_law(
-    lo: ArrayLike, hi: ArrayLike, premises: tuple[ArrayLike, ArrayLike], theta: ArrayLike, s_max: float = 8.0
-) -> tuple[int, Array]:
-    """The engine's ANFIS law: a two-input first-order TSK net with generalised-bell sets, inputs
-    ``(θ3, θ5)`` (rad) scaled by ``lo``, ``hi``; ``premises`` the ``(m_k, 3)`` arrays of
-    ``(a, b, c)`` per input, ``theta`` the ``(m_1 m_2, 3)`` consequents (rule ``k_1 m_2 + k_2``)."""
-    p1, p2 = (np.asarray(p, dtype=float) for p in premises)
-    th = np.asarray(theta, dtype=float)
-    m1, m2 = p1.shape[0], p2.shape[0]
-    if p1.shape != (m1, 3) or p2.shape != (m2, 3) or th.shape != (m1 * m2, 3) or max(m1, m2) > 64:
-        raise ValueError("anfis law: premises (m, 3) with m <= 64 and theta (m1 m2, 3) expected")
-    parts = [[s_max], np.ravel(lo)[:1], np.ravel(hi)[:1], np.ravel(lo)[1:2], np.ravel(hi)[1:2], [m1, m2]]
-    parts += [p1[:, 0], p1[:, 1], p1[:, 2], p2[:, 0], p2[:, 1], p2[:, 2], th.reshape(-1)]
-    row = np.concatenate([np.asarray(v, dtype=float) for v in parts])
-    if not np.all(np.isfinite(row)):
-        raise ValueError("anfis law: every parameter must be finite")
-    return 2, row

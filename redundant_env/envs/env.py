@@ -74,7 +74,11 @@ controller model.
 Raw per-step metrics, the ones the leaderboard aggregates: `tau_mean_abs` (3, N·m, applied),
 `tau_cmd_peak` (3, N·m, commanded before saturation), `tau_norm_sq`, `saturated_steps`,
 `e_mean_abs` (2, m), `e_sq_mean` (m²), `e_max` (m), `h_min` (m²), `control_steps`,
-`self_motion` (rad/s), `t` (s), `termination` ("" or the reason), `is_success` (the episode is
+`self_motion` (rad/s), `t` (s), the reward's weighted terms as Reacher-v5 reports them
+(`reward_manipulability`, `reward_error`, `reward_torque`, `reward_termination`, and v1's
+`reward_dynamic_torque`, `reward_self_motion`, `reward_joint_limits`, 0 on v0 by default: each
+its weight times its term with the sign it adds with; the reward is their sum), `termination`
+("" or the reason), `is_success` (the episode is
 a success so far: not terminated; at its last step, the leaderboard's success, which SB3 logs as
 the success rate); under `controller="adaptive"`
 also `theta_hat` (11, the estimate of the base parameters of `redundant_env.control.adaptive`, reset to

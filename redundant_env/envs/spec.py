@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..layout import OBS, OBS_V1, STEP, Layout
+from ..layout import OBS, OBS_V1, REWARD_TERMS, STEP, Layout
 from ..robot.params import PumaParams
 from ..tasks.sources import PaperCircle, RandomCircles, SuiteTasks, TaskSource
 from ..tasks.suite import JOINT_LIMITS as SUITE_JOINT_LIMITS
@@ -26,7 +26,9 @@ EnvConfig = Any
 __all__ = ["INFO_FIELDS", "SPECS", "V0", "V1", "V1_INFO_FIELDS", "EnvSpec", "spec"]
 
 #: ``info`` keys, each the :data:`~redundant_env.layout.STEP` field of the same name, and its
-#: type (plus ``termination``, the reason's text, and ``is_success``).
+#: type (plus ``termination``, the reason's text, and ``is_success``); among them the reward's
+#: weighted terms (:data:`~redundant_env.layout.REWARD_TERMS`, as Reacher-v5's ``reward_dist``
+#: and ``reward_ctrl``): the step's reward is their sum.
 INFO_FIELDS: dict[str, type] = {
     "tau_mean_abs": float,
     "tau_cmd_peak": float,
@@ -39,6 +41,7 @@ INFO_FIELDS: dict[str, type] = {
     "control_steps": int,
     "self_motion": float,
     "t": float,
+    **dict.fromkeys(REWARD_TERMS, float),
 }
 #: v1's ``info`` keys: v0's and the means of the score's terms over the step.
 V1_INFO_FIELDS: dict[str, type] = {**INFO_FIELDS, "tau_dyn_sq": float, "limit": float, "effort": float}
