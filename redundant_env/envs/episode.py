@@ -4,8 +4,9 @@ action checks and the one construction of ``info`` from the engine's results."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any
+import operator
+from collections.abc import Callable, Mapping
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
@@ -32,36 +33,48 @@ __all__ = [
 _REASON_TABLE = np.array([REASONS[k] for k in sorted(REASONS)], dtype=object)
 
 
-def _fields(names: Mapping[str, type]) -> list[tuple[str, Any, type, bool]]:
-    return [(k, getattr(STEP, k), typ, isinstance(getattr(STEP, k), slice)) for k, typ in names.items()]
+class _Plan(NamedTuple):
+    """How to read one spec's ``info`` keys from a ``STEP`` row."""
+
+    fields: list[tuple[str, Any, type, bool]]  # (key, STEP field, type, is a slice) per key
+    floats: tuple[str, ...]  # the keys of scalar float fields, in order ...
+    get_floats: Callable[[list[float]], tuple[float, ...]]  # ... and their values from a row
+    others: list[tuple[str, Any, type, bool]]  # the int and the wide fields
 
 
-#: ``(key, STEP field, type, is a slice)`` of each spec's ``info`` keys, by the id of the keys'
-#: mapping (kept alive here)
-_INFO: dict[int, tuple[Mapping[str, type], list[tuple[str, Any, type, bool]]]] = {}
+def _plan(names: Mapping[str, type]) -> _Plan:
+    fields = [(k, getattr(STEP, k), typ, isinstance(getattr(STEP, k), slice)) for k, typ in names.items()]
+    floats = [(k, f) for k, f, typ, wide in fields if typ is float and not wide]
+    getter = operator.itemgetter(*(f for _, f in floats))
+    others = [x for x in fields if not (x[2] is float and not x[3])]
+    return _Plan(fields, tuple(k for k, _ in floats), getter, others)
 
 
-def _info_fields(names: Mapping[str, type]) -> list[tuple[str, Any, type, bool]]:
+#: the :class:`_Plan` of each spec's ``info`` keys, by the id of the keys' mapping (kept alive here)
+_INFO: dict[int, tuple[Mapping[str, type], _Plan]] = {}
+
+
+def _info_plan(names: Mapping[str, type]) -> _Plan:
     hit = _INFO.get(id(names))
     if hit is None or hit[0] is not names:
-        hit = _INFO[id(names)] = (names, _fields(names))
+        hit = _INFO[id(names)] = (names, _plan(names))
     return hit[1]
 
 
 def infos(out: np.ndarray, names: Mapping[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The vector env's ``info`` values (arrays over the arms) from the engine's ``STEP`` rows
     (views of ``out``, which the engine allocates afresh at every step; counts as ints)."""
-    d: dict[str, Any] = {
-        k: out[:, f].astype(np.int64) if typ is int else out[:, f] for k, f, typ, _ in _info_fields(names)
-    }
+    fields = _info_plan(names).fields
+    d: dict[str, Any] = {k: out[:, f].astype(np.int64) if t is int else out[:, f] for k, f, t, _ in fields}
     d["termination"] = _REASON_TABLE[out[:, STEP.status].astype(np.int64)]
     return d
 
 
 def info(row: list[float], names: Mapping[str, type] = INFO_FIELDS) -> dict[str, Any]:
     """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list."""
-    d: dict[str, Any] = {}
-    for k, f, typ, wide in _info_fields(names):
+    plan = _info_plan(names)
+    d: dict[str, Any] = dict(zip(plan.floats, plan.get_floats(row), strict=True))  # floats already
+    for k, f, typ, wide in plan.others:
         d[k] = np.array(row[f]) if wide else typ(row[f])
     d["termination"] = REASONS[int(row[STEP.status])]
     return d
