@@ -132,7 +132,7 @@ from ..robot.kinematics import as_joint_array
 from ..robot.params import PumaParams
 from ..tasks.circle import TaskSetup
 from .config import EnvConfig, arguments_markdown
-from .episode import CopyableEnv, EpisodeCore, info, obs_space, scalar_action
+from .episode import CopyableEnv, EpisodeCore, info, info_plan, obs_space, scalar_action
 from .spec import V0, EnvSpec
 from .vector_env import RedundantPumaVectorEnv
 
@@ -177,6 +177,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.config = EnvConfig.from_kwargs(self.SPEC.version, **kwargs)
         self._core = EpisodeCore(self.config, 1)
+        self._info_plan = info_plan(self.SPEC.info_fields)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self.observation_space = obs_space(self._core.obs_layout)
         self.dt = self.config.agent_dt
@@ -204,11 +205,12 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
             raise ResetNeeded("call reset() before step()")
         core = self._core
         self._speed[0] = scalar_action(action) * core.s_max
-        row = core.engine.step(self._speed, None, core.noise([self.np_random]))[0].tolist()
+        out = core.engine.step(self._speed, None, core.noise([self.np_random]))[0]  # a fresh array per step
+        row = out.tolist()
         terminated = row[STEP.status] != 0.0
         obs = core.engine.obs[0, : core.n_obs].astype(np.float32)
         reward = row[STEP.reward]
-        info_ = info(row, self.SPEC.info_fields)
+        info_ = info(row, self._info_plan, out)
         info_["is_success"] = core.arm_success(0, terminated)
         core.controller_state(info_, 0)
         if self.render_mode == "human":

@@ -24,6 +24,7 @@ __all__ = [
     "V1_INFO_FIELDS",
     "CopyableEnv",
     "EpisodeCore",
+    "info_plan",
     "infos",
     "obs_space",
     "scalar_action",
@@ -70,12 +71,24 @@ def infos(out: np.ndarray, names: Mapping[str, type] = INFO_FIELDS) -> dict[str,
     return d
 
 
-def info(row: list[float], names: Mapping[str, type] = INFO_FIELDS) -> dict[str, Any]:
-    """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list."""
-    plan = _info_plan(names)
+def info_plan(names: Mapping[str, type]) -> _Plan:
+    """How :func:`info` reads the keys ``names`` (an env keeps its spec's: one lookup less per step)."""
+    return _info_plan(names)
+
+
+def info(
+    row: list[float], names: Mapping[str, type] | _Plan = INFO_FIELDS, array: np.ndarray | None = None
+) -> dict[str, Any]:
+    """The single env's ``info`` (floats, ints, small arrays) from one ``STEP`` row as a list
+    (``names``: the keys, or their :func:`info_plan`; ``array``: the same row as an array that
+    nothing writes to again, whose slices then are the small arrays, else copies of ``row``)."""
+    plan = names if type(names) is _Plan else _info_plan(names)  # type: ignore[arg-type]
     d: dict[str, Any] = dict(zip(plan.floats, plan.get_floats(row), strict=True))  # floats already
     for k, f, typ, wide in plan.others:
-        d[k] = np.array(row[f]) if wide else typ(row[f])
+        if wide:
+            d[k] = np.array(row[f]) if array is None else array[f]
+        else:
+            d[k] = typ(row[f])
     d["termination"] = REASONS[int(row[STEP.status])]
     return d
 
