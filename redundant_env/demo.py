@@ -71,8 +71,8 @@ def format_table(summaries: dict[str, dict], h_max: float) -> str:
             f"{s['mean_abs_tau_3']:.3f} | {s['peak_abs_tau_cmd_1']:.0f}, "
             f"{s['peak_abs_tau_cmd_2']:.0f}, {s['peak_abs_tau_cmd_3']:.1f} | "
             f"{s['saturated_steps']:.0f} | {s['mean_abs_ex_mm']:.4f}, {s['mean_abs_ez_mm']:.4f} | "
-            f"{s['rms_error_mm']:.4f} | {s['max_error_mm']:.3f} | {s['min_h']:.2e} | "
-            f"{100 * s['min_h'] / h_max:.2f} % |"
+            f"{s['rms_error_mm']:.4f} | {s['max_error_mm']:.3f} | {s['min_h_m2']:.2e} | "
+            f"{100 * s['min_h_m2'] / h_max:.2f} % |"
         )
     return "\n".join(rows)
 

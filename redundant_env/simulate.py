@@ -165,7 +165,7 @@ def summarize(record: SimulationRecord, h_max: float | None = None) -> dict[str,
 
     Keys: ``mean_abs_tau_{1,2,3}`` (N·m, applied torque), ``peak_abs_tau_cmd_{1,2,3}`` (N·m,
     commanded before saturation), ``saturated_steps``, ``mean_abs_ex_mm``, ``mean_abs_ez_mm``,
-    ``rms_error_mm``, ``max_error_mm``, ``min_h`` (m²), ``t_min_h`` (s), ``status``, ``duration``
+    ``rms_error_mm``, ``max_error_mm``, ``min_h_m2`` (m²), ``t_min_h`` (s), ``status``, ``duration``
     (s simulated); with ``h_max`` also ``min_h_frac`` (min h / h_max).
     """
     if len(record.t) == 0:
@@ -182,7 +182,7 @@ def summarize(record: SimulationRecord, h_max: float | None = None) -> dict[str,
     out["rms_error_mm"] = float(np.sqrt(np.mean(np.sum(e_mm**2, axis=1))))
     out["max_error_mm"] = float(np.max(np.linalg.norm(e_mm, axis=1)))
     i = int(np.argmin(record.h))
-    out["min_h"] = float(record.h[i])
+    out["min_h_m2"] = float(record.h[i])
     out["t_min_h"] = float(record.t[i])
     if h_max is not None:
         out["min_h_frac"] = float(record.h[i] / h_max)

@@ -66,7 +66,7 @@ def test_episode_metrics_on_a_hand_made_record():
     assert m["mean_abs_ez_mm"] == pytest.approx(4.0)
     assert m["rms_error_mm"] == pytest.approx(np.sqrt((10 * 4e-6 + 5 * 1e-5) / 15) * 1e3)
     assert m["max_error_mm"] == pytest.approx(6.0)
-    assert m["min_h"] == 0.02 and m["min_h_frac"] == pytest.approx(0.1)
+    assert m["min_h_m2"] == 0.02 and m["min_h_frac"] == pytest.approx(0.1)
     assert m["success"] == 0.0 and m["termination"] == "torque" and m["steps"] == 2
     assert m["policy_us"] == pytest.approx(2.0)
     assert m["duration"] == 0.015 and m["saturated_steps"] == 2

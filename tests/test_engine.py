@@ -197,7 +197,7 @@ def test_engine_totals_equal_the_recorded_run_and_its_summary():
         "mean_abs_ex_mm",
         "rms_error_mm",
         "max_error_mm",
-        "min_h",
+        "min_h_m2",
     ):
         assert e[key] == pytest.approx(s[key], rel=1e-9), key
 

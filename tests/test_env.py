@@ -132,7 +132,7 @@ def test_info_metrics_equal_core_simulation():
     np.testing.assert_allclose(tau, [s[f"mean_abs_tau_{j}"] for j in (1, 2, 3)], rtol=1e-9)
     rms = math.sqrt(np.mean([i["e_sq_mean"] for i in infos])) * 1e3
     assert rms == pytest.approx(s["rms_error_mm"], rel=1e-7)
-    assert min(i["h_min"] for i in infos) == pytest.approx(s["min_h"], rel=1e-12)
+    assert min(i["h_min"] for i in infos) == pytest.approx(s["min_h_m2"], rel=1e-12)
 
 
 def _episode(env, seed, actions):

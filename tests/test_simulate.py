@@ -164,7 +164,7 @@ def test_halving_the_step_changes_the_analytic_run_little(setup):
         ("mean_abs_tau_1", 5e-4),
         ("mean_abs_tau_2", 5e-4),
         ("mean_abs_tau_3", 5e-4),
-        ("min_h", 3e-4),
+        ("min_h_m2", 3e-4),
     ):
         assert abs(a[k] - b[k]) < tol * abs(b[k]), k
     assert b["rms_error_mm"] == pytest.approx(a["rms_error_mm"] / 2, rel=0.1)  # the ZOH error halves

@@ -300,7 +300,7 @@ def test_v0_leaderboards_regenerate_unchanged(board, task):
         env = gym.make("RedundantPuma-v0", task=task, **getattr(policy, "env_kwargs", {}))
         for ep in committed[:2]:
             got, _ = run_episode(env, policy, ep["seed"])
-            for key in ("return", "mean_abs_tau_1", "rms_error_mm", "min_h", "steps", "termination"):
+            for key in ("return", "mean_abs_tau_1", "rms_error_mm", "min_h_m2", "steps", "termination"):
                 if isinstance(ep[key], str):
                     assert got[key] == ep[key], (policy.name, key)
                 else:

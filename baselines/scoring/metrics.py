@@ -9,7 +9,7 @@ the rewards and how the episode ended:
 * ``mean_abs_tau_{1,2,3}`` (N·m): mean applied |τ_j| — the paper's "average torques";
 * ``peak_abs_tau_cmd`` (N·m): the largest commanded |τ| of any joint, before saturation;
 * ``mean_abs_ex_mm``, ``mean_abs_ez_mm``, ``rms_error_mm``, ``max_error_mm`` (mm);
-* ``min_h`` (m²) and ``min_h_frac`` (min h / h_max);
+* ``min_h_m2`` (m²) and ``min_h_frac`` (min h / h_max);
 * ``success`` (1 if the episode ran to its time limit without terminating), ``termination``;
 * ``steps``, ``duration`` (s), ``policy_us`` (mean wall time of one policy call, µs).
 
@@ -90,7 +90,7 @@ def episode_metrics(
         **{k: scores[k] for k in ("mean_abs_tau_1", "mean_abs_tau_2", "mean_abs_tau_3", "peak_abs_tau_cmd")},
         **{
             k: scores[k]
-            for k in ("mean_abs_ex_mm", "mean_abs_ez_mm", "rms_error_mm", "max_error_mm", "min_h")
+            for k in ("mean_abs_ex_mm", "mean_abs_ez_mm", "rms_error_mm", "max_error_mm", "min_h_m2")
         },
         "saturated_steps": scores["saturated_steps"],
         "steps": len(rewards),
@@ -100,7 +100,7 @@ def episode_metrics(
         "success": 0.0 if terminated else 1.0,
         "policy_us": float(policy_seconds / len(rewards) * 1e6),
     }
-    out["min_h_frac"] = out["min_h"] / h_max
+    out["min_h_frac"] = out["min_h_m2"] / h_max
     return out
 
 

@@ -32,6 +32,6 @@ def episode_scores(totals: ArrayLike) -> dict[str, Any]:
         "mean_abs_ez_mm": float(e[1] * 1e3),
         "rms_error_mm": float(math.sqrt(m[METRICS.e_sq] / n) * 1e3),
         "max_error_mm": float(m[METRICS.e_max] * 1e3),
-        "min_h": float(m[METRICS.h_min]),
+        "min_h_m2": float(m[METRICS.h_min]),
         "control_steps": int(n),
     }
