@@ -7,6 +7,9 @@
     python -m baselines.evaluate --env v1 [--task random-mismatch] [--policies NAME ...]
                                  [--agents DIR] [--anfis-models DIR] [--no-figures]   # RedundantPuma-v1
 
+Your own policy or agent: ``--policy module:Class`` or ``--agent PATH`` (with ``--env
+RedundantPuma-v1``) score it and write its result files, :mod:`baselines.scoring.submit`.
+
 ``--env v1`` runs :mod:`baselines.scoring.benchmark` (the v1 test split, its own rows, statistics and
 figure) with every flag that applies to it; ``--episodes`` and ``--task random`` do not (the v1
 leaderboard scores its fixed test tasks) and are refused with a message.
@@ -188,7 +191,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     parser.add_argument(
         "--env",
-        choices=["v0", "v1"],
+        choices=["v0", "v1", "RedundantPuma-v0", "RedundantPuma-v1"],
         default="v0",
         help="v0: the paper's task (this evaluator); v1: the benchmark's test split, as "
         "`python -m baselines.scoring.benchmark evaluate` (--task random-mismatch: its perturbed variant)",
@@ -280,10 +283,19 @@ def _main_v1(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return benchmark_main(argv)
 
 
+#: the flags that score a user's own policy or agent (:mod:`baselines.scoring.submit`)
+_SUBMIT_FLAGS = ("--policy", "--agent", "--trust-pickle")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a.split("=", 1)[0] in _SUBMIT_FLAGS for a in argv):  # a user's row: its result files
+        from .scoring.submit import main as submit_main
+
+        return submit_main(["RedundantPuma-v1" if a == "v1" else a for a in argv])
     parser = _parser()
     args = parser.parse_args(argv)
-    if args.env == "v1":
+    if args.env in ("v1", "RedundantPuma-v1"):
         return _main_v1(parser, args)
     episodes = 10 if args.episodes is None else args.episodes
     if episodes < 1:

@@ -41,7 +41,9 @@ from redundant_env.provenance import RUN_SUFFIX, run_record
 from redundant_env.tasks.suite import SPLITS
 
 from .pareto import draw_pareto
+from .results import ResultError, load_results
 from .runtime import Progress, one_torch_thread
+from .spec import V1_BENCHMARK
 from .v1_scoring import (
     GRIDS,
     SETTINGS,
@@ -59,6 +61,7 @@ from .v1_scoring import (
     v1_agents_folder,
     v1_rows,
 )
+from .v1_tables import ci, markdown
 
 #: The ``controller`` options a table can run under.
 
@@ -105,7 +108,7 @@ def sweep(episodes: int, out: Path) -> dict[str, Any]:
         for g in r["grid"]:
             mark = " **(best)**" if g["setting"] == r["best"] else ""
             md.append(
-                f"| {name} | {g['setting']}{mark} | {_ci(g)} "
+                f"| {name} | {g['setting']}{mark} | {ci(g)} "
                 f"| {g['success']:.2f} | {g['mean_h_frac']:.3f} | {g['limit']:.4f} | {g['effort']:.4f} |"
             )
     atomic_write_group(
@@ -121,9 +124,10 @@ def sweep(episodes: int, out: Path) -> dict[str, Any]:
 
 
 def _command(perturbed: bool, controller: str, rows: Sequence[str] | None, agents: Path | None,
-             models: Path | None, figures: bool) -> str:  # fmt: skip
+             models: Path | None, figures: bool, results: Path | None = None) -> str:  # fmt: skip
     """The command that rewrites this table: its options that change what it holds."""
     cmd = "python -m baselines.scoring.benchmark evaluate" + (" --perturbed" if perturbed else "")
+    cmd += f" --results {results}" if results is not None else ""
     cmd += "" if laws.is_default(controller) else f" --controller {controller}"
     cmd += f" --policies {' '.join(rows)}" if rows is not None else ""
     cmd += f" --agents {agents}" if agents is not None else ""
@@ -173,6 +177,43 @@ def _run_rows(
     return sets, failed, seeds_of, {n: float(np.mean(t)) for n, t in times.items() if n not in failed}
 
 
+def _variant(kw: dict[str, Any]) -> str:
+    """The benchmark variant whose env options are the table's ``kw`` (``perturbed``, ``controller``)."""
+    want = {k: v for k, v in kw.items() if v is not False}
+    for name, v in V1_BENCHMARK.variants.items():
+        if v.env_kwargs == want:
+            return name
+    raise ValueError(
+        f"result files join the tables of the benchmark's variants only; this one runs with {want}"
+    )
+
+
+def _join_results(
+    folder: Path, variant: str, sets: dict[str, dict[str, Episodes]], seeds_of: dict[str, list[int]]
+) -> list[str]:
+    """Add the rows of the result files in ``folder`` (scored under ``variant`` on every
+    leaderboard task) to ``sets``, split by task seed as the run splits them; their names."""
+    added = []
+    for row, by_variant in load_results(folder, V1_BENCHMARK).items():
+        rec = by_variant.get(variant)
+        if rec is None:
+            continue
+        if row in sets["A"]:
+            raise ResultError(f"{folder}: a result file names the row {row!r}, which this run scores itself")
+        if sorted(rec["seeds"]) != sorted(V1_BENCHMARK.seeds):
+            raise ResultError(
+                f"{folder}: row {row!r} was scored on {len(rec['seeds'])} tasks; the leaderboard needs its "
+                f"{len(V1_BENCHMARK.seeds)} (score it without --tasks)"
+            )
+        for set_name, seeds in TEST_SETS.items():
+            inside = set(seeds)
+            sets[set_name][row] = [e for e in rec["episodes"] if e["task_seed"] in inside]
+        if rec.get("train_seeds"):
+            seeds_of[row] = [int(s) for s in rec["train_seeds"]]
+        added.append(row)
+    return added
+
+
 def evaluate(
     out: Path,
     perturbed: bool = False,
@@ -182,12 +223,14 @@ def evaluate(
     models: Path | None = None,
     figures: bool = True,
     progress: bool = True,
+    results: Path | None = None,
 ) -> dict[str, Any]:
     """The test-split leaderboard (both seed sets) under the tracking ``controller``, written to
     ``out`` as one group with its Pareto figure (unless ``figures`` is false) and the run's
     record; returns the results. ``rows``: the names to run (default: every row of
     :func:`baselines.scoring.v1_scoring.v1_rows`); ``agents``, ``models``: where the agents and the v1
-    ANFIS are (defaults: the shipped ones)."""
+    ANFIS are (defaults: the shipped ones); ``results``: a folder of result files
+    (:mod:`baselines.scoring.results`) whose rows join the table as they were scored."""
     laws.get(controller)  # ValueError naming the registered laws
     loaders = _selected(v1_rows(controller, agents, models), rows)
     one_torch_thread()
@@ -200,26 +243,23 @@ def evaluate(
     planned = {n: n_tasks * strata.get(n, 1) for n in loaders}
     bar = Progress(f"{V1_ID} leaderboard", sum(planned.values()), len(loaders), progress)
     sets, failed, seeds_of, policy_us = _run_rows(loaders, kw, bar, planned)
+    submitted = [] if results is None else _join_results(results, _variant(kw), sets, seeds_of)
     result: dict[str, Any] = {
         "env": V1_ID,
         "split": "test",
         "perturbed": perturbed,
         "controller": controller,
-        "command": _command(perturbed, controller, rows, agents, models, figures),
+        "command": _command(perturbed, controller, rows, agents, models, figures, results),
         "sets": {},
         "settings": SETTINGS,
         "agents": seeds_of,
         "failed": failed,
     }
+    if submitted:
+        result["submitted"] = submitted
     _summarize(result, sets)
     wall = time.perf_counter() - t0
-    # the swept rows' grids on the same test tasks, for the figure only (chosen on train)
-    seeds = TEST_SETS["A"] + TEST_SETS["B"]
-    result["curves"] = {
-        name: [{"setting": g, **summarize_row(rollout(make_row(name, g), seeds, **kw), None)} for g in grid]
-        for name, grid in GRIDS.items()
-        if figures and name in result["rows"]
-    }
+    result["curves"] = _grid_curves(result["rows"], kw) if figures else {}
     bar.close()
     stem = f"{V1_ID}{'-perturbed' if perturbed else ''}{laws.suffix(controller)}"
     run = run_record(
@@ -229,6 +269,16 @@ def evaluate(
     _write(out, stem, result, run, figures)
     result["run"] = run
     return result
+
+
+def _grid_curves(rows: dict[str, Any], kw: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    """The swept rows' grids on the same test tasks, for the figure only (chosen on train)."""
+    seeds = TEST_SETS["A"] + TEST_SETS["B"]
+    return {
+        name: [{"setting": g, **summarize_row(rollout(make_row(name, g), seeds, **kw), None)} for g in grid]
+        for name, grid in GRIDS.items()
+        if name in rows
+    }
 
 
 def _selected(loaders: dict[str, Any], rows: Sequence[str] | None) -> dict[str, Any]:
@@ -256,7 +306,7 @@ def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], fi
     """The leaderboard's files as one group: the results, the table, the run record, the figure."""
     files: dict[str, bytes | str] = {
         f"{stem}.json": json.dumps(result, indent=1),
-        f"{stem}.md": "\n".join(_markdown(result, stem, figures)) + "\n",
+        f"{stem}.md": "\n".join(markdown(result, stem, figures)) + "\n",
         f"{stem}{RUN_SUFFIX}": json.dumps(run, indent=1) + "\n",
     }
     if figures:
@@ -271,64 +321,6 @@ def _agent_folders(agents: Path | None) -> dict[str, list[tuple[str, Path]]]:
     from ..agents import discover
 
     return discover(Path(agents) if agents is not None else v1_agents_folder())
-
-
-def _markdown(result: dict[str, Any], stem: str, figures: bool) -> list[str]:
-    controller, perturbed = result["controller"], result["perturbed"]
-    md = [
-        f"# {stem}: classical, ANFIS and agent rows on the test split",
-        "",
-        f"Generated by `{result['command']}`; {len(TEST_SETS['A']) + len(TEST_SETS['B'])} test tasks per "
-        f"row (seeds {TEST_SETS['A'][0]}–{TEST_SETS['B'][-1]}). Settings: the best of the train-split sweep. "
-        f"Tracking controller: `{controller}` ({laws.get(controller).summary}); plant: "
-        + ("perturbed (masses and inertias × U(0.9, 1.1), payload U(0, 1) kg)." if perturbed else "nominal.")
-        + f" The run's wall time, policy times, commit and versions: `{stem}{RUN_SUFFIX}` beside this file "
-        "(not committed).",
-        "",
-    ]
-    if result["agents"]:
-        md += [
-            "Agent rows (trained on the train split, `python -m baselines.training.ray_sweep run`, "
-            "`leaderboards/agents/v1/`): every training seed's agent plays every task; the IQM pools "
-            "them and its CI resamples within each seed (stratified bootstrap); seeds: "
-            + "; ".join(f"{a} {', '.join(map(str, s))}" for a, s in result["agents"].items())
-            + ".",
-            "",
-        ]
-    if result["failed"]:
-        md += ["Failed rows (not scored):", ""]
-        md += [f"* `{n}`: {reason.replace('|', '/')}" for n, reason in result["failed"].items()]
-        md.append("")
-    md += _table(result["rows"], "All 60 test tasks")
-    for set_name, s in result["sets"].items():
-        md += _table(s["rows"], f"Set {set_name} (seeds {s['task_seeds'][0]}–{s['task_seeds'][-1]})")
-    if figures:
-        md += [f"![Pareto figure](figures/v1/{stem}-pareto.png)"]
-    return md
-
-
-def _table(rows: dict[str, dict[str, Any]], title: str) -> list[str]:
-    order = sorted(rows, key=lambda n: -rows[n]["return_iqm"])
-    md = [
-        f"## {title}",
-        "",
-        "| rank | policy | return IQM [95 % CI] | P(improvement over analytic) | success | mean h/h_max "
-        "| min h/h_max | RMS e (mm) | τ beyond gravity | effort | limit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for k, n in enumerate(order, 1):
-        r = rows[n]
-        md.append(
-            f"| {k} | {n} | {_ci(r)} | {r.get('prob_improvement', float('nan')):.2f} "
-            f"| {r['success']:.2f} | {r['mean_h_frac']:.3f} | {r['min_h_frac']:.3f} "
-            f"| {r['rms_error_mm']:.3f} "
-            f"| {r['tau_dyn_sq']:.4f} | {r['effort']:.4f} | {r['limit']:.4f} |"
-        )
-    return [*md, ""]
-
-
-def _ci(r: dict[str, Any]) -> str:
-    return f"{r['return_iqm']:.1f} [{r['return_ci'][0]:.1f}, {r['return_ci'][1]:.1f}]"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -348,6 +340,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--agents", type=Path, default=None, help="evaluate: the v1 agents (default: shipped)")
     ap.add_argument("--anfis-models", type=Path, default=None, help="evaluate: folder of anfis v1.json")
     ap.add_argument("--no-figures", action="store_true", help="evaluate: no Pareto figure, no grid curves")
+    ap.add_argument(
+        "--results",
+        type=Path,
+        default=None,
+        help="evaluate: a folder of result files whose rows join the table",
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     ap.add_argument("--out", type=Path, default=Path("leaderboards"))
     a = ap.parse_args(argv)
@@ -367,7 +365,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             r = evaluate(
                 a.out, a.perturbed, a.controller, a.policies, a.agents, a.anfis_models,
-                not a.no_figures, not a.no_progress,
+                not a.no_figures, not a.no_progress, a.results,
             )  # fmt: skip
         except ValueError as exc:
             ap.error(str(exc))

@@ -45,6 +45,7 @@ from ..policies import (
 )
 from .metrics import bootstrap_iqm, wilson_interval
 from .rows import anfis_models
+from .spec import V1_BENCHMARK
 
 __all__ = [
     "GRIDS",
@@ -65,7 +66,7 @@ __all__ = [
     "v1_rows",
 ]
 
-V1_ID = "RedundantPuma-v1"
+V1_ID = V1_BENCHMARK.env_id
 #: Success: the episode runs to its end and ``min h`` stays above this fraction of ``h_max``.
 SINGULAR_FRACTION = V1.success_min_h_fraction
 #: The best setting of each swept row on the train split (``python -m baselines.scoring.benchmark sweep``).
@@ -93,11 +94,9 @@ _MAKERS: dict[str, Callable[..., Policy]] = {
 #: The train tasks that an agent's training evaluation scores (IQM of their returns,
 #: ``baselines.training.train``); the classical rows were tuned on train tasks 0–31.
 V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
-#: Test seeds of the leaderboard: two disjoint sets of 30 (the ranking must agree on both).
-TEST_SETS = {
-    "A": list(range(SPLITS["test"][0], SPLITS["test"][0] + 30)),
-    "B": list(range(SPLITS["test"][0] + 30, SPLITS["test"][0] + 60)),
-}
+#: Test seeds of the leaderboard: two disjoint sets of 30 (the ranking must agree on both), the
+#: benchmark spec's (:data:`baselines.scoring.spec.V1_BENCHMARK`).
+TEST_SETS = {name: list(seeds) for name, seeds in V1_BENCHMARK.task_sets.items()}
 
 
 def make_row(name: str, setting: dict[str, float]) -> Policy:
@@ -196,6 +195,7 @@ def rollout(
     seeds: Sequence[int],
     split: str = "test",
     timing: dict[str, float] | None = None,
+    env_id: str = V1_ID,
     **env_kwargs: Any,
 ) -> list[dict[str, Any]]:
     """Run one episode of ``policy`` on the task of each seed (one vector env); per episode its
@@ -204,7 +204,7 @@ def rollout(
     machine, so it is not an episode's result)."""
     n = len(seeds)
     kwargs = {**getattr(policy, "env_kwargs", {}), **env_kwargs}
-    env = gym.make_vec(V1_ID, num_envs=n, vectorization_mode="vector_entry_point", split=split, **kwargs)
+    env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", split=split, **kwargs)
     policy.reset(0)
     obs, _ = env.reset(seed=0, options={"task_seeds": list(seeds)})
     u = env.unwrapped
