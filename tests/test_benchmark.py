@@ -135,6 +135,15 @@ def test_committed_v1_leaderboard_best_agent_beats_the_paper_method():
     assert rows[best]["prob_improvement"] > 0.5
     for s in data["sets"].values():
         assert s["rows"][best]["return_iqm"] > s["rows"]["analytic-gradient"]["return_iqm"]
+    # the README's claims, with the CIs that resample seeds and tasks
+    claims = {(c["row"], c["against"]): c for c in data["claims"]}
+    assert claims[("ppo", "analytic-gradient")]["iqm_diff_ci"][0] > 0.0  # above the paper's method
+    lo, hi = claims[("ppo", "multi-criterion")]["iqm_diff_ci"]
+    assert lo < 0.0 < hi  # not shown above the multi-criterion law
+    plo, phi = claims[("ppo", "multi-criterion")]["prob_improvement_ci"]
+    assert plo < 0.5 < phi
+    assert claims[("sac", "multi-criterion")]["iqm_diff_ci"][1] < 0.0
+    assert sorted(rows["ppo"]["seed_iqms"]) == [str(s) for s in agents["ppo"]]
 
 
 # ------------------------------------------------------------------ faults stay in their rows
@@ -246,3 +255,27 @@ def test_the_v1_evaluator_shows_progress_and_runs_torch_on_one_thread(tmp_path, 
     assert torch.get_num_threads() == 1
     benchmark.evaluate(tmp_path, rows=["constant-drift"], figures=False, progress=False)
     assert capsys.readouterr().err == ""
+
+
+def test_the_bootstrap_counts_the_training_seeds():
+    """Two seeds 100 apart on every task: resampling whole runs puts the seeds' spread into the
+    CI; one run's CI is the task bootstrap alone; known answers for ``compare``."""
+    from baselines.scoring.stats import compare, iqm_interval, score_matrix
+
+    tasks = np.linspace(0.0, 10.0, 30)
+    two = np.stack([tasks + 950.0, tasks + 1050.0])
+    point, lo, hi = iqm_interval(two)
+    assert point == pytest.approx(1005.0, abs=1.0) and hi - lo > 80.0  # the seeds' spread counts
+    _, lo1, hi1 = iqm_interval(two[:1])
+    assert hi1 - lo1 < 10.0  # one run: only the tasks vary
+    assert iqm_interval(np.full((3, 5), 2.0)) == (2.0, 2.0, 2.0)
+    c = compare(two[:1] + 10.0, two[:1])
+    assert c["iqm_diff"] == pytest.approx(10.0) and c["iqm_diff_ci"] == pytest.approx([10.0, 10.0])
+    assert c["prob_improvement"] == 1.0 and c["prob_improvement_ci"] == [1.0, 1.0]
+    same = compare(two, two)
+    assert same["prob_improvement"] == pytest.approx(0.5) and same["iqm_diff"] == 0.0
+    assert same["iqm_diff_ci"][0] < 0.0 < same["iqm_diff_ci"][1]
+    eps = [{"task_seed": t, "train_seed": s, "return": float(t + s)} for s in (0, 1) for t in range(3)]
+    assert score_matrix(eps).tolist() == [[0.0, 1.0, 2.0], [1.0, 2.0, 3.0]]
+    with pytest.raises(ValueError, match="every run must play every task"):
+        score_matrix(eps[:-1])

@@ -44,6 +44,7 @@ from .pareto import draw_pareto
 from .results import ResultError, load_results
 from .runtime import Progress, one_torch_thread
 from .spec import V1_BENCHMARK
+from .stats import compare, score_matrix
 from .v1_scoring import (
     GRIDS,
     SETTINGS,
@@ -300,6 +301,23 @@ def _summarize(result: dict[str, Any], sets: dict[str, dict[str, list[dict[str, 
         result["sets"][set_name] = {"task_seeds": TEST_SETS[set_name], "rows": summary, "episodes": eps}
     all_eps = {name: sets["A"][name] + sets["B"][name] for name in sets["A"]}
     result["rows"] = {name: summarize_row(e, all_eps.get("analytic-gradient")) for name, e in all_eps.items()}
+    result["claims"] = _claims(all_eps, result["rows"])
+
+
+def _claims(
+    all_eps: dict[str, list[dict[str, Any]]], rows: dict[str, dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """Each agent row (a row with training seeds) against the best row without them and the
+    reference: the IQM difference and P(improvement), with CIs that resample seeds and tasks."""
+    seeded = [n for n, e in all_eps.items() if any(x.get("train_seed") is not None for x in e)]
+    single = [n for n in all_eps if n not in seeded]
+    against = [max(single, key=lambda n: rows[n]["return_iqm"])] if single else []
+    against += [V1_BENCHMARK.reference] if V1_BENCHMARK.reference in all_eps else []
+    return [
+        {"row": n, "against": o, **compare(score_matrix(all_eps[n]), score_matrix(all_eps[o]))}
+        for n in seeded
+        for o in dict.fromkeys(against)
+    ]
 
 
 def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], figures: bool) -> None:

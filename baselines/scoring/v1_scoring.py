@@ -9,11 +9,11 @@ of each seed in one vector env (``gym.make_vec``, one engine call per step for a
 tasks are given by seed, ``reset(options={"task_seeds": …})``, so every row sees the same
 tasks); per episode the return (the primary score), success (no termination and ``min h >= 5 %``
 of ``h_max``, as the env's ``info["is_success"]``), ``min h``, and the means of the score's
-terms. :func:`summarize_row`: the IQM of the returns with its 95 % percentile-bootstrap CI
-(:func:`baselines.scoring.metrics.bootstrap_iqm`, ``scipy.stats.bootstrap``; an agent row's training
-seeds are its strata), the success fraction, and the probability of improvement over
-``analytic-gradient``, ``P(X > Y) + ½ P(X = Y)`` over pairs of episodes (the Mann–Whitney ``U``
-divided by ``n m``, ``scipy.stats.mannwhitneyu``).
+terms. :func:`summarize_row`: the IQM of the returns with its 95 % percentile-bootstrap CI that
+resamples tasks and an agent row's training seeds (:mod:`baselines.scoring.stats`), the success
+fraction, and against ``analytic-gradient`` on the same tasks the IQM difference and the
+probability of improvement (per task, ``P(X > Y) + ½ P(X = Y)`` over the two rows' runs, averaged
+over tasks), each with its CI.
 """
 
 from __future__ import annotations
@@ -26,7 +26,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from scipy import stats
 
 import redundant_env  # noqa: F401  (registers the env ids)
 from redundant_env.control import laws
@@ -43,9 +42,10 @@ from ..policies import (
     Policy,
     RandomPolicy,
 )
-from .metrics import bootstrap_iqm, wilson_interval
+from .metrics import iqm, wilson_interval
 from .rows import anfis_models
 from .spec import V1_BENCHMARK
+from .stats import compare, iqm_interval, score_matrix
 
 __all__ = [
     "GRIDS",
@@ -267,13 +267,13 @@ def _episode(
 
 
 def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]] | None) -> dict[str, Any]:
-    """IQM of the returns with its 95 % CI, the success fraction, means of the terms and the
-    probability of improvement over ``reference`` (the analytic gradient's episodes)."""
-    x = np.array([e["return"] for e in episodes])
-    strata: dict[Any, list[float]] = {}
-    for e in episodes:  # an agent row: its training seeds are the strata
-        strata.setdefault(e.get("train_seed"), []).append(e["return"])
-    iqm_, lo, hi = bootstrap_iqm(list(strata.values()))
+    """IQM of the returns with its 95 % CI (resampling tasks and, for an agent row, its training
+    seeds: :mod:`baselines.scoring.stats`), each training seed's IQM, the success fraction with
+    its Wilson CI, the means of the terms and, against ``reference`` (the analytic gradient's
+    episodes on the same tasks), the IQM difference and the probability of improvement, each with
+    its CI."""
+    m = score_matrix(episodes)
+    iqm_, lo, hi = iqm_interval(m)
     k = sum(e["success"] for e in episodes)
     frac, flo, fhi = wilson_interval(k, len(episodes))
     row: dict[str, Any] = {
@@ -288,8 +288,9 @@ def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]
         },
         "worst_min_h_frac": float(min(e["min_h_frac"] for e in episodes)),
     }
+    seeds = sorted({e["train_seed"] for e in episodes if e.get("train_seed") is not None})
+    if seeds:
+        row["seed_iqms"] = {str(s): float(iqm(m[i])) for i, s in enumerate(seeds)}
     if reference is not None:
-        y = np.array([e["return"] for e in reference])
-        u = stats.mannwhitneyu(x, y, alternative="two-sided").statistic
-        row["prob_improvement"] = float(u / (len(x) * len(y)))
+        row.update(compare(m, score_matrix(reference)))
     return row

@@ -10,7 +10,7 @@ from redundant_env.provenance import RUN_SUFFIX
 
 from .v1_scoring import TEST_SETS
 
-__all__ = ["ci", "markdown", "table"]
+__all__ = ["ci", "claims", "markdown", "table"]
 
 
 def markdown(result: dict[str, Any], stem: str, figures: bool) -> list[str]:
@@ -30,8 +30,13 @@ def markdown(result: dict[str, Any], stem: str, figures: bool) -> list[str]:
         md += [
             "Agent rows (trained on the train split, `python -m baselines.training.ray_sweep run`, "
             "`leaderboards/agents/v1/`): every training seed's agent plays every task; the IQM pools "
-            "them and its CI resamples within each seed (stratified bootstrap); seeds: "
-            + "; ".join(f"{a} {', '.join(map(str, s))}" for a, s in result["agents"].items())
+            "them and its CI resamples the training seeds and the tasks (`baselines.scoring.stats`), so "
+            "it counts the spread between seeds. Each seed's IQM over the 60 tasks: "
+            + "; ".join(
+                f"{a} " + ", ".join(f"{v:.1f}" for v in result["rows"][a]["seed_iqms"].values())
+                for a in result["agents"]
+                if a in result["rows"]
+            )
             + ".",
             "",
         ]
@@ -46,6 +51,7 @@ def markdown(result: dict[str, Any], stem: str, figures: bool) -> list[str]:
         md += [f"* `{n}`: {reason.replace('|', '/')}" for n, reason in result["failed"].items()]
         md.append("")
     md += table(result["rows"], "All 60 test tasks")
+    md += claims(result.get("claims", []))
     for set_name, s in result["sets"].items():
         md += table(s["rows"], f"Set {set_name} (seeds {s['task_seeds'][0]}–{s['task_seeds'][-1]})")
     if figures:
@@ -58,17 +64,47 @@ def table(rows: dict[str, dict[str, Any]], title: str) -> list[str]:
     md = [
         f"## {title}",
         "",
-        "| rank | policy | return IQM [95 % CI] | P(improvement over analytic) | success | mean h/h_max "
-        "| min h/h_max | RMS e (mm) | τ beyond gravity | effort | limit |",
+        "| rank | policy | return IQM [95 % CI] | P(improvement over analytic) [95 % CI] | success "
+        "| mean h/h_max | min h/h_max | RMS e (mm) | τ beyond gravity | effort | limit |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for k, n in enumerate(order, 1):
         r = rows[n]
         md.append(
-            f"| {k} | {n} | {ci(r)} | {r.get('prob_improvement', float('nan')):.2f} "
+            f"| {k} | {n} | {ci(r)} | {_pi(r)} "
             f"| {r['success']:.2f} | {r['mean_h_frac']:.3f} | {r['min_h_frac']:.3f} "
             f"| {r['rms_error_mm']:.3f} "
             f"| {r['tau_dyn_sq']:.4f} | {r['effort']:.4f} | {r['limit']:.4f} |"
+        )
+    return [*md, ""]
+
+
+def _pi(r: dict[str, Any]) -> str:
+    if "prob_improvement" not in r:
+        return "–"
+    lo, hi = r["prob_improvement_ci"]
+    return f"{r['prob_improvement']:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def claims(rows: list[dict[str, Any]]) -> list[str]:
+    """The section that says which agent rows are above which classical rows, with the CIs."""
+    if not rows:
+        return []
+    md = [
+        "## Claims: the agents against the classical rows",
+        "",
+        "A row is above another only when the CI of their IQM difference excludes 0. Both CIs resample "
+        "the training seeds and the tasks (paired: the same tasks for both rows).",
+        "",
+        "| agent | against | IQM difference [95 % CI] | P(improvement) [95 % CI] | above? |",
+        "|---|---|---|---|---|",
+    ]
+    for c in rows:
+        lo, hi = c["iqm_diff_ci"]
+        verdict = "yes" if lo > 0 else ("below" if hi < 0 else "not shown")
+        md.append(
+            f"| {c['row']} | {c['against']} | {c['iqm_diff']:+.1f} [{lo:+.1f}, {hi:+.1f}] "
+            f"| {_pi(c)} | {verdict} |"
         )
     return [*md, ""]
 
