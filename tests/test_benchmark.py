@@ -279,3 +279,26 @@ def test_the_bootstrap_counts_the_training_seeds():
     assert score_matrix(eps).tolist() == [[0.0, 1.0, 2.0], [1.0, 2.0, 3.0]]
     with pytest.raises(ValueError, match="every run must play every task"):
         score_matrix(eps[:-1])
+
+
+@pytest.mark.parametrize("variant", ["noise-qd"])  # where the agents fall
+def test_the_committed_noisy_variants_rerun_to_the_same_values(variant):
+    """The robustness columns: a classical row and one agent seed under a sensing-noise variant,
+    rerun on task set A (as the table runs it: a torch net's batch of 30 rounds as it did), give
+    the committed episodes."""
+    from baselines.scoring.spec import V1_BENCHMARK
+    from baselines.scoring.v1_scoring import SETTINGS, make_row, rollout, v1_rows
+
+    data = json.loads((ROOT / "leaderboards" / f"{V1_ID}.json").read_text())
+    committed = data["variants"][variant]["episodes"]
+    kwargs = V1_BENCHMARK.variant(variant).env_kwargs
+    seeds = list(V1_BENCHMARK.task_sets["A"])
+    (seed0, ppo0), *_ = v1_rows()["ppo"]()
+    mc = make_row("multi-criterion", SETTINGS["multi-criterion"])
+    for name, policy, tag in (("multi-criterion", mc, None), ("ppo", ppo0, seed0)):
+        want = [e for e in committed[name] if e.get("train_seed") == tag][: len(seeds)]
+        got = rollout(policy, seeds, **kwargs)
+        for w, g in zip(want, got, strict=True):
+            assert w["task_seed"] == g["task_seed"]
+            for k, v in g.items():
+                assert w[k] == (pytest.approx(v, rel=1e-9) if isinstance(v, float) else v), (name, k)

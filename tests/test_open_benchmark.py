@@ -180,8 +180,10 @@ def test_a_result_file_joins_the_leaderboard_as_a_direct_run_scores_it(tmp_path)
     assert "--results" in board["command"]
 
 
-def test_the_examples_run():
-    """The ``score()`` doctest and the README's "Score your own policy" block."""
+def test_the_examples_run(tmp_path, monkeypatch):
+    """The ``score()`` doctest and the README's "Score your own policy" block (in a temporary
+    working directory: it writes ``results/``)."""
+    monkeypatch.chdir(tmp_path)
     import doctest
 
     import baselines.scoring.score as mod
@@ -192,3 +194,4 @@ def test_the_examples_run():
     namespace: dict = {}
     exec(compile(block.replace("tasks=60", "tasks=2"), "README.md", "exec"), namespace)
     assert namespace["result"].summary["episodes"] == 2
+    assert (tmp_path / "results" / "mine.nominal.json").is_file()

@@ -41,10 +41,10 @@ from redundant_env.provenance import RUN_SUFFIX, run_record
 from redundant_env.tasks.suite import SPLITS
 
 from .pareto import draw_pareto
-from .results import ResultError, load_results
+from .results import join_results
 from .runtime import Progress, one_torch_thread
 from .spec import V1_BENCHMARK
-from .stats import compare, score_matrix
+from .stats import claims_of
 from .v1_scoring import (
     GRIDS,
     SETTINGS,
@@ -63,6 +63,7 @@ from .v1_scoring import (
     v1_rows,
 )
 from .v1_tables import ci, markdown
+from .variants import draw_robustness, run_variants, variant_names, variant_of
 
 #: The ``controller`` options a table can run under.
 
@@ -178,43 +179,6 @@ def _run_rows(
     return sets, failed, seeds_of, {n: float(np.mean(t)) for n, t in times.items() if n not in failed}
 
 
-def _variant(kw: dict[str, Any]) -> str:
-    """The benchmark variant whose env options are the table's ``kw`` (``perturbed``, ``controller``)."""
-    want = {k: v for k, v in kw.items() if v is not False}
-    for name, v in V1_BENCHMARK.variants.items():
-        if v.env_kwargs == want:
-            return name
-    raise ValueError(
-        f"result files join the tables of the benchmark's variants only; this one runs with {want}"
-    )
-
-
-def _join_results(
-    folder: Path, variant: str, sets: dict[str, dict[str, Episodes]], seeds_of: dict[str, list[int]]
-) -> list[str]:
-    """Add the rows of the result files in ``folder`` (scored under ``variant`` on every
-    leaderboard task) to ``sets``, split by task seed as the run splits them; their names."""
-    added = []
-    for row, by_variant in load_results(folder, V1_BENCHMARK).items():
-        rec = by_variant.get(variant)
-        if rec is None:
-            continue
-        if row in sets["A"]:
-            raise ResultError(f"{folder}: a result file names the row {row!r}, which this run scores itself")
-        if sorted(rec["seeds"]) != sorted(V1_BENCHMARK.seeds):
-            raise ResultError(
-                f"{folder}: row {row!r} was scored on {len(rec['seeds'])} tasks; the leaderboard needs its "
-                f"{len(V1_BENCHMARK.seeds)} (score it without --tasks)"
-            )
-        for set_name, seeds in TEST_SETS.items():
-            inside = set(seeds)
-            sets[set_name][row] = [e for e in rec["episodes"] if e["task_seed"] in inside]
-        if rec.get("train_seeds"):
-            seeds_of[row] = [int(s) for s in rec["train_seeds"]]
-        added.append(row)
-    return added
-
-
 def evaluate(
     out: Path,
     perturbed: bool = False,
@@ -225,13 +189,14 @@ def evaluate(
     figures: bool = True,
     progress: bool = True,
     results: Path | None = None,
+    variants: Sequence[str] = (),
 ) -> dict[str, Any]:
     """The test-split leaderboard (both seed sets) under the tracking ``controller``, written to
     ``out`` as one group with its Pareto figure (unless ``figures`` is false) and the run's
     record; returns the results. ``rows``: the names to run (default: every row of
-    :func:`baselines.scoring.v1_scoring.v1_rows`); ``agents``, ``models``: where the agents and the v1
-    ANFIS are (defaults: the shipped ones); ``results``: a folder of result files
-    (:mod:`baselines.scoring.results`) whose rows join the table as they were scored."""
+    :func:`~.v1_scoring.v1_rows`); ``agents``, ``models``: the agents and the v1 ANFIS (default: the
+    shipped ones); ``results``: result files (:mod:`.results`) whose rows join the table;
+    ``variants``: the variants to score every row under too (robustness columns, :mod:`.variants`)."""
     laws.get(controller)  # ValueError naming the registered laws
     loaders = _selected(v1_rows(controller, agents, models), rows)
     one_torch_thread()
@@ -239,12 +204,14 @@ def evaluate(
     kw: dict[str, Any] = {"perturbed": perturbed}
     if not laws.is_default(controller):  # under pinv the damped-least-squares row keeps its own law
         kw["controller"] = controller
-    n_tasks = sum(len(s) for s in TEST_SETS.values())
-    strata = {n: len(runs) for n, runs in _agent_folders(agents).items()}
-    planned = {n: n_tasks * strata.get(n, 1) for n in loaders}
+    if variants and variant_of(kw) != "nominal":
+        raise ValueError(
+            "--variants are columns of the nominal table (no --perturbed, the default controller)"
+        )
+    planned = _planned(loaders, agents)
     bar = Progress(f"{V1_ID} leaderboard", sum(planned.values()), len(loaders), progress)
     sets, failed, seeds_of, policy_us = _run_rows(loaders, kw, bar, planned)
-    submitted = [] if results is None else _join_results(results, _variant(kw), sets, seeds_of)
+    submitted = [] if results is None else join_results(results, variant_of(kw), sets, seeds_of)
     result: dict[str, Any] = {
         "env": V1_ID,
         "split": "test",
@@ -256,20 +223,29 @@ def evaluate(
         "agents": seeds_of,
         "failed": failed,
     }
-    if submitted:
-        result["submitted"] = submitted
+    result.update({"submitted": submitted} if submitted else {})
+    result["command"] += f" --variants {','.join(variants)}" if variants else ""
     _summarize(result, sets)
     wall = time.perf_counter() - t0
     result["curves"] = _grid_curves(result["rows"], kw) if figures else {}
     bar.close()
+    t1 = time.perf_counter()
+    result.update({"variants": run_variants(loaders, variants, planned, progress)} if variants else {})
     stem = f"{V1_ID}{'-perturbed' if perturbed else ''}{laws.suffix(controller)}"
     run = run_record(
-        result["command"], wall_seconds=wall, curves_seconds=time.perf_counter() - t0 - wall,
-        policy_us_per_step=policy_us,
+        result["command"], wall_seconds=wall, curves_seconds=t1 - t0 - wall,
+        variants_seconds=time.perf_counter() - t1, policy_us_per_step=policy_us,
     )  # fmt: skip
     _write(out, stem, result, run, figures)
     result["run"] = run
     return result
+
+
+def _planned(loaders: dict[str, Any], agents: Path | None) -> dict[str, int]:
+    """Each row's episodes: the test tasks times its training seeds (agents found by name)."""
+    n_tasks = sum(len(s) for s in TEST_SETS.values())
+    strata = {n: len(runs) for n, runs in _agent_folders(agents).items()}
+    return {n: n_tasks * strata.get(n, 1) for n in loaders}
 
 
 def _grid_curves(rows: dict[str, Any], kw: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
@@ -301,23 +277,7 @@ def _summarize(result: dict[str, Any], sets: dict[str, dict[str, list[dict[str, 
         result["sets"][set_name] = {"task_seeds": TEST_SETS[set_name], "rows": summary, "episodes": eps}
     all_eps = {name: sets["A"][name] + sets["B"][name] for name in sets["A"]}
     result["rows"] = {name: summarize_row(e, all_eps.get("analytic-gradient")) for name, e in all_eps.items()}
-    result["claims"] = _claims(all_eps, result["rows"])
-
-
-def _claims(
-    all_eps: dict[str, list[dict[str, Any]]], rows: dict[str, dict[str, Any]]
-) -> list[dict[str, Any]]:
-    """Each agent row (a row with training seeds) against the best row without them and the
-    reference: the IQM difference and P(improvement), with CIs that resample seeds and tasks."""
-    seeded = [n for n, e in all_eps.items() if any(x.get("train_seed") is not None for x in e)]
-    single = [n for n in all_eps if n not in seeded]
-    against = [max(single, key=lambda n: rows[n]["return_iqm"])] if single else []
-    against += [V1_BENCHMARK.reference] if V1_BENCHMARK.reference in all_eps else []
-    return [
-        {"row": n, "against": o, **compare(score_matrix(all_eps[n]), score_matrix(all_eps[o]))}
-        for n in seeded
-        for o in dict.fromkeys(against)
-    ]
+    result["claims"] = claims_of(all_eps, result["rows"], V1_BENCHMARK.reference)
 
 
 def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], figures: bool) -> None:
@@ -331,6 +291,11 @@ def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], fi
         title = f"{stem}: 60 test tasks; curves through the swept settings (chosen on the train split)"
         files[f"figures/v1/{stem}-pareto.png"] = figure_png(
             draw_pareto(result["rows"], result["curves"], title)
+        )
+    if figures and result.get("variants"):
+        title = f"{stem}: every row under each variant of the benchmark (60 test tasks)"
+        files[f"figures/v1/{stem}-robustness.png"] = figure_png(
+            draw_robustness(result["rows"], result["variants"], title)
         )
     atomic_write_group(out, stem, files)
 
@@ -364,6 +329,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
         help="evaluate: a folder of result files whose rows join the table",
     )
+    ap.add_argument(
+        "--variants", default="", help="evaluate: variants to add as columns (comma-separated, or all)"
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     ap.add_argument("--out", type=Path, default=Path("leaderboards"))
     a = ap.parse_args(argv)
@@ -383,14 +351,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             r = evaluate(
                 a.out, a.perturbed, a.controller, a.policies, a.agents, a.anfis_models,
-                not a.no_figures, not a.no_progress, a.results,
+                not a.no_figures, not a.no_progress, a.results, variant_names(a.variants),
             )  # fmt: skip
         except ValueError as exc:
             ap.error(str(exc))
         run = r["run"]
         print(
             f"v1 rows evaluated in {run['wall_seconds']:.1f} s (the figure's grid curves "
-            f"{run['curves_seconds']:.1f} s more); failed rows: {', '.join(r['failed']) or 'none'}",
+            f"{run['curves_seconds']:.1f} s more, the variants {run['variants_seconds']:.1f} s); "
+            f"failed rows: {', '.join(r['failed']) or 'none'}",
             file=sys.stderr,
         )
     return 0

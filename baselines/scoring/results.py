@@ -23,9 +23,17 @@ from redundant_env.files import atomic_write_text, read_json
 from redundant_env.provenance import git_commit, versions
 
 from .score import Score
-from .spec import BenchmarkSpec, benchmark
+from .spec import V1_BENCHMARK, BenchmarkSpec, benchmark
 
-__all__ = ["SCHEMA", "ResultError", "load_results", "read_result", "result_record", "write_result"]
+__all__ = [
+    "SCHEMA",
+    "ResultError",
+    "join_results",
+    "load_results",
+    "read_result",
+    "result_record",
+    "write_result",
+]
 
 #: The schema's name and version; a reader refuses any other.
 SCHEMA = "redundant-puma-result/1"
@@ -131,3 +139,32 @@ def load_results(folder: str | os.PathLike, spec: BenchmarkSpec) -> dict[str, di
             raise ResultError(f"{p}: a second result of row {row!r} under {var!r}")
         out[row][var] = rec
     return out
+
+
+def join_results(
+    folder: Path,
+    variant: str,
+    sets: dict[str, dict[str, list[dict[str, Any]]]],
+    seeds_of: dict[str, list[int]],
+) -> list[str]:
+    """Add the rows of the result files in ``folder`` (scored under ``variant`` on every
+    leaderboard task) to ``sets``, split by task seed as the run splits them; their names."""
+    added = []
+    for row, by_variant in load_results(folder, V1_BENCHMARK).items():
+        rec = by_variant.get(variant)
+        if rec is None:
+            continue
+        if row in sets["A"]:
+            raise ResultError(f"{folder}: a result file names the row {row!r}, which this run scores itself")
+        if sorted(rec["seeds"]) != sorted(V1_BENCHMARK.seeds):
+            raise ResultError(
+                f"{folder}: row {row!r} was scored on {len(rec['seeds'])} tasks; the leaderboard needs its "
+                f"{len(V1_BENCHMARK.seeds)} (score it without --tasks)"
+            )
+        for set_name, seeds in V1_BENCHMARK.task_sets.items():
+            inside = set(seeds)
+            sets[set_name][row] = [e for e in rec["episodes"] if e["task_seed"] in inside]
+        if rec.get("train_seeds"):
+            seeds_of[row] = [int(s) for s in rec["train_seeds"]]
+        added.append(row)
+    return added

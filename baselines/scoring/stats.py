@@ -30,7 +30,7 @@ import numpy as np
 
 from .metrics import iqm
 
-__all__ = ["compare", "iqm_interval", "score_matrix"]
+__all__ = ["claims_of", "compare", "iqm_interval", "score_matrix"]
 
 #: Bootstrap replicates and the seed of their generator (the results are a pure function).
 N_RESAMPLES = 2000
@@ -111,3 +111,19 @@ def compare(
         "prob_improvement": point_pi,
         "prob_improvement_ci": list(_percentile(pi, confidence)),
     }
+
+
+def claims_of(
+    all_eps: dict[str, list[dict[str, Any]]], rows: dict[str, dict[str, Any]], reference: str
+) -> list[dict[str, Any]]:
+    """Each agent row (a row with training seeds) against the best row without them and the
+    reference: the IQM difference and P(improvement), with CIs that resample seeds and tasks."""
+    seeded = [n for n, e in all_eps.items() if any(x.get("train_seed") is not None for x in e)]
+    single = [n for n in all_eps if n not in seeded]
+    against = [max(single, key=lambda n: rows[n]["return_iqm"])] if single else []
+    against += [reference] if reference in all_eps else []
+    return [
+        {"row": n, "against": o, **compare(score_matrix(all_eps[n]), score_matrix(all_eps[o]))}
+        for n in seeded
+        for o in dict.fromkeys(against)
+    ]

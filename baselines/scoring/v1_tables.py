@@ -9,6 +9,7 @@ from redundant_env.control import laws
 from redundant_env.provenance import RUN_SUFFIX
 
 from .v1_scoring import TEST_SETS
+from .variants import robustness_markdown
 
 __all__ = ["ci", "claims", "markdown", "table"]
 
@@ -52,6 +53,9 @@ def markdown(result: dict[str, Any], stem: str, figures: bool) -> list[str]:
         md.append("")
     md += table(result["rows"], "All 60 test tasks")
     md += claims(result.get("claims", []))
+    md += robustness_markdown(result["rows"], result.get("variants", {}))
+    if figures and result.get("variants"):
+        md += [f"![Robustness figure](figures/v1/{stem}-robustness.png)", ""]
     for set_name, s in result["sets"].items():
         md += table(s["rows"], f"Set {set_name} (seeds {s['task_seeds'][0]}–{s['task_seeds'][-1]})")
     if figures:
