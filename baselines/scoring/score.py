@@ -24,11 +24,9 @@ What is a policy: anything :func:`as_policy` accepts —
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 from ..policies import CallablePolicy, Policy, SB3Policy
 from .spec import V1_BENCHMARK, BenchmarkSpec, benchmark
@@ -146,13 +144,3 @@ def score(
     summary = summarize_row(episodes, ref)
     ran_with = {**getattr(agents[0][1], "env_kwargs", {}), **kwargs}
     return Score(spec, row, variant, task_seeds, episodes, summary, ran_with, dict(settings or {}))
-
-
-def check_actions(fn: Callable[[np.ndarray], Any], n_obs: int) -> None:
-    """Call ``fn`` once on a zero batch of two observations and check the actions' shape and
-    finiteness (a user's policy fails here with a clear message, not inside the env)."""
-    a = np.asarray(fn(np.zeros((2, n_obs), dtype=np.float32)), dtype=np.float64)
-    if a.shape not in ((2, 1), (2,)):
-        raise ValueError(f"a policy must return one action per observation, (B, 1); got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError("a policy returned a non-finite action")
