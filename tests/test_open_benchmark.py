@@ -195,3 +195,31 @@ def test_the_examples_run(tmp_path, monkeypatch):
     exec(compile(block.replace("tasks=60", "tasks=2"), "README.md", "exec"), namespace)
     assert namespace["result"].summary["episodes"] == 2
     assert (tmp_path / "results" / "mine.nominal.json").is_file()
+
+
+def test_the_board_renders_from_the_shipped_result_files(tmp_path):
+    """The shipped rows are result files too (``leaderboards/results/RedundantPuma-v1``): the board
+    rendered from them alone equals the committed board of the direct run — every row's summary
+    on all tasks and on each set, the claims and the robustness columns."""
+    from baselines.scoring import benchmark
+    from baselines.scoring.board import RESULTS_DIR, render
+
+    committed = json.loads((ROOT / "leaderboards/RedundantPuma-v1.json").read_text())
+    board = render(ROOT / "leaderboards" / RESULTS_DIR)
+    assert board["rows"] == committed["rows"]
+    for s in ("A", "B"):
+        assert board["sets"][s]["rows"] == committed["sets"][s]["rows"]
+        assert board["sets"][s]["episodes"] == committed["sets"][s]["episodes"]
+    key = lambda c: (c["row"], c["against"])  # noqa: E731
+    assert sorted(board["claims"], key=key) == sorted(committed["claims"], key=key)
+    assert board["agents"] == committed["agents"]
+    for name, v in committed["variants"].items():
+        assert board["variants"][name]["rows"] == v["rows"], name
+    assert (
+        benchmark.main(
+            ["render", "--results", str(ROOT / "leaderboards" / RESULTS_DIR), "--out", str(tmp_path)]
+        )
+        == 0
+    )
+    md = (tmp_path / "RedundantPuma-v1-rendered.md").read_text()
+    assert "## Robustness" in md and "| ppo |" in md

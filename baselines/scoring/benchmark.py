@@ -4,8 +4,10 @@ leaderboard of the test split and the agents' learning curves.
     python -m baselines.scoring.benchmark sweep      [--episodes 32]   # train seeds 0 … N-1
     python -m baselines.scoring.benchmark evaluate   [--perturbed] [--controller pinv|pid|adaptive]
                                              [--policies NAME ...] [--agents DIR] [--anfis-models DIR]
+                                             [--variants all|NAME,...] [--results DIR]
                                              [--no-figures] [--no-progress]
     python -m baselines.scoring.benchmark curves                      # the agents' learning curves
+    python -m baselines.scoring.benchmark render --results DIR        # a board from result files
 
 The rows and the scorer are :mod:`baselines.scoring.v1_scoring`'s. ``evaluate`` runs every row (or the
 ``--policies`` asked for) on both test sets; a row whose artefact is missing or corrupt (a
@@ -40,11 +42,10 @@ from redundant_env.files import atomic_write_group, figure_png
 from redundant_env.provenance import RUN_SUFFIX, run_record
 from redundant_env.tasks.suite import SPLITS
 
+from .board import shipped_results, summarize_sets, write_rendered
 from .pareto import draw_pareto
 from .results import join_results
 from .runtime import Progress, one_torch_thread
-from .spec import V1_BENCHMARK
-from .stats import claims_of
 from .v1_scoring import (
     GRIDS,
     SETTINGS,
@@ -225,7 +226,7 @@ def evaluate(
     }
     result.update({"submitted": submitted} if submitted else {})
     result["command"] += f" --variants {','.join(variants)}" if variants else ""
-    _summarize(result, sets)
+    summarize_sets(result, sets)
     wall = time.perf_counter() - t0
     result["curves"] = _grid_curves(result["rows"], kw) if figures else {}
     bar.close()
@@ -268,18 +269,6 @@ def _selected(loaders: dict[str, Any], rows: Sequence[str] | None) -> dict[str, 
     return {r: loaders[r] for r in rows}
 
 
-def _summarize(result: dict[str, Any], sets: dict[str, dict[str, list[dict[str, Any]]]]) -> None:
-    """Each seed set's rows and episodes, and the rows over both sets, into ``result`` (each
-    row's statistics against the analytic gradient's on the same tasks)."""
-    for set_name, eps in sets.items():
-        ref = eps.get("analytic-gradient")
-        summary = {name: summarize_row(e, ref) for name, e in eps.items()}
-        result["sets"][set_name] = {"task_seeds": TEST_SETS[set_name], "rows": summary, "episodes": eps}
-    all_eps = {name: sets["A"][name] + sets["B"][name] for name in sets["A"]}
-    result["rows"] = {name: summarize_row(e, all_eps.get("analytic-gradient")) for name, e in all_eps.items()}
-    result["claims"] = claims_of(all_eps, result["rows"], V1_BENCHMARK.reference)
-
-
 def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], figures: bool) -> None:
     """The leaderboard's files as one group: the results, the table, the run record, the figure."""
     files: dict[str, bytes | str] = {
@@ -292,6 +281,8 @@ def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], fi
         files[f"figures/v1/{stem}-pareto.png"] = figure_png(
             draw_pareto(result["rows"], result["curves"], title)
         )
+    if not result["perturbed"] and laws.is_default(result["controller"]):  # the nominal table
+        files.update(shipped_results(result))  # the rows as result files: a board renders from them
     if figures and result.get("variants"):
         title = f"{stem}: every row under each variant of the benchmark (60 test tasks)"
         files[f"figures/v1/{stem}-robustness.png"] = figure_png(
@@ -306,11 +297,11 @@ def _agent_folders(agents: Path | None) -> dict[str, list[tuple[str, Path]]]:
     return discover(Path(agents) if agents is not None else v1_agents_folder())
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="python -m baselines.scoring.benchmark", description=__doc__.split("\n\n")[0]
     )
-    ap.add_argument("command", choices=["sweep", "evaluate", "curves"])
+    ap.add_argument("command", choices=["sweep", "evaluate", "curves", "render"])
     ap.add_argument("--episodes", type=int, default=32, help="sweep: train tasks per setting")
     ap.add_argument("--perturbed", action="store_true", help="evaluate on the perturbed-plant variant")
     ap.add_argument(
@@ -327,13 +318,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--results",
         type=Path,
         default=None,
-        help="evaluate: a folder of result files whose rows join the table",
+        help="evaluate: a folder of result files whose rows join the table; render: the folder to render",
     )
     ap.add_argument(
         "--variants", default="", help="evaluate: variants to add as columns (comma-separated, or all)"
     )
     ap.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     ap.add_argument("--out", type=Path, default=Path("leaderboards"))
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = _parser()
     a = ap.parse_args(argv)
     if a.command != "evaluate":
         given = [f for f, v in (("--policies", a.policies), ("--agents", a.agents),
@@ -347,6 +343,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .curves import write_curves
 
         write_curves(a.out)
+    elif a.command == "render":
+        if a.results is None:
+            ap.error("render needs --results DIR (a folder of result files)")
+        write_rendered(a.results, a.out)
     else:
         try:
             r = evaluate(
