@@ -1,20 +1,25 @@
-"""Score every policy on ``RedundantPuma-v0`` and write the leaderboard.
+"""Score the benchmark and write its leaderboard: ``RedundantPuma-v1`` with its variants by
+default, the paper's ``RedundantPuma-v0`` table with ``--env v0``.
 
-    python -m baselines.evaluate [--policies NAME ...] [--episodes 10]
+    python -m baselines.evaluate [--variants all|none|NAME,...] [--policies NAME ...]
+                                 [--agents DIR] [--anfis-models DIR] [--no-figures]   # RedundantPuma-v1
+    python -m baselines.evaluate --env v0 [--policies NAME ...] [--episodes 10]
                                  [--task default|random|random-mismatch] [--out leaderboards]
                                  [--agents leaderboards/agents] [--anfis-models anfis/models]
                                  [--controller pinv|pid|adaptive] [--no-figures] [--no-progress]
-    python -m baselines.evaluate --env v1 [--task random-mismatch] [--policies NAME ...]
-                                 [--agents DIR] [--anfis-models DIR] [--no-figures]   # RedundantPuma-v1
 
-Your own policy or agent: ``--policy module:Class`` or ``--agent PATH`` (with ``--env
-RedundantPuma-v1``) score it and write its result files, :mod:`baselines.scoring.submit`.
+Your own policy or agent: ``--policy module:Class`` or ``--agent PATH`` score it and write its
+result files, :mod:`baselines.scoring.submit`.
 
-``--env v1`` runs :mod:`baselines.scoring.benchmark` (the v1 test split, its own rows, statistics and
-figure) with every flag that applies to it; ``--episodes`` and ``--task random`` do not (the v1
-leaderboard scores its fixed test tasks) and are refused with a message.
+v1 (the default) runs :mod:`baselines.scoring.benchmark` (the v1 test split, its own rows,
+statistics and figures) with every flag that applies to it, every variant of the benchmark as a
+robustness column unless ``--variants`` says otherwise (``none``: the nominal table alone;
+``--task random-mismatch``: the perturbed-plant table, without variants); ``--episodes`` and
+``--task random`` do not apply (the v1 leaderboard scores its fixed test tasks) and are refused
+with a message.
 
-For each policy, episodes with seeds ``0 … N-1`` on the chosen task; per episode the metrics of
+v0 (``--env v0``): for each policy, episodes with seeds ``0 … N-1`` on the chosen task, run by
+the one scorer (:func:`baselines.scoring.rows.run_episodes`); per episode the metrics of
 :func:`baselines.scoring.metrics.episode_metrics`; per policy each column by the estimand of
 :data:`baselines.scoring.metrics.ESTIMANDS` (interquartile mean with a 95 % stratified-bootstrap CI for
 the scores, the plain fraction with a Wilson CI for success, the worst episode for peak torque
@@ -59,8 +64,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
 import redundant_env  # noqa: F401  (registers the env)
 from redundant_env.control import laws
 from redundant_env.layout import H_MAX
@@ -79,7 +82,7 @@ from .scoring.leaderboard import (
     write_leaderboard,
 )
 from .scoring.metrics import aggregate
-from .scoring.rows import AgentTrace, Entry, available_entries, puma, run_episode, shown
+from .scoring.rows import AgentTrace, Entry, available_entries, run_episodes, shown
 from .scoring.runtime import Progress, one_torch_thread
 
 __all__ = [
@@ -91,7 +94,7 @@ __all__ = [
     "main",
     "read_leaderboard",
     "render_markdown",
-    "run_episode",
+    "run_episodes",
     "write_leaderboard",
 ]
 
@@ -192,11 +195,31 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--env",
         choices=["v0", "v1", "RedundantPuma-v0", "RedundantPuma-v1"],
-        default="v0",
-        help="v0: the paper's task (this evaluator); v1: the benchmark's test split, as "
-        "`python -m baselines.scoring.benchmark evaluate` (--task random-mismatch: its perturbed variant)",
+        default="v1",
+        help="v1 (default): the benchmark's test split, as `python -m baselines.scoring.benchmark "
+        "evaluate` (--task random-mismatch: its perturbed variant); v0: the paper's task",
     )
+    _v1_flags(parser)
     return parser
+
+
+def _v1_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags of the v1 leaderboard only."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="v1: worker processes that score the rows (default 1: all in this process)",
+    )
+    parser.add_argument(
+        "--address", default=None, help="v1: a Ray cluster to score on (local, auto, ray://…)"
+    )
+    parser.add_argument(
+        "--variants",
+        default=None,
+        help="v1: the variants scored as robustness columns (default: all; none: the nominal table "
+        "alone; or NAME,...)",
+    )
 
 
 def _run_row(
@@ -223,17 +246,12 @@ def _run_row(
                     f"{controller!r}"
                 )
             row["env_kwargs"] = {k: v for k, v in policy.env_kwargs.items()}
-            env = gym.make(ENV_ID, **kwargs)
-            for seed in seeds:
-                want = figures and entry.name not in traces
-                m, rec = run_episode(env, policy, seed, trace=want)
-                m["seed"], m["stratum"] = seed, stratum
-                row["episodes"].append(m)
-                if rec is not None:
-                    traces[entry.name] = rec
-                    setups[entry.name] = puma(env).setup
-                bar.add(1)
-            env.close()
+            want = figures and entry.name not in traces
+            eps, rec, setup = run_episodes(policy, seeds, ENV_ID, trace=want, **kwargs)
+            row["episodes"] += [{**m, "stratum": stratum} for m in eps]
+            if rec is not None:
+                traces[entry.name], setups[entry.name] = rec, setup
+            bar.add(len(seeds))
         row["aggregate"] = {k: list(v) for k, v in aggregate(row["episodes"]).items()}
     except Exception as exc:  # a failing policy becomes a failed row; the others go on
         row = {
@@ -248,7 +266,7 @@ def _run_row(
 def _command(args: argparse.Namespace) -> str:
     """The command that rewrites this leaderboard: its options that change what it holds (not
     ``--out``, ``--no-progress``), so the file is the same whichever way it was asked for."""
-    cmd = ["python -m baselines.evaluate"]
+    cmd = ["python -m baselines.evaluate --env v0"]
     if args.task != "default":
         cmd.append(f"--task {args.task}")
     if not laws.is_default(args.controller):
@@ -280,6 +298,11 @@ def _main_v1(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     argv += ["--anfis-models", str(args.anfis_models)] if args.anfis_models is not None else []
     argv += ["--no-figures"] if args.no_figures else []
     argv += ["--no-progress"] if args.no_progress else []
+    argv += ["--workers", str(args.workers)] if args.workers is not None else []
+    argv += ["--address", args.address] if args.address is not None else []
+    default = "" if args.task == "random-mismatch" else "all"  # the variants: columns of the nominal table
+    variants = args.variants if args.variants is not None else default
+    argv += ["--variants", variants] if variants not in ("", "none") else []
     return benchmark_main(argv)
 
 
@@ -297,6 +320,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.env in ("v1", "RedundantPuma-v1"):
         return _main_v1(parser, args)
+    for flag, value in (
+        ("--variants", args.variants),
+        ("--workers", args.workers),
+        ("--address", args.address),
+    ):
+        if value is not None:
+            parser.error(f"{flag} applies to v1 (the benchmark's leaderboard)")
     episodes = 10 if args.episodes is None else args.episodes
     if episodes < 1:
         parser.error("--episodes must be >= 1")

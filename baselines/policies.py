@@ -58,6 +58,7 @@ __all__ = [
     "RandomPolicy",
     "SB3Policy",
     "classical_policies",
+    "deterministic_forward",
 ]
 
 # ANALYTIC_ALPHA, DLS_LAMBDA_MAX and DLS_THRESHOLD (the best of ``python -m baselines.tuning.sweep``;
@@ -190,16 +191,21 @@ class ConstantPolicy(Policy):
 
 
 class SB3Policy(Policy):
-    """Adapter for a stable-baselines3 model or policy (anything with SB3's ``predict``):
-    ``model.predict(obs, deterministic=True)``. Shipped agents come as SB3 policies rebuilt by
-    :func:`baselines.agents.load_policy`."""
+    """Adapter for a stable-baselines3 model or policy (anything with SB3's ``predict``): the
+    deterministic action, ``model.predict(obs, deterministic=True)``, computed without its
+    per-call overhead where :func:`deterministic_forward` applies (the same result). Shipped
+    agents come as SB3 policies rebuilt by :func:`baselines.agents.load_policy`."""
 
     def __init__(self, model: Any, name: str) -> None:
         self.model = model
         self.name = name
+        self._forward = deterministic_forward(model)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        action, _ = self.model.predict(obs, deterministic=True)
+        if self._forward is not None:
+            action = self._forward(obs)
+        else:
+            action, _ = self.model.predict(obs, deterministic=True)
         return np.asarray(action, dtype=np.float32).reshape(obs.shape[0], 1)
 
 
@@ -233,3 +239,127 @@ def timed(policy: Policy, obs: np.ndarray) -> tuple[np.ndarray, float]:
     t0 = time.perf_counter()
     a = policy(obs)
     return a, time.perf_counter() - t0
+
+
+# --------------------------------------------------------------------------- SB3's deterministic action
+# The deterministic action of an SB3 policy without ``predict``'s per-call overhead.
+#
+# ``BasePolicy.predict(obs, deterministic=True)`` checks and converts the observation, builds the
+# action distribution and takes its mode; on the leaderboard's batches (30 observations) that
+# overhead is most of a call (PPO: about 340 µs of which the network is about 130 µs). For the
+# policies the leaderboard ships, the deterministic action is a plain function of the network's
+# output, so :func:`deterministic_forward` computes it with the same modules and the same
+# post-processing as ``predict`` — the same operations on the same tensors, so the same bits (a
+# test checks it against ``predict``):
+#
+# * ``ActorCriticPolicy`` (PPO, A2C) with a diagonal Gaussian: ``action_net(latent_pi)``, clipped
+#   to the action space, as ``predict`` does;
+# * SAC's actor (squashed Gaussian, no gSDE): ``tanh(mu(latent_pi))``, unscaled to the space;
+# * TD3's actor: ``mu(features)``, unscaled;
+# * any other policy with a Box observation and action space: its ``_predict``, post-processed as
+#   ``predict`` (DDPG and the rest);
+#
+# the MLPs (``Sequential`` of ``Linear`` and activations) called as the functional ops their
+# modules' forwards call (:func:`_plain`), without the modules' per-call overhead;
+# * anything else (dict observations, recurrent policies, a non-SB3 object): ``None``, and the
+#   caller keeps ``predict``.
+
+
+def _plain(module: Any) -> Callable[[Any], Any]:
+    """``module``'s forward as the functional calls its forward makes (the same kernels on the
+    same tensors, without ``nn.Module.__call__``'s overhead) for ``Sequential``, ``Linear``,
+    ``Tanh``, ``ReLU``, ``Flatten`` and ``Identity``; the module itself for anything else."""
+    import torch as th
+    from torch import nn
+    from torch.nn import functional as F
+
+    kind = type(module)
+    if kind is nn.Sequential:
+        parts = [_plain(m) for m in module]
+
+        def sequence(x: Any) -> Any:
+            for part in parts:
+                x = part(x)
+            return x
+
+        return sequence
+    if kind is nn.Linear:
+        w, b = module.weight, module.bias
+        return lambda x: F.linear(x, w, b)
+    if kind is nn.Tanh:
+        return th.tanh
+    if kind is nn.ReLU:
+        inplace = module.inplace
+        return lambda x: F.relu(x, inplace=inplace)
+    if kind is nn.Flatten:
+        start, end = module.start_dim, module.end_dim
+        return lambda x: x.flatten(start, end)
+    if kind is nn.Identity:
+        return lambda x: x
+    return module
+
+
+def _core(policy: Any) -> Callable[[Any], Any]:
+    """The network part: observation tensor -> the action before ``predict``'s post-processing."""
+    import torch as th
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.torch_layers import MlpExtractor
+    from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import TD3Policy
+
+    if isinstance(policy, ActorCriticPolicy) and isinstance(policy.action_dist, DiagGaussianDistribution):
+        extractor = policy.mlp_extractor
+        pi: Callable[[Any], Any] = (
+            _plain(extractor.policy_net) if type(extractor) is MlpExtractor else extractor.forward_actor
+        )
+        head = _plain(policy.action_net)
+
+        def actor_critic(obs: Any) -> Any:
+            return head(pi(policy.extract_features(obs, policy.pi_features_extractor)))
+
+        return actor_critic
+    if isinstance(policy, SACPolicy) and not policy.actor.use_sde:
+        actor = policy.actor
+        latent, mu = _plain(actor.latent_pi), _plain(actor.mu)
+
+        def sac(obs: Any) -> Any:
+            return th.tanh(mu(latent(actor.extract_features(obs, actor.features_extractor))))
+
+        return sac
+    if isinstance(policy, TD3Policy):
+        td3 = policy.actor
+        net = _plain(td3.mu)
+        return lambda obs: net(td3.extract_features(obs, td3.features_extractor))
+    return lambda obs: policy._predict(obs, deterministic=True)
+
+
+def deterministic_forward(model: Any) -> Callable[[np.ndarray], np.ndarray] | None:
+    """``obs (B, n) float32 -> actions (B, *action shape)``, equal to
+    ``model.predict(obs, deterministic=True)[0]`` for a batch; ``None`` where it does not apply
+    (see the module)."""
+    try:
+        from gymnasium import spaces
+        from stable_baselines3.common.policies import BasePolicy
+    except ImportError:  # SB3 not installed: nothing to speed up
+        return None
+    policy = getattr(model, "policy", model)
+    if not isinstance(policy, BasePolicy) or type(policy).__name__.startswith("Recurrent"):
+        return None
+    obs_space, act_space = policy.observation_space, policy.action_space
+    if not (isinstance(obs_space, spaces.Box) and isinstance(act_space, spaces.Box)):
+        return None
+    import torch as th
+
+    core, shape = _core(policy), act_space.shape
+    low, high = act_space.low, act_space.high
+
+    def forward(obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs).reshape((-1, *obs_space.shape))
+        if policy.training:
+            policy.set_training_mode(False)
+        with th.no_grad():
+            out = core(th.as_tensor(x, device=policy.device)).cpu().numpy().reshape((-1, *shape))
+        return policy.unscale_action(out) if policy.squash_output else np.clip(out, low, high)
+
+    return forward

@@ -55,7 +55,7 @@ def test_episode_metrics_on_a_hand_made_record():
             (5, [40.0, 8.0, 2.0], [500.0, 9.0, 3.0], [4e-3, 8e-3], 1e-5, 6e-3, 0.02),
         ]
     )
-    m = episode_metrics(totals, [1.0, -49.0], True, "torque", 0.015, h_max=0.2, policy_seconds=4e-6)
+    m = episode_metrics(totals, -48.0, 2, True, "torque", 0.015, h_max=0.2, policy_seconds=4e-6)
     assert m["return"] == -48.0
     # control-step weighted means: (10·10 + 5·40) / 15 = 20
     assert m["mean_abs_tau_1"] == pytest.approx(20.0)
@@ -71,9 +71,9 @@ def test_episode_metrics_on_a_hand_made_record():
     assert m["policy_us"] == pytest.approx(2.0)
     assert m["duration"] == 0.015 and m["saturated_steps"] == 2
     with pytest.raises(ValueError):
-        episode_metrics(totals, [], False, "", 0.0, 0.2)
+        episode_metrics(totals, 0.0, 0, False, "", 0.0, 0.2)
     with pytest.raises(ValueError, match="no control step"):
-        episode_metrics(np.zeros(METRICS.size), [0.0], False, "", 0.0, 0.2)
+        episode_metrics(np.zeros(METRICS.size), 0.0, 1, False, "", 0.0, 0.2)
 
 
 def test_iqm_and_bootstrap_on_known_data():
@@ -300,7 +300,9 @@ def test_committed_mismatch_leaderboards_rank_as_the_nominal_one_under_adaptive_
 
 def test_cli_rejects_unknown_policy(capsys):
     with pytest.raises(SystemExit):
-        ev.main(["--policies", "telepathy", "--no-progress"])
+        ev.main(["--env", "v0", "--policies", "telepathy", "--no-progress"])
+    with pytest.raises(SystemExit):  # the variants are v1's robustness columns
+        ev.main(["--env", "v0", "--variants", "all", "--no-progress"])
 
 
 def test_committed_leaderboard_shows_the_paper_contrast():

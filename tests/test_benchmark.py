@@ -200,7 +200,7 @@ def test_the_evaluator_cli_honours_or_refuses_each_flag_on_v1(tmp_path):
     from baselines import evaluate as ev
 
     out = tmp_path / "out"
-    args = ["--env", "v1", "--out", str(out), "--no-progress", "--no-figures"]
+    args = ["--out", str(out), "--no-progress", "--no-figures", "--variants", "none"]  # v1: the default
     assert ev.main([*args, "--policies", "constant-drift", "no-avoidance"]) == 0
     written = json.loads((out / f"{V1_ID}.json").read_text())
     assert set(written["rows"]) == {"constant-drift", "no-avoidance"}

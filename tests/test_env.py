@@ -317,6 +317,7 @@ BAD_V1_KWARGS = [
     ("reward_self_motion", np.nan),
     ("reward_joint_limits", np.inf),
     ("limit_margin", 1.0),
+    ("path_speed", 0.1),
 ]
 
 #: values of the wrong type: each must give a ValueError for every option, never a TypeError

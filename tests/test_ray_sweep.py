@@ -123,3 +123,18 @@ def test_a_ray_task_with_one_cpu_runs_serial_kernels(ray_local):
         return thread_cap()
 
     assert ray_local.get(cap.remote()) == 1
+
+
+def test_the_leaderboard_scored_on_ray_is_the_same(tmp_path, ray_local):
+    """``benchmark evaluate --address``: the jobs on Ray workers write the same table and result
+    files as on one machine (a controller row of its own among them, a variant column too)."""
+    from baselines.scoring import benchmark
+
+    kw = {"rows": ["no-avoidance", "analytic-gradient", "damped-least-squares"], "figures": False}
+    benchmark.evaluate(tmp_path / "here", progress=False, variants=["noise-q"], **kw)
+    benchmark.evaluate(tmp_path / "ray", progress=False, variants=["noise-q"], address="local", **kw)
+    files = sorted(p.relative_to(tmp_path / "here") for p in (tmp_path / "here").rglob("*.json"))
+    assert len([f for f in files if f.parts[0] == "results"]) == 6
+    for f in files:
+        if not f.name.endswith(".run.json"):
+            assert (tmp_path / "ray" / f).read_bytes() == (tmp_path / "here" / f).read_bytes(), f

@@ -292,14 +292,13 @@ def test_v0_leaderboards_regenerate_unchanged(board, task):
     from pathlib import Path
 
     from baselines.policies import classical_policies
-    from baselines.scoring.rows import run_episode
+    from baselines.scoring.rows import run_episodes
 
     data = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / board).read_text())
     for policy in classical_policies():
         committed = data["policies"][policy.name]["episodes"]
-        env = gym.make("RedundantPuma-v0", task=task, **getattr(policy, "env_kwargs", {}))
-        for ep in committed[:2]:
-            got, _ = run_episode(env, policy, ep["seed"])
+        runs = run_episodes(policy, [ep["seed"] for ep in committed[:2]], task=task)[0]
+        for ep, got in zip(committed[:2], runs, strict=True):
             for key in ("return", "mean_abs_tau_1", "rms_error_mm", "min_h_m2", "steps", "termination"):
                 if isinstance(ep[key], str):
                     assert got[key] == ep[key], (policy.name, key)
@@ -331,3 +330,26 @@ def test_every_task_of_both_splits_crosses_the_singular_image_twice():
         polar = np.arctan2(x[..., 1], x[..., 0])
         spread = np.array([np.ptp(p[f]) for p, f in zip(polar, flips, strict=True)])
         assert np.all(spread >= 0.1 - 2 * np.pi / 2048), spread.min()
+
+
+def test_faster_paths_run_the_same_curve_faster():
+    """``path_speed``: the same curve and first crossing, the period ÷ speed, speeds × speed."""
+    from redundant_env.tasks.suite import faster, sample_task
+
+    task = sample_task(1_000_003)
+    fast = faster(task, 2.0)
+    assert fast.path.period == task.path.period / 2 and fast.t_first == task.t_first / 2
+    for t in (0.0, 0.7, 3.1):
+        x, v, a = task.path.desired(t)
+        xf, vf, af = fast.path.desired(t / 2)
+        np.testing.assert_allclose(xf, x, atol=1e-12)
+        np.testing.assert_allclose(vf, 2 * v, atol=1e-12)
+        np.testing.assert_allclose(af, 4 * a, atol=1e-10)
+    env = gym.make("RedundantPuma-v1", split="test", path_speed=2.0)
+    env.reset(seed=0, options={"task_seed": 1_000_003})
+    setup = env.unwrapped.setup
+    assert setup.task.period == fast.path.period  # the start traced back along the fast path:
+    x0 = forward_kinematics(setup.q_start, PumaParams())
+    np.testing.assert_allclose(x0, fast.path.desired(0.0)[0], atol=1e-3)  # on it at t = 0
+    with pytest.raises(ValueError, match="speed"):
+        faster(task, 0.0)

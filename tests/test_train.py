@@ -13,7 +13,7 @@ import pytest
 
 from baselines import agents as ag
 from baselines.policies import SB3Policy
-from baselines.scoring.rows import run_episode
+from baselines.scoring.rows import run_episodes
 from baselines.training import train as tr
 
 ARGS = ["--algo", "sac", "--seed", "3", "--eval-freq", "200", "--no-progress"]
@@ -60,7 +60,7 @@ def test_smoke_train_ship_load_evaluate(run):
     shipped = run / "agents" / "sac-seed3"
     assert {p.name for p in shipped.iterdir()} == {"policy.safetensors", "config.json", "history.json"}
     policy, cfg2 = ag.load_policy(shipped, run / "agents")
-    m, _ = run_episode(gym.make("RedundantPuma-v0", max_episode_steps=30), SB3Policy(policy, "sac"), seed=0)
+    m = run_episodes(SB3Policy(policy, "sac"), [0], max_episode_steps=30)[0][0]
     assert m["steps"] == 30 and cfg2["seed"] == 3
     assert [s for s, _ in ag.discover(run / "agents")["sac"]] == ["3"]
 

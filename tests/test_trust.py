@@ -100,6 +100,8 @@ def test_evaluator_never_runs_code_from_an_agent_folder(malicious, tmp_path):
     assert not marker.exists()
     out = tmp_path / "out"
     r = _evaluate_cli(
+        "--env",
+        "v0",
         "--agents",
         str(agents),
         "--episodes",
@@ -210,7 +212,8 @@ def test_a_corrupt_net_does_not_stop_the_cli(tmp_path):
     shutil.copytree(ROOT / "anfis" / "models", models)
     (models / "net2.json").write_text('{"format": ')
     out = tmp_path / "out"
-    for args in (["--help"], ["--policies", "no-avoidance", "--episodes", "1", "--no-figures"]):
+    v0 = ["--env", "v0", "--policies", "no-avoidance", "--episodes", "1", "--no-figures"]
+    for args in (["--help"], v0):
         r = _evaluate_cli(
             *args, "--anfis-models", str(models), "--no-progress", "--out", str(out), cwd=tmp_path
         )

@@ -73,32 +73,33 @@ SCORE_KEYS = tuple(ESTIMANDS)
 
 def episode_metrics(
     totals: np.ndarray,
-    rewards: Sequence[float],
+    ret: float,
+    steps: int,
     terminated: bool,
     termination: str,
     duration: float,
     h_max: float,
     policy_seconds: float = 0.0,
 ) -> dict[str, Any]:
-    """Scores of one episode from the engine's episode ``totals``, the rewards of its steps, how
-    it ended and its simulated ``duration`` (s) (see module doc)."""
-    if len(rewards) == 0:
-        raise ValueError("need the rewards of at least one step")
+    """Scores of one episode from the engine's episode ``totals``, its return ``ret`` over its
+    ``steps`` agent steps, how it ended and its simulated ``duration`` (s) (see module doc)."""
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1 (an episode of at least one step), got {steps!r}")
     scores = episode_scores(totals)  # ValueError when no control step ran
     out: dict[str, Any] = {
-        "return": float(np.sum(rewards)),
+        "return": float(ret),
         **{k: scores[k] for k in ("mean_abs_tau_1", "mean_abs_tau_2", "mean_abs_tau_3", "peak_abs_tau_cmd")},
         **{
             k: scores[k]
             for k in ("mean_abs_ex_mm", "mean_abs_ez_mm", "rms_error_mm", "max_error_mm", "min_h_m2")
         },
         "saturated_steps": scores["saturated_steps"],
-        "steps": len(rewards),
+        "steps": int(steps),
         "duration": float(duration),
         "terminated": bool(terminated),
         "termination": str(termination) if terminated else "",
         "success": 0.0 if terminated else 1.0,
-        "policy_us": float(policy_seconds / len(rewards) * 1e6),
+        "policy_us": float(policy_seconds / steps * 1e6),
     }
     out["min_h_frac"] = out["min_h_m2"] / h_max
     return out

@@ -2,15 +2,14 @@
 
 An :class:`Entry` is a row: a name, a loader that builds its policies (one per stratum, e.g. per
 training seed) when the row runs, not before, and a note. :func:`available_entries` lists every
-row the evaluator knows without reading any artefact. :func:`run_episode` runs one episode of a
-policy and returns its metrics (:func:`baselines.scoring.metrics.episode_metrics`) and, for the figures,
-an agent-rate trace.
+row the evaluator knows without reading any artefact. :func:`run_episodes` runs a policy's
+episodes on the one scorer's vector env and returns their metrics
+(:func:`baselines.scoring.metrics.episode_metrics`) and, for the figures, an agent-rate trace.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,13 +18,16 @@ import gymnasium as gym
 import numpy as np
 
 from redundant_env.envs.env import RedundantPumaEnv
+from redundant_env.envs.spec import V0
 from redundant_env.layout import H_MAX, STEP
+from redundant_env.tasks.circle import TaskSetup
 
 from ..agents import AGENTS
 from ..policies import Policy, SB3Policy, classical_policies
 from .metrics import episode_metrics
+from .scorer import drive, make_arms
 
-__all__ = ["AgentTrace", "Entry", "anfis_models", "available_entries", "puma", "run_episode", "shown"]
+__all__ = ["AgentTrace", "Entry", "anfis_models", "available_entries", "puma", "run_episodes", "shown"]
 
 
 @dataclass
@@ -69,41 +71,37 @@ class AgentTrace:
     h: np.ndarray
 
 
-def run_episode(
-    env: gym.Env, policy: Policy, seed: int, trace: bool = False
-) -> tuple[dict[str, Any], AgentTrace | None]:
-    """One episode; returns its metrics and (optionally) an agent-rate trace for the figures."""
-    obs, _ = env.reset(seed=seed)
-    policy.reset(seed)
-    rewards: list[float] = []
-    seconds = 0.0
-    u = puma(env)
-    rows: list[np.ndarray] = []
-    qs: list[np.ndarray] = []
-    terminated = truncated = False
-    info: dict[str, Any] = {}
-    while not (terminated or truncated):
-        t0 = time.perf_counter()
-        action = policy(obs)
-        seconds += time.perf_counter() - t0
-        obs, r, terminated, truncated, info = env.step(action)
-        rewards.append(float(r))
-        if trace:
-            rows.append(u.last_step)
-            qs.append(u.state[0])
-    m = episode_metrics(u.episode_totals, rewards, terminated, info["termination"], info["t"], H_MAX, seconds)
-    rec = None
-    if trace and rows:
-        out = np.array(rows)
-        rec = AgentTrace(
-            t=out[:, STEP.t],
-            q=np.array(qs),
-            x=out[:, STEP.x],
-            x_d=out[:, STEP.x_d],
-            tau_cmd=out[:, STEP.tau_cmd],
-            h=out[:, STEP.h],
+def run_episodes(
+    policy: Policy, seeds: Sequence[int], env_id: str = V0.id, trace: bool = False, **env_kwargs: Any
+) -> tuple[list[dict[str, Any]], AgentTrace | None, TaskSetup | None]:
+    """One episode of ``policy`` per seed on the one scorer's vector env
+    (:func:`baselines.scoring.scorer.drive`), as v0's leaderboard has always run them: the env
+    and the policy reset with the episode's seed (``reset(seed=s)``, ``policy.reset(s)``), one
+    episode after another. Returns each episode's metrics
+    (:func:`baselines.scoring.metrics.episode_metrics`, with the seed) and, if ``trace``, the
+    first episode's agent-rate trace and task for the figures. Raises what the policy raised."""
+    env = make_arms(env_id, 1, [policy], **env_kwargs)
+    eps: list[dict[str, Any]] = []
+    rec = setup = None
+    for k, seed in enumerate(seeds):
+        a = drive(env, [policy], [int(seed)], trace=(0,) if trace and k == 0 else (), policy_seed=int(seed))
+        if a.failed[0] is not None:
+            env.close()
+            raise a.failed[0]
+        steps = int(a.steps[0])
+        m = episode_metrics(
+            a.totals[0], a.ret[0], steps, bool(a.term[0]), a.reason[0], a.t_end[0], H_MAX, a.seconds[0]
         )
-    return m, rec
+        eps.append({**m, "seed": int(seed)})
+        if k == 0:
+            setup = a.setups[0]
+            rows, qs = a.traces.get(0, ([], []))
+            if rows:
+                out = np.array(rows)
+                x, x_d, tau, h = out[:, STEP.x], out[:, STEP.x_d], out[:, STEP.tau_cmd], out[:, STEP.h]
+                rec = AgentTrace(out[:, STEP.t], np.array(qs), x, x_d, tau, h)
+    env.close()
+    return eps, rec, setup
 
 
 def shown(path: Path) -> str:

@@ -67,11 +67,11 @@ class Progress:
         )
         self._last = time.perf_counter()
 
-    def add(self, n: int) -> None:
-        """``n`` more episodes done."""
+    def add(self, n: int, what: str = "") -> None:
+        """``n`` more episodes done (``what``: of what, shown on the line)."""
         self.done += int(n)
         if time.perf_counter() - self._last >= self.every:
-            self._line("")
+            self._line(f" — {what}" if what else "")
 
     def row_done(self, name: str, failed: str = "", skipped: int = 0) -> None:
         """Row ``name`` is done (``failed``: the reason it failed; ``skipped``: its episodes that

@@ -88,8 +88,9 @@ _TEST0 = SPLITS["test"][0]
 
 #: ``RedundantPuma-v1``'s benchmark: 60 test tasks in two sets of 30, the return as the score.
 #: The variants: encoder-level sensing noise on the angles and on the velocities, each at two
-#: levels, and the perturbed plant (masses and inertias × U(0.9, 1.1), payload U(0, 1) kg) under
-#: the Slotine–Li adaptive controller.
+#: levels; the perturbed plant (masses and inertias × U(0.9, 1.1), payload U(0, 1) kg) under
+#: the Slotine–Li adaptive controller; the same paths run 1.5 times faster; episodes twice as
+#: long (their returns are sums over twice the steps: compare rows within the column).
 V1_BENCHMARK = BenchmarkSpec(
     id="redundant-puma-v1",
     version=1,
@@ -111,6 +112,16 @@ V1_BENCHMARK = BenchmarkSpec(
                 "perturbed-adaptive",
                 "perturbed plant under the adaptive controller",
                 {"perturbed": True, "controller": "adaptive"},
+            ),
+            Variant(
+                "faster-paths",
+                "every path run 1.5 times faster (tool speed up to 0.9 m/s)",
+                {"path_speed": 1.5},
+            ),
+            Variant(
+                "longer-episodes",
+                "episodes of 24 s (2,400 steps) instead of 12 s: a return over twice as many steps",
+                {"max_episode_steps": 2400},
             ),
         )
     },

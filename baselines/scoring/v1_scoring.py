@@ -4,8 +4,8 @@ evaluation and the learning curves share.
 The rows: the classical ones at their swept settings (:data:`SETTINGS`, the best of the train
 sweep; the grids :data:`GRIDS`), the v1 ANFIS and the shipped agents — each a loader
 (:func:`v1_rows`) that builds its policies only when the row runs, so a missing or corrupt
-artefact fails its own row. The scorer: :func:`rollout` runs one episode of a policy on the task
-of each seed in one vector env (``gym.make_vec``, one engine call per step for all of them; the
+artefact fails its own row. The scorer (:mod:`baselines.scoring.scorer`, re-exported here):
+:func:`rollout` runs one episode of a policy on the task of each seed in one vector env (the
 tasks are given by seed, ``reset(options={"task_seeds": …})``, so every row sees the same
 tasks); per episode the return (the primary score), success (no termination and ``min h >= 5 %``
 of ``h_max``, as the env's ``info["is_success"]``), ``min h``, and the means of the score's
@@ -19,18 +19,15 @@ over tasks), each with its CI.
 from __future__ import annotations
 
 import functools
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401  (registers the env ids)
 from redundant_env.control import laws
 from redundant_env.envs.spec import V1
-from redundant_env.layout import H_MAX, METRICS
 from redundant_env.tasks.suite import SPLITS
 
 from ..policies import (
@@ -44,6 +41,7 @@ from ..policies import (
 )
 from .metrics import iqm, wilson_interval
 from .rows import anfis_models
+from .scorer import rollout
 from .spec import V1_BENCHMARK
 from .stats import compare, iqm_interval, score_matrix
 
@@ -188,82 +186,6 @@ def rollout_agents(
 ) -> list[dict[str, Any]]:
     """Every seed's agent on every task: the episodes of one row, each tagged ``train_seed``."""
     return [{**e, "train_seed": s} for s, p in agents for e in rollout(p, seeds, **env_kwargs)]
-
-
-def rollout(
-    policy: Policy,
-    seeds: Sequence[int],
-    split: str = "test",
-    timing: dict[str, float] | None = None,
-    env_id: str = V1_ID,
-    **env_kwargs: Any,
-) -> list[dict[str, Any]]:
-    """Run one episode of ``policy`` on the task of each seed (one vector env); per episode its
-    return, termination, ``min h / h_max`` and the means of the score's terms. ``timing``, if
-    given, receives the policy's wall time per step (``policy_us_per_step``, µs: depends on the
-    machine, so it is not an episode's result)."""
-    n = len(seeds)
-    kwargs = {**getattr(policy, "env_kwargs", {}), **env_kwargs}
-    env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", split=split, **kwargs)
-    policy.reset(0)
-    obs, _ = env.reset(seed=0, options={"task_seeds": list(seeds)})
-    u = env.unwrapped
-    ret, done = np.zeros(n), np.zeros(n, bool)
-    term = np.zeros(n, bool)
-    reason = np.full(n, "", dtype=object)
-    totals = np.zeros((n, METRICS.size))
-    sums = np.zeros((n, 4))  # h term, tau_dyn, effort, limit
-    steps = np.zeros(n)
-    seconds = 0.0
-    while not done.all():
-        t0 = time.perf_counter()
-        act = np.asarray(policy(obs), dtype=np.float32).reshape(n, 1)
-        seconds += time.perf_counter() - t0
-        if not np.all(np.isfinite(act)):
-            raise ValueError(f"{policy.name}: non-finite action")
-        obs, r, te, tr, info = env.step(act)
-        live = ~done
-        ret[live] += r[live]
-        sums[live] += np.stack([info["h_min"] / H_MAX, info["tau_dyn_sq"], info["effort"], info["limit"]], 1)[
-            live
-        ]
-        steps[live] += 1
-        end = live & (te | tr)
-        term |= live & te
-        reason[live & te] = info["termination"][live & te]
-        if end.any():
-            totals[end] = u.episode_totals[end]  # type: ignore[attr-defined]
-        done |= te | tr
-    env.close()
-    out = [
-        _episode(int(s), totals[i], ret[i], term[i], reason[i], sums[i], steps[i])
-        for i, s in enumerate(seeds)
-    ]
-    if timing is not None:
-        timing["policy_us_per_step"] = 1e6 * seconds / float(steps.max())
-    return out
-
-
-def _episode(
-    seed: int, m: np.ndarray, ret: float, term: bool, reason: str, sums: np.ndarray, steps: float
-) -> dict[str, Any]:
-    """One episode's record from its totals ``m`` (:data:`METRICS`), return, end and the sums of
-    the per-step terms (h, dynamic torque, effort, limits) over its ``steps``."""
-    h_min = float(m[METRICS.h_min]) / H_MAX
-    return {
-        "task_seed": seed,
-        "return": float(ret),
-        "terminated": bool(term),
-        "termination": str(reason),
-        "success": bool(not term and h_min >= SINGULAR_FRACTION),
-        "min_h_frac": h_min,
-        "mean_h_frac": float(sums[0] / steps),
-        "rms_error_mm": float(np.sqrt(m[METRICS.e_sq] / m[METRICS.steps]) * 1e3),
-        "tau_dyn_sq": float(sums[1] / steps),
-        "effort": float(sums[2] / steps),
-        "limit": float(sums[3] / steps),
-        "steps": int(steps),
-    }
 
 
 def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]] | None) -> dict[str, Any]:

@@ -1,8 +1,9 @@
 """Robustness columns: every row of the leaderboard under the benchmark's named variants.
 
 Each variant of :data:`baselines.scoring.spec.V1_BENCHMARK` (sensing noise on the angles and on
-the velocities, each at two levels; the perturbed plant under the adaptive law) runs every row on
-the same 60 test tasks (one vector env per policy and task set, as the nominal table), with the
+the velocities, each at two levels; the perturbed plant under the adaptive law; the paths run 1.5
+times faster; episodes twice as long) runs every row on
+the same 60 test tasks (:func:`baselines.scoring.scorer.score_rows`, as the nominal table), with the
 variant's env options added to the row's own. A row whose own options set one of the variant's
 differently (``damped-least-squares`` is a controller; the adaptive variant replaces it) is
 skipped for that variant with the reason.
@@ -13,12 +14,14 @@ column per variant, and a figure.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import functools
+from collections.abc import Sequence
 from typing import Any
 
 from .runtime import Progress
+from .scorer import Runner, Runs, score_rows
 from .spec import V1_BENCHMARK
-from .v1_scoring import rollout, summarize_row
+from .v1_scoring import summarize_row
 
 __all__ = ["draw_robustness", "robustness_markdown", "run_variants", "variant_names", "variant_of"]
 
@@ -29,36 +32,38 @@ def _conflict(own: dict[str, Any], extra: dict[str, Any]) -> str | None:
 
 
 def run_variants(
-    loaders: dict[str, Callable[[], list[tuple[int | None, Any]]]],
+    runs: dict[str, Runs],
     names: Sequence[str],
     planned: dict[str, int],
     progress: bool = True,
+    runner: Runner | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """Every row of ``loaders`` (name -> ``() -> [(training seed or None, policy)]``) under each
-    variant of ``names`` (``planned``: each row's episodes, for the progress line):
+    """Every row of ``runs`` (name -> ``[(training seed or None, policy)]``) under each variant of
+    ``names`` (``planned``: each row's episodes, for the progress line):
     ``{variant: {"title", "env_kwargs", "rows", "episodes", "skipped"}}``."""
     seeds = V1_BENCHMARK.seeds
     out: dict[str, dict[str, Any]] = {}
-    total = len(names) * sum(planned.get(r, len(seeds)) for r in loaders)
-    bar = Progress("variants", total, len(names) * len(loaders), progress)
+    total = len(names) * sum(planned.get(r, len(seeds)) for r in runs)
+    bar = Progress("variants", total, len(names) * len(runs), progress)
     for name in names:
         var = V1_BENCHMARK.variant(name)
-        eps: dict[str, list[dict[str, Any]]] = {}
-        skipped: dict[str, str] = {}
-        for row, load in loaders.items():
-            runs = load()
-            reason = _conflict(getattr(runs[0][1], "env_kwargs", {}), var.env_kwargs)
-            if reason is not None:
-                skipped[row] = reason
-            else:
-                eps[row] = [  # by task set, as the nominal table runs them (the same vector envs)
-                    e if s is None else {**e, "train_seed": s}
-                    for task_set in V1_BENCHMARK.task_sets.values()
-                    for s, p in runs
-                    for e in rollout(p, list(task_set), **var.env_kwargs)
-                ]
-            bar.add(planned.get(row, len(seeds)))
-            bar.row_done(f"{row} [{name}]")
+        skipped = {
+            row: reason
+            for row, rs in runs.items()
+            if (reason := _conflict(getattr(rs[0][1], "env_kwargs", {}), var.env_kwargs)) is not None
+        }
+        sets, failed, _ = score_rows(
+            {r: rs for r, rs in runs.items() if r not in skipped},
+            V1_BENCHMARK.task_sets,
+            functools.partial(_progress, bar, name),
+            runner,
+            **var.env_kwargs,
+        )
+        skipped.update({r: f"failed: {why}" for r, why in failed.items()})
+        eps = {r: [e for s in sets.values() for e in s[r]] for r in runs if r not in skipped}
+        for row in runs:
+            gone = planned.get(row, len(seeds)) if row in skipped and row not in failed else 0
+            bar.row_done(f"{row} [{name}]", failed.get(row, ""), gone)
         ref = eps.get(V1_BENCHMARK.reference)
         out[name] = {
             "title": var.title,
@@ -69,6 +74,10 @@ def run_variants(
         }
     bar.close()
     return out
+
+
+def _progress(bar: Progress, variant: str, what: str, n: int) -> None:
+    bar.add(n, f"{variant}, {what}")
 
 
 def _cell(r: dict[str, Any] | None) -> str:

@@ -13,13 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from ..policies import SB3Policy
 from ..scoring.leaderboard import ENV_ID
 from ..scoring.metrics import iqm
-from ..scoring.rows import run_episode
+from ..scoring.rows import run_episodes
 from ..scoring.v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
 
 __all__ = [
@@ -103,10 +102,9 @@ _V1_TERMS = ("min_h_frac", "rms_error_mm", "limit", "effort")
 
 def _score_v0(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
     """v0's evaluation: one episode of the task (reset with seed 0), the leaderboard's metrics."""
-    env = gym.make(env_id, **env_kwargs)
 
     def score_v0(model: Any) -> dict[str, Any]:
-        m, _ = run_episode(env, SB3Policy(model, "agent"), seed=0)
+        m = run_episodes(SB3Policy(model, "agent"), [0], env_id, **env_kwargs)[0][0]
         keys = ("return", "success", "min_h_frac", "rms_error_mm", "peak_abs_tau_cmd", "mean_abs_tau_1")
         return {k: m[k] for k in keys}
 

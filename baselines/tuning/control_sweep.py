@@ -44,7 +44,7 @@ from redundant_env.tuned import write_tuned
 from ..policies import AnalyticGradientPolicy
 from ..scoring.leaderboard import ENV_ID
 from ..scoring.metrics import iqm
-from ..scoring.rows import run_episode
+from ..scoring.rows import run_episodes
 from ..scoring.runtime import Progress
 
 COMMAND = "python -m baselines.tuning.control_sweep"
@@ -90,11 +90,7 @@ def lap_errors(controller: str, laps: int = 3, payload: float = LAP_PAYLOAD) -> 
 
 
 def _episodes(env_kwargs: dict[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
-    env = gym.make(ENV_ID, task=TASK, **env_kwargs)
-    policy = AnalyticGradientPolicy()
-    out = [run_episode(env, policy, seed)[0] for seed in seeds]
-    env.close()
-    return out
+    return run_episodes(AnalyticGradientPolicy(), seeds, ENV_ID, task=TASK, **env_kwargs)[0]
 
 
 def _oracle_episodes(seeds: Sequence[int]) -> list[dict[str, Any]]:
@@ -105,9 +101,7 @@ def _oracle_episodes(seeds: Sequence[int]) -> list[dict[str, Any]]:
     for seed in seeds:
         probe.reset(seed=seed)
         plant = probe.unwrapped.plant  # type: ignore[attr-defined]
-        env = gym.make(ENV_ID, task="random", plant_params=plant, model_params=plant)
-        out.append(run_episode(env, policy, seed)[0])
-        env.close()
+        out += run_episodes(policy, [seed], ENV_ID, task="random", plant_params=plant, model_params=plant)[0]
     probe.close()
     return out
 

@@ -2,7 +2,7 @@
 (``python -m baselines.tuning.robustness``).
 
 A stress test, not a score: every episode runs uniform random actions (the same sequence for
-every controller), through the vector env, on the perturbed plants of ``RedundantPuma-v1``
+every controller), through the vector env of the one scorer, on the perturbed plants of ``RedundantPuma-v1``
 (``perturbed=True``, task seeds ``0 … N-1`` of the train split) and of ``RedundantPuma-v0``
 (``task="random-mismatch"``, seeds ``0 … N-1``), and, for comparison, on the same tasks with the
 nominal plant. Per controller and env it reports the terminations by reason, the non-finite
@@ -22,13 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import warnings
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import redundant_env  # noqa: F401
@@ -39,7 +37,9 @@ from redundant_env.files import atomic_write_group
 from redundant_env.layout import H_MAX
 from redundant_env.provenance import RUN_SUFFIX, run_record
 
+from ..policies import CallablePolicy
 from ..scoring.runtime import Progress
+from ..scoring.scorer import drive, make_arms
 
 __all__ = ["CASES", "LAWS", "compare", "main", "random_action_episodes"]
 
@@ -55,41 +55,38 @@ def random_action_episodes(
     env_id: str, controller: str, n: int, seed: int = 7, **env_kwargs: Any
 ) -> dict[str, Any]:
     """``n`` episodes of uniform random actions (from ``seed``; the same for every controller)
-    in one vector env. Returns per episode the termination reason (``""``: none) and the
-    ``h / h_max`` of its last step, the count of non-finite observations or rewards, and the
-    largest excursion of ``theta_hat`` beyond its box (adaptive law; 0 otherwise)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # v0's "out of date" notice
-        env = gym.make_vec(
-            env_id, num_envs=n, vectorization_mode="vector_entry_point", controller=controller, **env_kwargs
-        )
+    in one vector env, run by the one scorer (:func:`baselines.scoring.scorer.drive`). Returns
+    per episode the termination reason (``""``: none) and the ``h / h_max`` of its last step,
+    the count of non-finite observations or rewards, and the largest excursion of
+    ``theta_hat`` beyond its box (adaptive law; 0 otherwise)."""
     rng = np.random.default_rng(seed)
-    options = {"task_seeds": list(range(n))} if spec(env_id).seeded_tasks else None
-    env.reset(seed=0, options=options)
-    law = env.unwrapped.controller  # type: ignore[attr-defined]
+    policy = CallablePolicy(
+        lambda obs: rng.uniform(-1.0, 1.0, (obs.shape[0], 1)).astype(np.float32), "random"
+    )
+    env = make_arms(env_id, n, [policy], controller=controller, **env_kwargs)
+    law = env.unwrapped.controller
     box = law.bounds if isinstance(law, AdaptiveController) else None  # the adaptive law's box
-    done = np.zeros(n, bool)
-    reason = np.full(n, "", dtype=object)
     h_end = np.zeros(n)
-    nonfinite, excursion = 0, 0.0
-    while not done.all():
-        obs, r, te, tr, info = env.step(rng.uniform(-1.0, 1.0, (n, 1)).astype(np.float32))
-        live = ~done
-        nonfinite += int(np.sum(~np.isfinite(obs[live]))) + int(np.sum(~np.isfinite(r[live])))
+    seen = {"nonfinite": 0, "excursion": 0.0}
+
+    def observe(obs: Any, r: Any, te: Any, tr: Any, info: dict[str, Any], live: np.ndarray) -> None:
+        seen["nonfinite"] += int(np.sum(~np.isfinite(obs[live]))) + int(np.sum(~np.isfinite(r[live])))
         if box is not None:
             th = info["theta_hat"][live]
-            nonfinite += int(np.sum(~np.isfinite(th)))
-            excursion = max(excursion, float(np.max(box[0] - th)), float(np.max(th - box[1])), 0.0)
+            seen["nonfinite"] += int(np.sum(~np.isfinite(th)))
+            worst = max(float(np.max(box[0] - th)), float(np.max(th - box[1])), 0.0)
+            seen["excursion"] = max(seen["excursion"], worst)
         end = live & (te | tr)
-        reason[live & te] = info["termination"][live & te]
         h_end[end] = info["h_min"][end] / H_MAX
-        done |= te | tr
+
+    options = {"task_seeds": list(range(n))} if spec(env_id).seeded_tasks else None
+    a = drive(env, [policy], list(range(n)), options, observe=observe)
     env.close()
     return {
-        "reason": reason.tolist(),
+        "reason": a.reason.tolist(),
         "h_end": h_end.tolist(),
-        "nonfinite": nonfinite,
-        "excursion": excursion,
+        "nonfinite": int(seen["nonfinite"]),
+        "excursion": float(seen["excursion"]),
     }
 
 

@@ -22,8 +22,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
 import redundant_env  # noqa: F401
 from redundant_env.files import atomic_write_group
 from redundant_env.provenance import RUN_SUFFIX, run_record
@@ -31,7 +29,7 @@ from redundant_env.tuned import write_tuned
 
 from ..policies import AnalyticGradientPolicy, ConstantPolicy, DampedLeastSquaresPolicy
 from ..scoring.leaderboard import ENV_ID
-from ..scoring.rows import run_episode
+from ..scoring.rows import run_episodes
 from ..scoring.runtime import Progress
 
 COMMAND = "python -m baselines.tuning.sweep"
@@ -53,9 +51,7 @@ _KEYS = (
 
 
 def _score(policy) -> dict[str, Any]:
-    env = gym.make(ENV_ID, **policy.env_kwargs)
-    m, _ = run_episode(env, policy, seed=0)
-    env.close()
+    m = run_episodes(policy, [0], ENV_ID)[0][0]
     return {k: m[k] for k in _KEYS} | {"termination": m["termination"]}
 
 

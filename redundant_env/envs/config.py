@@ -70,6 +70,7 @@ RANGES: dict[str, Interval] = {
     "reward_self_motion": Interval(0.0, 1e6),
     "reward_joint_limits": Interval(0.0, 1e6),
     "limit_margin": Interval(0.0, 1.0, hi_open=True),
+    "path_speed": Interval(0.25, 4.0),
 }
 
 
@@ -133,6 +134,7 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "reward_self_motion": ("", "", "weight of the self-motion effort `(s / s_max)²`"),
     "reward_joint_limits": ("", "", "weight of the joint-limit barrier"),
     "limit_margin": ("", "", "barrier start, as a fraction of each joint's half-range"),
+    "path_speed": ("", "", "each task's path run this many times faster: the same curve, period ÷ factor"),
 }
 
 
@@ -177,6 +179,7 @@ class EnvConfig:
     reward_self_motion: float = 0.0
     reward_joint_limits: float = 0.0
     limit_margin: float = 0.5
+    path_speed: float = 1.0
     version: int = 0
     #: the registered laws' own options (:func:`redundant_env.control.laws.law_options`) as
     #: ``(name, value)`` pairs; read them as attributes (``config.ki``) or by :meth:`law_values`

@@ -269,17 +269,16 @@ class EpisodeCore:
         if not self.noisy:
             return None
         nq, nqd = self.cfg.obs_noise_q, self.cfg.obs_noise_qd
-        return np.stack(
-            [
-                np.concatenate(
-                    [
-                        r.normal(0.0, nq, 3) if nq > 0 else np.zeros(3),
-                        r.normal(0.0, nqd, 3) if nqd > 0 else np.zeros(3),
-                    ]
-                )
-                for r in rngs
-            ]
-        )
+        # each arm's standard normals, in the order its generator would give r.normal(0, σ, 3)
+        # for the angles then the velocities (normal(0, σ) is σ · standard_normal()), scaled after
+        z = np.zeros((len(rngs), 6))
+        cols = [c for c, s in ((slice(0, 3), nq), (slice(3, 6), nqd)) if s > 0]
+        for i, r in enumerate(rngs):
+            for c in cols:
+                r.standard_normal(out=z[i, c])
+        z[:, :3] *= nq
+        z[:, 3:] *= nqd
+        return z
 
     def render(self, renderer, human: bool, fps: int, x_singular: np.ndarray):
         """Draw arm 0 (creating the renderer on first use); returns ``(renderer, frame)``."""

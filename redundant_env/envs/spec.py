@@ -112,8 +112,9 @@ def _v0_source(cfg: EnvConfig, model: PumaParams, plant: PumaParams) -> TaskSour
 
 
 def _v1_source(cfg: EnvConfig, model: PumaParams, plant: PumaParams) -> TaskSource:
-    """v1's suite: a seed of the ``split``, the plant perturbed with ``perturbed``."""
-    return SuiteTasks(cfg.split, cfg.perturbed, model, plant, cfg.backend)
+    """v1's suite: a seed of the ``split``, the plant perturbed with ``perturbed``, the paths run
+    ``path_speed`` times faster."""
+    return SuiteTasks(cfg.split, cfg.perturbed, model, plant, cfg.backend, cfg.path_speed)
 
 
 #: ``RedundantPuma-v0``: the paper's task (``redundant_env.envs.env``).
@@ -151,6 +152,7 @@ V1 = EnvSpec(
         "reward_self_motion",
         "reward_joint_limits",
         "limit_margin",
+        "path_speed",
     ),
     defaults={
         "joint_limits": SUITE_JOINT_LIMITS,

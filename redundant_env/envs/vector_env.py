@@ -212,6 +212,12 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         return self._core.engine
 
     @property
+    def setups(self) -> list[TaskSetup | None]:
+        """Each arm's current episode task (:class:`redundant_env.tasks.TaskSetup`; ``None``
+        before the first reset), as the single env's ``setup``: a new list, the same objects."""
+        return list(self._setups)
+
+    @property
     def episode_totals(self) -> np.ndarray:
         """A copy of every arm's totals of its episode so far, ``(num_envs, METRICS.size)``
         (:data:`redundant_env.layout.METRICS`; :func:`redundant_env.engine.episode_scores`)."""

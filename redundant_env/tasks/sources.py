@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ..robot.params import PumaParams
 from .circle import TaskConfig, TaskSetup, make_task
-from .suite import SPLITS
+from .suite import SPLITS, faster, make_suite_setup
 from .suite_table import task_setup
 
 __all__ = [
@@ -163,15 +163,22 @@ class RandomCircles(TaskSource):
 class SuiteTasks(TaskSource):
     """The v1 suite: the task of a seed of ``split`` (:data:`~redundant_env.tasks.suite.SPLITS`),
     drawn from the generator or given; with ``perturbed``, the plant perturbation drawn from the
-    same seed (:func:`perturb`)."""
+    same seed (:func:`perturb`); with ``speed`` other than 1, every path run that many times
+    faster (:func:`~redundant_env.tasks.suite.faster`: the same curve, its start traced again)."""
 
     def __init__(
-        self, split: str, perturbed: bool, model: PumaParams, plant: PumaParams, backend: str = "auto"
+        self,
+        split: str,
+        perturbed: bool,
+        model: PumaParams,
+        plant: PumaParams,
+        backend: str = "auto",
+        speed: float = 1.0,
     ) -> None:
         if split not in SPLITS:
             raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
         super().__init__(model, plant, backend)
-        self.split, self.perturbed = split, bool(perturbed)
+        self.split, self.perturbed, self.speed = split, bool(perturbed), float(speed)
 
     def check_seed(self, seed: object, name: str = "task_seed") -> int:
         lo, hi = SPLITS[self.split]
@@ -190,4 +197,7 @@ class SuiteTasks(TaskSource):
         else:
             seed = self.check_seed(seed)
         task, setup = task_setup(seed, self.perturbed, self.model, self.backend)
+        if self.speed != 1.0:
+            task = faster(task, self.speed)
+            setup = make_suite_setup(task, self.model, self.backend)
         return Drawn(setup, perturb(self.plant, task.mass_factors, task.payload), seed)

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -246,6 +246,18 @@ def _start(task: SuiteTask, params: PumaParams, backend: str) -> tuple[Array, Ar
     if np.any((q_start < lims[:, 0]) | (q_start > lims[:, 1])):
         return None
     return q0, q_tan, q_start, qd_start
+
+
+def faster(task: SuiteTask, speed: float) -> SuiteTask:
+    """``task`` on its path run ``speed`` times faster: the same curve, crossings and start
+    phase, the period and the time to the first crossing divided by ``speed`` (the tool's speed
+    × ``speed``, its acceleration × ``speed²``); the start is traced again by
+    :func:`make_suite_setup`."""
+    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be a finite number > 0, got {speed!r}")
+    p = task.path
+    path = FourierCurve(p.center, p.coefficients, p.period / speed, p.phase0, p.direction)
+    return replace(task, path=path, t_first=task.t_first / speed)
 
 
 @functools.lru_cache(maxsize=8192)
