@@ -1,0 +1,68 @@
+"""The static bound of a v1 task (``redundant_env.tasks.ceiling``): the self-motion manifold in
+closed form, the bound of the committed table rebuilt, and no committed episode above it."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from redundant_env.robot.kinematics import forward_kinematics, manipulability
+from redundant_env.tasks import ceiling
+from redundant_env.tasks.suite import JOINT_LIMITS, sample_task
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_manifold_reaches_the_point_at_the_tool_angle_within_the_ranges():
+    x = np.concatenate([sample_task(s).path.desired(np.linspace(0.0, 5.0, 10))[0] for s in range(5)])
+    phi = np.broadcast_to(np.linspace(-math.pi, math.pi, 64, endpoint=False), (50, 64))
+    q, ok = ceiling.manifold(x, phi)
+    assert ok.any(axis=(1, 2, 3)).all()  # every point has configurations
+    want = np.broadcast_to(x[:, None, None, None], (*q.shape[:-1], 2))
+    np.testing.assert_allclose(forward_kinematics(q)[ok], want[ok], atol=1e-12)
+    turn = (q.sum(-1) - phi[..., None, None] + math.pi) % (2 * math.pi) - math.pi
+    assert np.abs(turn[ok]).max() < 1e-12
+    lo, hi = np.array(JOINT_LIMITS).T
+    assert np.all((q[ok] >= lo) & (q[ok] <= hi))
+    np.testing.assert_allclose(ceiling._h(q[..., 1], q[..., 2]), manipulability(q), atol=1e-15)
+
+
+def test_the_bound_is_at_least_any_configuration_on_the_manifold():
+    """At each point of a path, ``S`` is at least the value of a configuration there (the
+    arm's start state, and 200 random points of its manifold)."""
+    task = sample_task(1_000_004)
+    x = task.path.desired(np.linspace(0.0, 3.0, 200))[0]
+    rng = np.random.default_rng(1)
+    phi = rng.uniform(-math.pi, math.pi, (200, 1))
+    q, ok = ceiling.manifold(x, phi)
+    v = ceiling._value(q, ok, 0.5).reshape(200, -1).max(axis=1)
+    s = ceiling.static_values(x, every=1)
+    assert np.all(s >= v - 1e-12) and np.isfinite(s).all()
+
+
+def test_the_committed_table_rebuilds():
+    table = ceiling.load_ceiling()
+    assert len(table) == 60 and min(table) == 1_000_000
+    seed = 1_000_007
+    assert ceiling.static_bound(seed) == pytest.approx(table[seed], rel=1e-12)
+
+
+def test_no_committed_episode_is_above_its_tasks_static_bound():
+    """Every episode of the v1 board on the nominal paths — every row, every training seed, under
+    the nominal conditions and each variant that keeps the paths and the episode's length (sensing
+    noise, the perturbed plant) — returns at most its task's static bound."""
+    table = ceiling.load_ceiling()
+    board = json.loads((ROOT / "leaderboards" / "RedundantPuma-v1.json").read_text())
+    episodes = [e for s in board["sets"].values() for eps in s["episodes"].values() for e in eps]
+    for v in board["variants"].values():
+        if not ({"path_speed", "max_episode_steps"} & set(v["env_kwargs"])):
+            episodes += [e for eps in v["episodes"].values() for e in eps]
+    assert len(episodes) > 6000
+    over = [(e["task_seed"], e["return"]) for e in episodes if e["return"] > table[e["task_seed"]]]
+    assert not over, over[:5]
+    best = max(e["return"] / table[e["task_seed"]] for e in episodes)
+    assert 0.9 < best < 1.0  # the best rows come close: the bound is not loose
