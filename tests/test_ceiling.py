@@ -1,5 +1,6 @@
-"""The static bound of a v1 task (``redundant_env.tasks.ceiling``): the self-motion manifold in
-closed form, the bound of the committed table rebuilt, and no committed episode above it."""
+"""The upper references of a v1 task (``redundant_env.tasks.ceiling``, ``ceiling_dp``,
+``ceiling_table``): the self-motion manifold in closed form, the static bound and the DP ceiling
+of the committed table rebuilt, and no committed episode above its task's bound."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 
 from redundant_env.robot.kinematics import forward_kinematics, manipulability
 from redundant_env.tasks import ceiling
+from redundant_env.tasks.ceiling_table import load_ceiling
 from redundant_env.tasks.suite import JOINT_LIMITS, sample_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +47,7 @@ def test_the_bound_is_at_least_any_configuration_on_the_manifold():
 
 
 def test_the_committed_table_rebuilds():
-    table = ceiling.load_ceiling()
+    table = load_ceiling()
     assert len(table) == 60 and min(table) == 1_000_000
     seed = 1_000_007
     assert ceiling.static_bound(seed) == pytest.approx(table[seed], rel=1e-12)
@@ -55,7 +57,7 @@ def test_no_committed_episode_is_above_its_tasks_static_bound():
     """Every episode of the v1 board on the nominal paths — every row, every training seed, under
     the nominal conditions and each variant that keeps the paths and the episode's length (sensing
     noise, the perturbed plant) — returns at most its task's static bound."""
-    table = ceiling.load_ceiling()
+    table = load_ceiling()
     board = json.loads((ROOT / "leaderboards" / "RedundantPuma-v1.json").read_text())
     episodes = [e for s in board["sets"].values() for eps in s["episodes"].values() for e in eps]
     for v in board["variants"].values():
@@ -66,3 +68,17 @@ def test_no_committed_episode_is_above_its_tasks_static_bound():
     assert not over, over[:5]
     best = max(e["return"] / table[e["task_seed"]] for e in episodes)
     assert 0.9 < best < 1.0  # the best rows come close: the bound is not loose
+
+
+def test_the_dp_ceiling_compiled_and_in_numpy_agree_and_lies_below_the_static_bound():
+    from redundant_env.tasks.ceiling_dp import dp_ceiling
+
+    assert dp_ceiling(1_000_002, steps=120, compiled=False) == pytest.approx(
+        dp_ceiling(1_000_002, steps=120, compiled=True), rel=1e-12
+    )
+    static, dp = load_ceiling(), load_ceiling(kind="dp")
+    assert set(dp) == set(static) and all(dp[s] < static[s] for s in dp)
+    seed = 1_000_011
+    assert dp_ceiling(seed) == pytest.approx(dp[seed], rel=1e-12)
+    with pytest.raises(ValueError, match="kind"):
+        load_ceiling(kind="ceiling")

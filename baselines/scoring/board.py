@@ -18,7 +18,7 @@ from .results import load_results, result_record
 from .score import Score
 from .spec import V1_BENCHMARK
 from .stats import claims_of
-from .v1_scoring import SETTINGS, TEST_SETS, V1_ID, summarize_row
+from .v1_scoring import SETTINGS, TEST_SETS, V1_ID, ceiling_for, summarize_row
 
 __all__ = ["RESULTS_DIR", "render", "shipped_results", "summarize_sets", "write_rendered"]
 
@@ -30,12 +30,13 @@ def summarize_sets(result: dict[str, Any], sets: dict[str, dict[str, list[dict[s
     """Each seed set's rows and episodes, and the rows over both sets, into ``result`` (each
     row's statistics against the analytic gradient's on the same tasks), and the claims."""
     ref_name = V1_BENCHMARK.reference
+    top = ceiling_for({})  # the table's paths are the tasks' (perturbed plant, any controller)
     for set_name, eps in sets.items():
         ref = eps.get(ref_name)
-        summary = {name: summarize_row(e, ref) for name, e in eps.items()}
+        summary = {name: summarize_row(e, ref, top) for name, e in eps.items()}
         result["sets"][set_name] = {"task_seeds": TEST_SETS[set_name], "rows": summary, "episodes": eps}
     all_eps = {name: sets["A"][name] + sets["B"][name] for name in sets["A"]}
-    result["rows"] = {name: summarize_row(e, all_eps.get(ref_name)) for name, e in all_eps.items()}
+    result["rows"] = {name: summarize_row(e, all_eps.get(ref_name), top) for name, e in all_eps.items()}
     result["claims"] = claims_of(all_eps, result["rows"], ref_name)
 
 
@@ -87,7 +88,7 @@ def render(folder: Path) -> dict[str, Any]:
         eps = {row: bv[name]["episodes"] for row, bv in recs.items() if name != "nominal" and name in bv}
         if eps:
             ref = eps.get(V1_BENCHMARK.reference)
-            rows = {r: summarize_row(e, ref) for r, e in eps.items()}
+            rows = {r: summarize_row(e, ref, ceiling_for(var.env_kwargs)) for r, e in eps.items()}
             variants[name] = {"title": var.title, "env_kwargs": var.env_kwargs, "rows": rows, "episodes": eps}
     if variants:
         result["variants"] = variants

@@ -30,7 +30,7 @@ from typing import Any
 
 from ..policies import CallablePolicy, Policy, SB3Policy
 from .spec import V1_BENCHMARK, BenchmarkSpec, benchmark
-from .v1_scoring import rollout, summarize_row
+from .v1_scoring import ceiling_for, rollout, summarize_row
 
 __all__ = ["Score", "as_policy", "score"]
 
@@ -141,6 +141,7 @@ def score(
         eps = rollout(p, task_seeds, split=split or spec.split, env_id=spec.env_id, **kwargs)
         episodes += [e if train_seed is None else {**e, "train_seed": train_seed} for e in eps]
     ref = reference.episodes if isinstance(reference, Score) else reference
-    summary = summarize_row(episodes, ref)
+    top = ceiling_for(kwargs) if spec.env_id == V1_BENCHMARK.env_id else None
+    summary = summarize_row(episodes, ref, top)
     ran_with = {**getattr(agents[0][1], "env_kwargs", {}), **kwargs}
     return Score(spec, row, variant, task_seeds, episodes, summary, ran_with, dict(settings or {}))

@@ -19,7 +19,7 @@ over tasks), each with its CI.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,7 @@ __all__ = [
     "V1_ID",
     "RowLoader",
     "agent_rows",
+    "ceiling_for",
     "classical_rows",
     "learned_rows",
     "make_row",
@@ -188,7 +189,27 @@ def rollout_agents(
     return [{**e, "train_seed": s} for s, p in agents for e in rollout(p, seeds, **env_kwargs)]
 
 
-def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]] | None) -> dict[str, Any]:
+def ceiling_for(env_kwargs: Mapping[str, Any]) -> dict[int, float] | None:
+    """The DP ceilings of the test tasks (``redundant_env/data/v1_ceiling.npz``) where the env
+    options keep the tasks' paths and length (noise, the perturbed plant and the controller do;
+    ``path_speed`` and ``max_episode_steps`` do not: ``None``)."""
+    if {"path_speed", "max_episode_steps"} & set(env_kwargs):
+        return None
+    return _dp_ceilings()
+
+
+@functools.cache
+def _dp_ceilings() -> dict[int, float]:
+    from redundant_env.tasks.ceiling_table import load_ceiling
+
+    return load_ceiling(kind="dp")
+
+
+def summarize_row(
+    episodes: list[dict[str, Any]],
+    reference: list[dict[str, Any]] | None,
+    ceiling: Mapping[int, float] | None = None,
+) -> dict[str, Any]:
     """IQM of the returns with its 95 % CI (resampling tasks and, for an agent row, its training
     seeds: :mod:`baselines.scoring.stats`), each training seed's IQM, the success fraction with
     its Wilson CI, the means of the terms and, against ``reference`` (the analytic gradient's
@@ -215,4 +236,8 @@ def summarize_row(episodes: list[dict[str, Any]], reference: list[dict[str, Any]
         row["seed_iqms"] = {str(s): float(iqm(m[i])) for i, s in enumerate(seeds)}
     if reference is not None:
         row.update(compare(m, score_matrix(reference)))
+    tasks = sorted({int(e["task_seed"]) for e in episodes})
+    if ceiling is not None and all(t in ceiling for t in tasks):  # the IQM of per-task ratios
+        pct, lo, hi = iqm_interval(100.0 * m / np.array([ceiling[t] for t in tasks]))
+        row["ceiling_pct"], row["ceiling_pct_ci"] = pct, [lo, hi]
     return row

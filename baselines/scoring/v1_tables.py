@@ -65,22 +65,32 @@ def markdown(result: dict[str, Any], stem: str, figures: bool) -> list[str]:
 
 def table(rows: dict[str, dict[str, Any]], title: str) -> list[str]:
     order = sorted(rows, key=lambda n: -rows[n]["return_iqm"])
+    top = any("ceiling_pct" in r for r in rows.values())
     md = [
         f"## {title}",
         "",
-        "| rank | policy | return IQM [95 % CI] | P(improvement over analytic) [95 % CI] | success "
+        "| rank | policy | return IQM [95 % CI] |"
+        + (" % of DP ceiling [95 % CI] |" if top else "")
+        + " P(improvement over analytic) [95 % CI] | success "
         "| mean h/h_max | min h/h_max | RMS e (mm) | τ beyond gravity | effort | limit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|" + ("---|" if top else "") + "---|---|---|---|---|---|---|---|",
     ]
     for k, n in enumerate(order, 1):
         r = rows[n]
         md.append(
-            f"| {k} | {n} | {ci(r)} | {_pi(r)} "
+            f"| {k} | {n} | {ci(r)} |" + (f" {_pct(r)} |" if top else "") + f" {_pi(r)} "
             f"| {r['success']:.2f} | {r['mean_h_frac']:.3f} | {r['min_h_frac']:.3f} "
             f"| {r['rms_error_mm']:.3f} "
             f"| {r['tau_dyn_sq']:.4f} | {r['effort']:.4f} | {r['limit']:.4f} |"
         )
     return [*md, ""]
+
+
+def _pct(r: dict[str, Any]) -> str:
+    if "ceiling_pct" not in r:
+        return "–"
+    lo, hi = r["ceiling_pct_ci"]
+    return f"{r['ceiling_pct']:.1f} [{lo:.1f}, {hi:.1f}]"
 
 
 def _pi(r: dict[str, Any]) -> str:

@@ -21,7 +21,7 @@ from typing import Any
 from .runtime import Progress
 from .scorer import Runner, Runs, score_rows
 from .spec import V1_BENCHMARK
-from .v1_scoring import summarize_row
+from .v1_scoring import ceiling_for, summarize_row
 
 __all__ = ["draw_robustness", "robustness_markdown", "run_variants", "variant_names", "variant_of"]
 
@@ -68,7 +68,7 @@ def run_variants(
         out[name] = {
             "title": var.title,
             "env_kwargs": var.env_kwargs,
-            "rows": {r: summarize_row(e, ref) for r, e in eps.items()},
+            "rows": {r: summarize_row(e, ref, ceiling_for(var.env_kwargs)) for r, e in eps.items()},
             "episodes": eps,
             "skipped": skipped,
         }

@@ -1,4 +1,4 @@
-"""Upper references of a v1 task's return: the static bound (``python -m redundant_env.tasks.ceiling``).
+"""Upper references of a v1 task's return: the self-motion manifold and the static bound.
 
 The self-motion manifold. For a tool point ``x`` the arm's configurations form a curve: with the
 tool angle ``φ = q1 + q2 + q3`` (rad) given, the wrist point is ``w = x − P3(φ)`` and the first
@@ -19,29 +19,24 @@ the bound holds for every policy, with or without a model, and a committed episo
 task's bound is a bug (a test checks every one). ``S`` is found on a grid of ``φ`` refined by
 golden-section search around each instant's best cell.
 
-The table (``redundant_env/data/v1_ceiling.npz``): the leaderboard's test tasks, the static
-bound of each (the nominal episode: 1,200 agent steps of 10 control steps of 1 ms).
+The table of both references per task (:mod:`.ceiling_table`, ``python -m
+redundant_env.tasks.ceiling_table``) holds it beside the DP ceiling (:mod:`.ceiling_dp`).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import time
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..files import atomic_path
 from ..layout import H_MAX
 from ..robot.params import PumaParams
 from .suite import JOINT_LIMITS, sample_task
 
-__all__ = ["CEILING_PATH", "build", "load_ceiling", "manifold", "static_bound", "static_values"]
+__all__ = ["manifold", "null_direction", "static_bound", "static_values"]
 
 Array = NDArray[np.float64]
-CEILING_PATH = Path(__file__).resolve().parents[1] / "data" / "v1_ceiling.npz"
 _LO = np.array([lo for lo, _ in JOINT_LIMITS])
 _HI = np.array([hi for _, hi in JOINT_LIMITS])
 _WRAPS = np.array([-2 * math.pi, 0.0, 2 * math.pi])  # θ5's representatives
@@ -87,10 +82,10 @@ def manifold(x: Array, phi: Array, params: PumaParams | None = None) -> tuple[Ar
 _BRANCHES = [(e, w) for e in (1.0, -1.0) for w in _WRAPS]
 
 
-def _h(q2: Array, q3: Array, p: PumaParams = _NOMINAL) -> Array:
-    """Manipulability (m²) from ``θ3, θ5`` alone (it does not depend on ``θ2``): with ``θ2 = 0``
-    the Jacobian's columns are ``T1 + T2 + T3``, ``T2 + T3``, ``T3`` (``T_k = dP_k/dφ_k``) and
-    ``h²`` is the sum of its squared 2×2 minors (as ``robot.kinematics.manipulability``)."""
+def _minors(q2: Array, q3: Array, p: PumaParams = _NOMINAL) -> tuple[Array, Array, Array]:
+    """The Jacobian's 2×2 minors ``(m12, m13, m23)`` (columns 1-2, 1-3, 2-3) from ``θ3, θ5``
+    alone (rotating the arm by ``θ2`` leaves them): with ``θ2 = 0`` its columns are
+    ``T1 + T2 + T3``, ``T2 + T3``, ``T3`` (``T_k = dP_k/dφ_k``, ``docs/dynamics.md``)."""
     c2, s2, c3, s3 = np.cos(q2), np.sin(q2), np.cos(q2 + q3), np.sin(q2 + q3)
     t1x, t1z = 0.0, -p.a2
     t2x, t2z = -p.a3 * s2 + p.d4 * c2, -p.a3 * c2 - p.d4 * s2
@@ -98,7 +93,22 @@ def _h(q2: Array, q3: Array, p: PumaParams = _NOMINAL) -> Array:
     m12 = t1x * (t2z + t3z) - t1z * (t2x + t3x)
     m13 = (t1x + t2x) * t3z - (t1z + t2z) * t3x
     m23 = t2x * t3z - t2z * t3x
+    return m12, m13, m23
+
+
+def _h(q2: Array, q3: Array) -> Array:
+    """Manipulability (m²): ``h² `` is the sum of the squared minors (Cauchy–Binet, as
+    ``robot.kinematics.manipulability``)."""
+    m12, m13, m23 = _minors(q2, q3)
     return np.sqrt(m12 * m12 + m13 * m13 + m23 * m23)
+
+
+def null_direction(q2: Array, q3: Array) -> Array:
+    """The unit null-space direction ``(m23, −m13, m12) / h`` (the rows' cross product; as
+    ``robot.kinematics.null_space_direction``, up to its sign), ``(..., 3)``."""
+    m12, m13, m23 = _minors(q2, q3)
+    h = np.sqrt(m12 * m12 + m13 * m13 + m23 * m23)
+    return np.stack([m23, -m13, m12], axis=-1) / h[..., None]
 
 
 def _value(q: Array, ok: NDArray[np.bool_], margin: float) -> Array:
@@ -156,39 +166,3 @@ def static_bound(seed: int, steps: int = 1200, frame_skip: int = 10, dt: float =
     x = path.desired(np.arange(steps * frame_skip) * dt)[0]
     s = np.concatenate([static_values(x[i : i + _CHUNK]) for i in range(0, len(x), _CHUNK)])
     return float(np.sum(s) / frame_skip)
-
-
-def build(seeds: list[int]) -> dict[str, NDArray[np.float64]]:
-    """The table's arrays: ``seeds`` and each one's ``static`` bound."""
-    return {"seeds": np.array(seeds, np.int64), "static": np.array([static_bound(s) for s in seeds])}
-
-
-def load_ceiling(path: Path = CEILING_PATH) -> dict[int, float]:
-    """``{task seed: static bound}`` of the committed table."""
-    with np.load(path) as z:
-        return {int(s): float(v) for s, v in zip(z["seeds"], z["static"], strict=True)}
-
-
-def main(argv: list[str] | None = None) -> int:
-    from .suite import SPLITS
-
-    ap = argparse.ArgumentParser(description="Build the static bounds of the v1 leaderboard's test tasks.")
-    ap.add_argument(
-        "--tasks", type=int, default=60, help="the first N test tasks (default: the leaderboard's 60)"
-    )
-    ap.add_argument("--out", type=Path, default=CEILING_PATH)
-    a = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    lo = SPLITS["test"][0]
-    table = build(list(range(lo, lo + a.tasks)))
-    with atomic_path(a.out) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **table)  # type: ignore[arg-type]
-    middle = np.sort(table["static"])[a.tasks // 4 : a.tasks - a.tasks // 4]
-    print(
-        f"{a.out}: {a.tasks} tasks in {time.perf_counter() - t0:.0f} s; static bound IQM {middle.mean():.1f}"
-    )
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

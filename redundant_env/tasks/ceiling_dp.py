@@ -1,0 +1,105 @@
+"""The DP ceiling of a v1 task: the best return a self-motion plan can reach (``ceiling.py``'s table).
+
+The static bound lets the arm jump along its manifold from one instant to the next; the arm
+cannot. This dynamic programme (Viterbi) moves it along the manifold of the path's tool point at
+each agent step (``Δt`` = 10 ms) on a grid of the tool angle ``φ`` (:func:`.ceiling.manifold`),
+from ``q_start`` on its branch (its elbow; the representative of ``θ5`` is followed as ``θ5``
+moves), with the score's terms as the reward defines them for a tool on the path:
+
+* per step ``h / h_max − barrier`` of the configuration at the step's end;
+* the self-motion it took, ``s = n · Δq / Δt`` (``n`` the unit null-space direction: with exact
+  tracking the null-space speed is ``n · q̇``), at most ``s_max`` (8 rad/s), charged the effort
+  term ``(s / s_max)²``;
+* the configurations within the joint ranges (the env ends an episode at a limit).
+
+The tracking and torque terms are costs the plan does not charge, and the step's value is taken
+at its end rather than its smallest ``h``: the ceiling is a reference of what the kinematics
+allow, not a bound (the static bound is). ``dp_ceiling`` returns its value; rows are reported as
+a percentage of it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..engine.backend import HAVE_NUMBA
+from ..layout import H_MAX, MAX_SELF_MOTION_SPEED
+from ..robot.params import PumaParams
+from .ceiling import _HI, _LO, _WRAPS, _h, _joints, _wrist, null_direction
+from .suite import make_suite_setup, sample_task
+
+__all__ = ["dp_ceiling"]
+
+Array = NDArray[np.float64]
+
+
+def _layers(x: Array, phi: Array, margin: float) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """For each instant of ``x`` (``(T, 2)``), elbow (2) and cell of ``phi`` (``G``): ``q`` with
+    ``θ5`` in ``[0, 2π)`` ``(T, 2, G, 3)``, ``n`` ``(T, 2, G, 3)``, the value
+    ``h / h_max − barrier`` of each representative of ``θ5`` ``(T, 2, 3, G)`` and where the
+    point is reached ``(T, 2, G)``."""
+    p = PumaParams()
+    wx, wz, c = _wrist(x, np.broadcast_to(phi, (len(x), len(phi))), p)
+    q = np.stack([_joints(wx, wz, c, phi, np.full(c.shape, e), p) for e in (1.0, -1.0)], axis=1)
+    reach = np.broadcast_to((np.abs(c) <= 1.0)[:, None], q.shape[:-1])
+    n = null_direction(q[..., 1], q[..., 2])
+    h = _h(q[..., 1], q[..., 2]) / H_MAX
+    qw = q[:, :, None] + np.stack([np.zeros(3), np.zeros(3), _WRAPS], axis=-1)[None, None, :, None]
+    u = (qw - 0.5 * (_LO + _HI)) * (2.0 / (_HI - _LO))
+    d = np.maximum(np.abs(u) - margin, 0.0) / (1.0 - margin)
+    ok = np.all((qw >= _LO) & (qw <= _HI), axis=-1) & reach[:, :, None]
+    value = np.where(ok, h[:, :, None] - np.mean(d * d, axis=-1), -np.inf)
+    return q, n, value, reach
+
+
+def dp_ceiling(
+    seed: int,
+    steps: int = 1200,
+    agent_dt: float = 0.01,
+    grid: int = 720,
+    s_max: float = MAX_SELF_MOTION_SPEED,
+    margin: float = 0.5,
+    compiled: bool = HAVE_NUMBA,
+) -> float:
+    """The DP ceiling of task ``seed``'s nominal episode (see the module); ``compiled``: the
+    recursion compiled (numba, where installed) or in numpy (the same arithmetic)."""
+    task = sample_task(int(seed))
+    q0 = make_suite_setup(task, PumaParams()).q_start
+    phi = np.linspace(-math.pi, math.pi, grid, endpoint=False)
+    x = task.path.desired(np.arange(steps + 1) * agent_dt)[0]
+    q, n, value, _ = _layers(x, phi, margin)
+    # the start: its cell, elbow and representative of θ5
+    g0 = int(np.argmin(np.abs((phi - q0.sum() + math.pi) % (2 * math.pi) - math.pi)))
+    e0 = int(np.argmin([np.abs(q[0, e, g0, :2] - q0[:2]).max() for e in (0, 1)]))
+    w0 = int(np.argmin(np.abs(q[0, e0, g0, 2] + _WRAPS - q0[2])))
+    best = np.full((2, 3, grid), -np.inf)  # (elbow, representative, cell)
+    best[e0, w0, g0] = 0.0
+    cell = 2 * math.pi / grid
+    band = math.ceil(math.sqrt(3.0) * s_max * agent_dt / cell) + 1  # |Δφ| ≤ |Σn| s_max Δt
+    if compiled:
+        from ._ceiling_kernel import viterbi
+
+        return float(viterbi(q, n, value, e0, w0, g0, band, agent_dt, s_max))
+    offsets = np.arange(-band, band + 1)
+    src = (np.arange(grid)[None, :] - offsets[:, None]) % grid  # (K, G): the source of target g by k
+    two_pi = 2 * math.pi
+    for t in range(steps):
+        qs, qt = q[t][:, src], q[t + 1][:, None]  # (2, K, G, 3), (2, 1, G, 3)
+        dq = qt - qs
+        dq[..., 2] = (dq[..., 2] + math.pi) % two_pi - math.pi  # θ5 moves continuously
+        speed = np.sum(n[t][:, src] * dq, axis=-1) / agent_dt  # (2, K, G)
+        cost = np.where(np.abs(speed) <= s_max, (speed / s_max) ** 2, np.inf)
+        # the representative after the move: θ5 + Δθ5 against the target's raw value
+        shift = np.rint((qs[..., 2] + dq[..., 2] - qt[..., 2]) / two_pi)
+        new = np.full_like(best, -np.inf)
+        for w in range(3):
+            cand = best[:, w][:, src] - cost  # (2, K, G) by target cell
+            for dw in (-1, 0, 1):
+                if 0 <= w + dw < 3:
+                    reach = np.where(shift == dw, cand, -np.inf).max(axis=1)
+                    new[:, w + dw] = np.maximum(new[:, w + dw], reach + value[t + 1][:, w + dw])
+        best = new
+    return float(best.max())
