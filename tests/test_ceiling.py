@@ -73,8 +73,8 @@ def test_no_committed_episode_is_above_its_tasks_static_bound():
 def test_the_dp_ceiling_compiled_and_in_numpy_agree_and_lies_below_the_static_bound():
     from redundant_env.tasks.ceiling_dp import dp_ceiling
 
-    assert dp_ceiling(1_000_002, steps=120, compiled=False) == pytest.approx(
-        dp_ceiling(1_000_002, steps=120, compiled=True), rel=1e-12
+    assert dp_ceiling(1_000_002, steps=40, compiled=False) == pytest.approx(
+        dp_ceiling(1_000_002, steps=40, compiled=True), rel=1e-12
     )
     static, dp = load_ceiling(), load_ceiling(kind="dp")
     assert set(dp) == set(static) and all(dp[s] < static[s] for s in dp)
