@@ -5,9 +5,12 @@
 every arm), one arm per task seed, every slice reset exactly as a vector env of its own would be
 (sub-env ``i`` seeded ``i``, ``options={"task_seeds": seeds}``). The arms do not interact and each
 policy sees only its own slice, in the same order, so a policy's episodes are those of
-:func:`rollout` alone — the same bits — while the per-step cost of the env (Python, the engine's
-call) is shared by every row of a leaderboard. A policy that raises or returns a non-finite
-action fails alone: its arms get zero actions from then on and its result is the exception.
+:func:`rollout` alone — the same bits under computed torque; under the ``pid`` and
+``adaptive`` laws the compiled step was seen to differ in the last bits with an arm's place in
+its block (at most 7e-14 on the v1 boards, and one chaotic episode amplified to 3e-8) — while the
+per-step cost of the env (Python, the engine's call) is shared by every row of a leaderboard. A
+policy that raises or returns a non-finite action fails alone: its arms get zero actions from
+then on and its result is the exception.
 
 Per episode the record of :func:`episode_record`: the return (the primary score), termination
 and its reason, success (no termination and ``min h >= success fraction · h_max``, as the env's
