@@ -141,16 +141,64 @@ def static_values(x, grid, every, iters, margin, branches, geo, lo, hi, h_max): 
 
 
 @numba.njit(cache=True, error_model="numpy")
-def viterbi(q, n, value, e0, w0, g0, band, scale, dt, s_max, back):  # pragma: no cover - compiled
+def _edge(q, t, g, grid):  # pragma: no cover - compiled
+    """Whether cell ``g`` of instant ``t`` is reached and a neighbour is not: the fold, where the
+    two elbows meet (reach depends on ``φ`` alone, not on the elbow)."""
+    if q[t, 0, g, 0] != q[t, 0, g, 0]:
+        return False
+    a, b = q[t, 0, (g - 1) % grid, 0], q[t, 0, (g + 1) % grid, 0]
+    return a != a or b != b
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _moves(q, n, value, best, new, back, t, e, gs, et, reach, dt, s_max, cross):  # pragma: no cover
+    """Relax the moves from source ``(e, gs)`` at ``t`` to the cells of elbow ``et`` at ``t + 1``
+    within ``reach`` cells (``cross``: only to the fold's cells, see :func:`viterbi`)."""
+    two_pi = 2.0 * math.pi
+    grid = q.shape[2]
+    keep = back.shape[0] > 0
+    b0, b1, b2 = best[e, 0, gs], best[e, 1, gs], best[e, 2, gs]
+    n0, n1, n2 = n[t, e, gs, 0] / dt, n[t, e, gs, 1] / dt, n[t, e, gs, 2] / dt
+    s0, s1, s2 = q[t, e, gs, 0], q[t, e, gs, 1], q[t, e, gs, 2]
+    for k in range(-reach, reach + 1):
+        gt = (gs + k) % grid
+        if cross and not _edge(q, t + 1, gt, grid):
+            continue
+        raw = q[t + 1, et, gt, 2] - s2
+        shift = 0  # θ5 moves continuously: a wrap moves its representative
+        if raw >= math.pi:
+            raw -= two_pi
+            shift = -1
+        elif raw < -math.pi:
+            raw += two_pi
+            shift = 1
+        speed = n0 * (q[t + 1, et, gt, 0] - s0) + n1 * (q[t + 1, et, gt, 1] - s1) + n2 * raw
+        if abs(speed) > s_max:
+            continue
+        cost = (speed / s_max) ** 2
+        for w in range(3):
+            tw = w + shift
+            bw = b0 if w == 0 else (b1 if w == 1 else b2)
+            if tw < 0 or tw > 2 or bw == -np.inf:
+                continue
+            c = bw - cost + value[t + 1, et, tw, gt]
+            if c > new[et, tw, gt]:
+                new[et, tw, gt] = c
+                if keep:
+                    back[t, et, tw, gt] = (2 * gs + e) * 3 + w
+
+
+@numba.njit(cache=True, error_model="numpy")
+def viterbi(q, n, value, e0, w0, g0, band, scale, dt, s_max, back, folds=False):  # pragma: no cover
     """The best return of each final state ``(2, 3, G)`` (see :mod:`.ceiling_dp`): ``q``, ``n``
     ``(T+1, 2, G, 3)``, ``value`` ``(T+1, 2, 3, G)``, the start cell ``(e0, w0, g0)``, the moves
     of at most ``band`` cells (and from each source of ``|Σn| · scale`` plus two, ``scale =
     s_max dt`` in cells), the agent step ``dt`` (s) and the speed limit ``s_max`` (rad/s);
     ``back`` ``(T, 2, 3, G)`` int32, if not empty (``(0, 0, 0, 0)``), receives each state's best
-    predecessor ``3 g + w``."""
-    keep = back.shape[0] > 0
+    predecessor ``3 (2 g + e) + w``. ``folds``: a move may also change the elbow, from a cell
+    at the fold (:func:`_edge`) to one at the next instant's fold, at the same speed limit (the
+    elbow straight: the two branches are one curve there)."""
     steps, elbows, grid = q.shape[0] - 1, q.shape[1], q.shape[2]
-    two_pi = 2.0 * math.pi
     best = np.full((elbows, 3, grid), -np.inf)
     best[e0, w0, g0] = 0.0
     new = np.empty_like(best)
@@ -158,36 +206,12 @@ def viterbi(q, n, value, e0, w0, g0, band, scale, dt, s_max, back):  # pragma: n
         new[:] = -np.inf
         for e in range(elbows):
             for gs in range(grid):
-                b0, b1, b2 = best[e, 0, gs], best[e, 1, gs], best[e, 2, gs]
-                if b0 == -np.inf and b1 == -np.inf and b2 == -np.inf:
+                if best[e, 0, gs] == -np.inf and best[e, 1, gs] == -np.inf and best[e, 2, gs] == -np.inf:
                     continue
                 span = abs(n[t, e, gs, 0] + n[t, e, gs, 1] + n[t, e, gs, 2]) * scale
                 reach = min(band, int(math.ceil(span)) + 2)  # noqa: RUF046 (numba's ceil)
-                n0, n1, n2 = n[t, e, gs, 0] / dt, n[t, e, gs, 1] / dt, n[t, e, gs, 2] / dt
-                s0, s1, s2 = q[t, e, gs, 0], q[t, e, gs, 1], q[t, e, gs, 2]
-                for k in range(-reach, reach + 1):
-                    gt = (gs + k) % grid
-                    raw = q[t + 1, e, gt, 2] - s2
-                    shift = 0  # θ5 moves continuously: a wrap moves its representative
-                    if raw >= math.pi:
-                        raw -= two_pi
-                        shift = -1
-                    elif raw < -math.pi:
-                        raw += two_pi
-                        shift = 1
-                    speed = n0 * (q[t + 1, e, gt, 0] - s0) + n1 * (q[t + 1, e, gt, 1] - s1) + n2 * raw
-                    if abs(speed) > s_max:
-                        continue
-                    cost = (speed / s_max) ** 2
-                    for w in range(3):
-                        tw = w + shift
-                        bw = b0 if w == 0 else (b1 if w == 1 else b2)
-                        if tw < 0 or tw > 2 or bw == -np.inf:
-                            continue
-                        c = bw - cost + value[t + 1, e, tw, gt]
-                        if c > new[e, tw, gt]:
-                            new[e, tw, gt] = c
-                            if keep:
-                                back[t, e, tw, gt] = 3 * gs + w
+                _moves(q, n, value, best, new, back, t, e, gs, e, reach, dt, s_max, False)
+                if folds and _edge(q, t, gs, grid):
+                    _moves(q, n, value, best, new, back, t, e, gs, 1 - e, reach, dt, s_max, True)
         best, new = new, best
     return best

@@ -26,6 +26,7 @@ redundant_env.tasks.ceiling_table``) holds it beside the DP ceiling (:mod:`.ceil
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,7 +36,7 @@ from ..layout import H_MAX
 from ..robot.params import PumaParams
 from .suite import JOINT_LIMITS, sample_task
 
-__all__ = ["manifold", "null_direction", "static_bound", "static_values"]
+__all__ = ["manifold", "null_direction", "path_static_bound", "static_bound", "static_values"]
 
 Array = NDArray[np.float64]
 _LO = np.array([lo for lo, _ in JOINT_LIMITS])
@@ -183,8 +184,12 @@ def static_values(
 
 
 def static_bound(seed: int, steps: int = 1200, frame_skip: int = 10, dt: float = 1e-3) -> float:
-    """The static bound of task ``seed``'s nominal episode (see the module)."""
-    path = sample_task(int(seed)).path
+    """The static bound of v1 task ``seed``'s nominal episode (see the module)."""
+    return path_static_bound(sample_task(int(seed)).path, steps, frame_skip, dt)
+
+
+def path_static_bound(path: Any, steps: int = 1200, frame_skip: int = 10, dt: float = 1e-3) -> float:
+    """The static bound of an episode of ``steps`` agent steps on ``path`` (any task's)."""
     x = path.desired(np.arange(steps * frame_skip) * dt)[0]
     if HAVE_NUMBA:
         return float(np.sum(static_values(x)) / frame_skip)

@@ -32,9 +32,13 @@ from ..robot.params import PumaParams
 from .ceiling import _GEO, _HI, _LO, _WRAPS, _h, _joints, _wrist, null_direction
 from .suite import make_suite_setup, sample_task
 
-__all__ = ["dp_ceiling", "dp_plan"]
+__all__ = ["FOLD_GRID", "branch_switches", "dp_ceiling", "dp_plan"]
 
 Array = NDArray[np.float64]
+#: The grid of ``φ`` of the two-branch DP (``folds=True``): near the fold ``θ3 − β`` changes
+#: as the square root of the distance in ``φ``, so the cells next to the fold on the two
+#: branches lie one agent step's self-motion apart only on a grid this fine (twice v1's 720).
+FOLD_GRID = 1440
 
 
 def _layers(x: Array, phi: Array, margin: float) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
@@ -77,21 +81,39 @@ def dp_ceiling(
 
 
 def dp_plan(
-    x: Array, q_start: Array, agent_dt: float = 0.01, grid: int = 720, s_max: float = MAX_SELF_MOTION_SPEED
+    x: Array,
+    q_start: Array,
+    agent_dt: float = 0.01,
+    grid: int = 720,
+    s_max: float = MAX_SELF_MOTION_SPEED,
+    folds: bool = False,
 ) -> tuple[float, Array]:
     """The DP's best plan along the tool points ``x`` (``(T + 1, 2)``, m, one an agent step of
     ``agent_dt`` s apart) from ``q_start``: its value and its configurations ``(T + 1, 3)``
-    (rad, ``θ5`` in its range), the first ``q_start``'s cell (compiled; numba needed)."""
+    (rad, ``θ5`` in its range), the first ``q_start``'s cell (compiled; numba needed).
+    ``folds``: the plan may change elbow branch where the branches meet (the fold, elbow
+    straight; :func:`._ceiling_kernel.viterbi`); otherwise it keeps ``q_start``'s."""
     q0 = np.asarray(q_start, float)
-    value, back, (q, e, w_last, g_last) = _recursion(x, q0, agent_dt, grid=grid, s_max=s_max, plan=True)
+    value, back, (q, e, w_last, g_last) = _recursion(
+        x, q0, agent_dt, grid=grid, s_max=s_max, plan=True, folds=folds
+    )
     plan = np.empty((len(x), 3))
     g, w = g_last, w_last
     for t in range(len(x) - 1, -1, -1):
         plan[t] = q[t, e, g]
         plan[t, 2] += _WRAPS[w]
         if t > 0:
-            g, w = divmod(int(back[t - 1, e, w, g]), 3)
+            code, w = divmod(int(back[t - 1, e, w, g]), 3)
+            g, e = divmod(code, 2)
     return value, plan
+
+
+def branch_switches(plan: Array, agent_dt: float = 0.01) -> Array:
+    """The times (s) at which the configurations ``plan`` (``(T + 1, 3)``) change elbow branch
+    (the sign of ``θ3 − β``, ``β = atan2(d4, a3)``, the straight elbow)."""
+    p = PumaParams()
+    side = np.sign(plan[:, 1] - math.atan2(p.d4, p.a3))
+    return (np.flatnonzero(side[1:] != side[:-1]) + 1).astype(np.float64) * agent_dt
 
 
 def _recursion(
@@ -104,9 +126,11 @@ def _recursion(
     compiled: bool = HAVE_NUMBA,
     band_factor: float = 1.0,
     plan: bool = False,
+    folds: bool = False,
 ) -> Any:
     """The recursion over the tool points ``x`` from ``q0``: its best value, and with ``plan``
-    the back-pointers and ``(q, elbow, representative, cell)`` of the best end."""
+    the back-pointers and ``(q, elbow, representative, cell)`` of the best end; ``folds``: moves
+    between the elbow branches at the folds (compiled only)."""
     phi = np.linspace(-math.pi, math.pi, grid, endpoint=False)
     if compiled:
         from ._ceiling_kernel import layers
@@ -128,13 +152,13 @@ def _recursion(
         from ._ceiling_kernel import viterbi
 
         back = np.full((steps, 2, 3, grid) if plan else (0, 0, 0, 0), -1, np.int32)
-        final = viterbi(q, n, value, e0, w0, g0, band, scale, agent_dt, s_max, back)
+        final = viterbi(q, n, value, e0, w0, g0, band, scale, agent_dt, s_max, back, folds)
         if not plan:
             return float(final.max()), None
         e, w, g = np.unravel_index(int(np.argmax(final)), final.shape)
         return float(final.max()), back, (q, int(e), int(w), int(g))
-    if plan:
-        raise ValueError("a plan needs the compiled recursion (numba)")
+    if plan or folds:
+        raise ValueError("a plan and moves between branches need the compiled recursion (numba)")
     return _numpy_recursion(q, n, value, best, band, scale, agent_dt, s_max), None
 
 

@@ -7,8 +7,8 @@ of one episode (:class:`Drawn`). Three sources serve the two env versions:
   ``task="default"``);
 - :class:`RandomCircles`: another circle near the singular family each episode, optionally with
   a perturbed plant (v0, ``task="random"`` / ``"random-mismatch"``);
-- :class:`SuiteTasks`: the task of a seed of a split of the v1 suite (``RedundantPuma-v1``),
-  optionally with a perturbed plant drawn from the same seed.
+- :class:`SuiteTasks`: the task of a seed of a split of a suite (v1's, ``RedundantPuma-v1``;
+  v2's, ``RedundantPuma-v2``), optionally with a perturbed plant drawn from the same seed.
 
 :func:`perturb` is the one perturbation of a plant (body masses and inertias scaled, a payload
 added); both perturbed variants use it.
@@ -25,8 +25,8 @@ from numpy.typing import ArrayLike
 
 from ..robot.params import PumaParams
 from .circle import TaskConfig, TaskSetup, make_task
-from .suite import SPLITS, faster, make_suite_setup
-from .suite_table import task_setup
+from .suite import faster, make_suite_setup
+from .suite_table import V1_SUITE, Suite, task_setup
 
 __all__ = [
     "Drawn",
@@ -161,10 +161,11 @@ class RandomCircles(TaskSource):
 
 
 class SuiteTasks(TaskSource):
-    """The v1 suite: the task of a seed of ``split`` (:data:`~redundant_env.tasks.suite.SPLITS`),
-    drawn from the generator or given; with ``perturbed``, the plant perturbation drawn from the
-    same seed (:func:`perturb`); with ``speed`` other than 1, every path run that many times
-    faster (:func:`~redundant_env.tasks.suite.faster`: the same curve, its start traced again)."""
+    """A suite (``suite``: v1's by default, :mod:`redundant_env.tasks.suite_table`): the task of
+    a seed of ``split`` (its splits, e.g. :data:`~redundant_env.tasks.suite.SPLITS`), drawn from
+    the generator or given; with ``perturbed``, the plant perturbation drawn from the same seed
+    (:func:`perturb`); with ``speed`` other than 1, every path run that many times faster
+    (:func:`~redundant_env.tasks.suite.faster`: the same curve, its start traced again)."""
 
     def __init__(
         self,
@@ -174,14 +175,15 @@ class SuiteTasks(TaskSource):
         plant: PumaParams,
         backend: str = "auto",
         speed: float = 1.0,
+        suite: Suite = V1_SUITE,
     ) -> None:
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
+        if split not in suite.splits:
+            raise ValueError(f"split must be one of {list(suite.splits)}, got {split!r}")
         super().__init__(model, plant, backend)
-        self.split, self.perturbed, self.speed = split, bool(perturbed), float(speed)
+        self.split, self.perturbed, self.speed, self.suite = split, bool(perturbed), float(speed), suite
 
     def check_seed(self, seed: object, name: str = "task_seed") -> int:
-        lo, hi = SPLITS[self.split]
+        lo, hi = self.suite.splits[self.split]
         if (
             isinstance(seed, (bool, np.bool_))
             or not isinstance(seed, (int, np.integer))
@@ -192,11 +194,11 @@ class SuiteTasks(TaskSource):
 
     def draw(self, rng: np.random.Generator, seed: int | None = None) -> Drawn:
         if seed is None:
-            lo, hi = SPLITS[self.split]
+            lo, hi = self.suite.splits[self.split]
             seed = int(lo + rng.integers(hi - lo))
         else:
             seed = self.check_seed(seed)
-        task, setup = task_setup(seed, self.perturbed, self.model, self.backend)
+        task, setup = task_setup(seed, self.perturbed, self.model, self.backend, self.suite)
         if self.speed != 1.0:
             task = faster(task, self.speed)
             setup = make_suite_setup(task, self.model, self.backend)

@@ -110,6 +110,8 @@ class SuiteTask:
     offset: float
     mass_factors: tuple[float, float, float] = (1.0, 1.0, 1.0)
     payload: float = 0.0
+    #: the turn about the shoulder that placed the path (rad; v2's placement, 0 on v1)
+    rotation: float = 0.0
 
 
 def _shape(family: str, rng: np.random.Generator) -> list[tuple[Array, Array]]:
@@ -172,12 +174,25 @@ def crossings(path: FourierCurve, radius: float, t0: float = 0.0, t1: float | No
     return np.array(out)
 
 
-def _draw(seed: int, params: PumaParams, perturbed: bool, rng: np.random.Generator) -> SuiteTask | None:
+def _draw(
+    seed: int,
+    params: PumaParams,
+    perturbed: bool,
+    rng: np.random.Generator,
+    families: tuple[str, ...] = FAMILIES,
+    shape=None,
+    periods: dict[str, tuple[float, float]] | None = None,
+    depths: dict[str, tuple[float, float]] | None = None,
+) -> SuiteTask | None:
+    """One draw of a task of the suite (``None``: rejected). ``families``, ``shape`` (``(family,
+    rng) -> coefficients``, default :func:`_shape`), ``periods`` (a family's period range, s;
+    default 4–6 s) and ``depths`` (how far it reaches beyond the singular circle, m; default
+    2–12 mm) let another suite reuse the construction."""
     u = rng.uniform
-    family = FAMILIES[int(rng.integers(len(FAMILIES)))]
-    coef = _shape(family, rng)
-    beta, depth = u(-0.6, 0.6), u(0.002, 0.012)
-    period = u(4.0, 6.0)
+    family = families[int(rng.integers(len(families)))]
+    coef = (_shape if shape is None else shape)(family, rng)
+    beta, depth = u(-0.6, 0.6), u(*((depths or {}).get(family, (0.002, 0.012))))
+    period = u(*((periods or {}).get(family, (4.0, 6.0))))
     direction = 1 if rng.random() < 0.5 else -1
     offset = (1 if rng.random() < 0.5 else -1) * u(0.005, 0.02)
     t_want = u(0.6, 1.4)
