@@ -44,13 +44,18 @@ __all__ = [
     "N_BASE",
     "OBS",
     "OBS_V1",
+    "OBS_V2",
     "PARAMS",
     "PATH",
     "PATH_HARMONICS",
     "PAYLOAD_BOUND",
+    "PREVIEW_DT",
+    "PREVIEW_STEPS",
     "REASONS",
     "REWARD",
     "REWARD_TERMS",
+    "SENSE",
+    "SENSOR",
     "STEP",
     "ControlMode",
     "Layout",
@@ -202,6 +207,18 @@ CSTATE = Layout(
 #: The adaptive law's box and gains of one arm: ``θ_lo``, ``θ_hi`` and the diagonal of ``Γ``.
 ADAPT = Layout("adaptation", [("lo", N_BASE), ("hi", N_BASE), ("gamma", N_BASE)])
 
+#: An arm's sensing (:class:`redundant_env.robot.sensors.Encoders`): on (1/0), the encoder
+#: resolution (rad; 0: none), the velocity filter's gain per control step and the latency
+#: (control steps).
+SENSE = Layout("sensing", [("on", 1), ("resolution", 1), ("alpha", 1), ("latency", 1)])
+#: The sensors' state of one arm, kept across engine calls: the last counts (rad), the filtered
+#: velocity (rad/s) and the measurement the observation is computed at (``q``, ``q̇``, its time s).
+SENSOR = Layout(
+    "sensor state",
+    [("count", 3), ("v", 3), ("q_meas", 3), ("v_meas", 3), ("t_meas", 1)],
+    units={"count": "rad", "v": "rad/s", "q_meas": "rad", "v_meas": "rad/s", "t_meas": "s"},
+)
+
 #: Harmonics of the desired path's Fourier series (see :mod:`redundant_env.engine.paths`).
 PATH_HARMONICS = 3
 #: A desired path ``x_d(t) = c + Σ_k (a_k cos kθ + b_k sin kθ)``, ``θ = phase0 + ω t``: the
@@ -305,6 +322,23 @@ OBS_V1 = Layout(
     docs={
         **OBS.docs,
         "q_range": "`(q_j − mid_j) / half_j`: −1 and +1 at the joint's limits (0 for a joint without limits)",
+    },
+)
+
+#: The path preview of ``RedundantPuma-v2``'s observation: this many points of the desired path,
+#: :data:`PREVIEW_DT` s apart (0.1 … 0.5 s ahead).
+PREVIEW_STEPS = 5
+PREVIEW_DT = 0.1
+#: The observation of ``RedundantPuma-v2``: every field of :data:`OBS_V1` at the same index and
+#: in the same units, then the path preview. The engine computes this row for every version;
+#: a version's observation is its first ``obs.size`` fields.
+OBS_V2 = Layout(
+    "observation (v2)",
+    [*OBS_V1.fields, ("preview", 2 * PREVIEW_STEPS)],
+    units={**OBS_V1.units, "preview": "m"},
+    docs={
+        **OBS_V1.docs,
+        "preview": "the desired tool point `x_d(t + k·0.1 s)`, k = 1 … 5, as (x, z) pairs from the shoulder",
     },
 )
 

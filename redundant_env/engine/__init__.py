@@ -23,8 +23,23 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..control.base import TrackingLaw as Controller
 from ..control.self_motion import SelfMotionLaw
-from ..layout import ADAPT, CSTATE, CTRL, H_MAX, METRICS, OBS, OBS_V1, PARAMS, PATH, STEP, Status
+from ..layout import (
+    ADAPT,
+    CSTATE,
+    CTRL,
+    H_MAX,
+    METRICS,
+    OBS,
+    OBS_V2,
+    PARAMS,
+    PATH,
+    SENSE,
+    SENSOR,
+    STEP,
+    Status,
+)
 from ..robot.params import PumaParams
+from ..robot.sensors import Encoders
 from . import _numpy
 from ._numpy import rk4_step
 from .backend import ANNOUNCE_AFTER_S, BACKENDS, HAVE_NUMBA, WARM, first_call, load_kernels, resolve_backend
@@ -52,8 +67,9 @@ Array = NDArray[np.float64]
 
 
 #: SI features -> the observation's documented units (mm, fractions of h_max); the engine
-#: computes the :data:`~redundant_env.layout.OBS_V1` row, whose first fields are ``OBS``.
-OBS_SCALE = np.ones(OBS_V1.size)
+#: computes the :data:`~redundant_env.layout.OBS_V2` row, whose first fields are ``OBS`` and
+#: ``OBS_V1``'s.
+OBS_SCALE = np.ones(OBS_V2.size)
 OBS_SCALE[OBS.e] = 1e3
 OBS_SCALE[OBS.e_dot] = 1e3
 OBS_SCALE[OBS.h] = 1.0 / H_MAX
@@ -92,7 +108,9 @@ class Engine:
     own state, :data:`~redundant_env.layout.CSTATE`: the error integral, the parameter
     estimate), ``status`` (the last call's :class:`~redundant_env.layout.Status`), ``totals``
     (episode sums, :data:`METRICS`), ``out`` (the last call's :data:`STEP` rows) and ``obs`` (the
-    last observation, :data:`OBS_V1`, whose first :data:`OBS` fields are the v0 observation).
+    last observation, :data:`OBS_V2`, whose first :data:`OBS` fields are the v0 observation;
+    ``sensor``, the sensors' states, :data:`~redundant_env.layout.SENSOR`; ``sensing_on``, which
+    arms observe through sensors).
     The parameter rows (``plant_rows``, ``model_rows``, ``ctrl``, ``adapt``, ``path``,
     ``reward``) are set by :meth:`place` only: the compiled backend keeps its own block-major
     copy of them, so writing them directly would not reach it. One call of :meth:`step` runs one
@@ -126,7 +144,10 @@ class Engine:
         self.reward = np.tile(pack_reward(), (n, 1))
         self.totals = np.zeros((n, METRICS.size))
         self.out = np.zeros((n, STEP.size))
-        self.obs = np.zeros((n, OBS_V1.size))
+        self.obs = np.zeros((n, OBS_V2.size))
+        self.sense_rows = np.zeros((n, SENSE.size))
+        self.sensor = np.zeros((n, SENSOR.size))
+        self.sensing_on = np.zeros(n, dtype=bool)
         self.obs_scale = OBS_SCALE
         self._zero_noise = np.zeros((n, 6))
         self._all_active = np.ones(n, dtype=bool)  # the mask of every call without one (not written)
@@ -172,7 +193,7 @@ class Engine:
         assert self._kernels is not None
         return self._kernels.StepState(
             self.q, self.qd, self.t, self.s, self._blk, self.obs_scale, self.totals, self.obs, self.status,
-            self.cstate,
+            self.cstate, self.sensor,
         )  # fmt: skip
 
     def _pack(self, p: PumaParams) -> Array:
@@ -196,11 +217,13 @@ class Engine:
         max_error: float = math.inf,
         reward: Array | None = None,
         servo: bool = True,
+        sensing: Encoders | None = None,
     ) -> None:
         """Start an episode of arm ``i`` at ``(q, q̇)`` and ``t = 0`` on ``path`` (totals cleared).
 
         ``torque_factor``, ``max_error`` (m): the termination bounds (``inf``: none); ``reward``:
-        a :func:`pack_reward` row (``None``: reward 0); ``servo=False``: the pure law 6a.
+        a :func:`pack_reward` row (``None``: reward 0); ``servo=False``: the pure law 6a;
+        ``sensing``: the arm's observation is measured through these sensors (``None``: exact).
         """
         self.q[i] = q
         self.qd[i] = qd
@@ -214,6 +237,33 @@ class Engine:
         self.controllers[i] = controller
         self.plant_rows[i] = self._pack(plant)
         self.model_rows[i] = self._pack(controller.model)
+        self._place_controller(i, plant, controller, torque_factor, max_error, servo)
+        self.reward[i] = self._no_reward if reward is None else reward
+        self.totals[i] = self._fresh_totals
+        self._place_sensors(i, sensing)
+        if self._kernels is not None:
+            b, j = divmod(i, self._kernels.BLOCK)
+            rows = (
+                self.plant_rows,
+                self.model_rows,
+                self.ctrl,
+                self.path,
+                self.reward,
+                self.adapt,
+                self.sense_rows,
+            )
+            self._blk_view[b, :, j] = np.concatenate([r[i] for r in rows])
+
+    def _place_controller(
+        self,
+        i: int,
+        plant: PumaParams,
+        controller: Controller,
+        torque_factor: float,
+        max_error: float,
+        servo: bool,
+    ) -> None:
+        """Arm ``i``'s controller row, adaptation row, controller state and torque law."""
         key = (id(controller), plant.joint_limits, torque_factor, max_error, servo)
         hit = self._ctrl_rows.get(key)
         if hit is None or hit[0] is not controller:
@@ -230,13 +280,28 @@ class Engine:
         if mode != self._modes[i] or self._mode is None:
             self._modes[i] = mode
             self._mode = None
-        self.reward[i] = self._no_reward if reward is None else reward
-        self.totals[i] = self._fresh_totals
-        if self._kernels is not None:
-            b, j = divmod(i, self._kernels.BLOCK)
-            self._blk_view[b, :, j] = np.concatenate(
-                (self.plant_rows[i], self.model_rows[i], ctrl, self.path[i], self.reward[i], self.adapt[i])
+
+    def _place_sensors(self, i: int, sensing: Encoders | None) -> None:
+        """Arm ``i``'s sensing row and its sensors' state at the start (the counts of ``q``, the
+        filter settled at ``q̇``)."""
+        if sensing is None:
+            self.sense_rows[i] = 0.0
+            self.sensing_on[i] = False
+            self.sensor[i] = 0.0
+            return
+        if not isinstance(sensing, Encoders):
+            raise ValueError(f"sensing must be an Encoders or None, got {sensing!r}")
+        if sensing.latency_steps >= self.n_sub:
+            raise ValueError(
+                f"sensing.latency_steps must be below the {self.n_sub} control steps of a call, "
+                f"got {sensing.latency_steps}"
             )
+        self.sense_rows[i] = sensing.row(self.dt)
+        self.sensing_on[i] = True
+        qm = sensing.quantise(self.q[i])
+        sv = self.sensor[i]
+        sv[SENSOR.count], sv[SENSOR.v] = qm, self.qd[i]
+        sv[SENSOR.q_meas], sv[SENSOR.v_meas], sv[SENSOR.t_meas] = qm, self.qd[i], 0.0
 
     @property
     def mode(self) -> int:
@@ -280,36 +345,50 @@ class Engine:
         self.out = np.empty((self.n, STEP.size))  # a fresh row block per call: results may be kept
         nz = self._zero_noise if noise is None else noise
         if self._kernels is not None:
-            c, chooser = self._kernels, self.kernel_threads
-            threaded = chooser.pick()
-            fn, name = (c.step_parallel, "step_parallel") if threaded else (c.step, "step")
-            args = (self._state, self.out, act, nz, self.n_sub, self.dt, kind, lp, mode)
-            warm = name in WARM
-            if chooser.fixed is not None and warm:  # a fixed kernel: nothing to measure
-                if threaded:
-                    c.set_threads(chooser.threads)
-                fn(*args)
-                return self.out
-            if threaded:
-                c.set_threads(chooser.threads)
-            t0 = time.perf_counter()
-            if warm:
-                fn(*args)
-            else:
-                with first_call(name):
-                    fn(*args)
-            chooser.record(time.perf_counter() - t0, counted=warm)
+            self._step_compiled(act, nz, kind, lp, mode)
         else:
             _numpy.step(self, act, nz, law)
         return self.out
 
+    def _step_compiled(self, act: NDArray[np.bool_], noise: Array, kind: int, lp: Array, mode: int) -> None:
+        """One call of the compiled step, serial or threaded (the chooser's pick, timed)."""
+        assert self._kernels is not None
+        c, chooser = self._kernels, self.kernel_threads
+        threaded = chooser.pick()
+        fn, name = (c.step_parallel, "step_parallel") if threaded else (c.step, "step")
+        sensing = bool(self.sensing_on.any())
+        args = (self._state, self.out, act, noise, self.n_sub, self.dt, kind, lp, mode, sensing)
+        warm = name in WARM
+        if threaded:
+            c.set_threads(chooser.threads)
+        if chooser.fixed is not None and warm:  # a fixed kernel: nothing to measure
+            fn(*args)
+            return
+        t0 = time.perf_counter()
+        if warm:
+            fn(*args)
+        else:
+            with first_call(name):
+                fn(*args)
+        chooser.record(time.perf_counter() - t0, counted=warm)
+
     def observe(self, noise: Array | None = None) -> Array:
-        """The observation of every arm at its state (plus ``noise``), :data:`OBS` rows (fills
-        and returns :attr:`obs`)."""
-        q, qd = (self.q, self.qd) if noise is None else (self.q + noise[:, :3], self.qd + noise[:, 3:])
+        """The observation of every arm at its state (plus ``noise``), :data:`OBS_V2` rows (fills
+        and returns :attr:`obs`); an arm with sensors is observed at its measurement."""
+        q, qd, t = self.q, self.qd, self.t
+        if self.sensing_on.any():
+            on = self.sensing_on[:, None]
+            q = np.where(on, self.sensor[:, SENSOR.q_meas], q)
+            qd = np.where(on, self.sensor[:, SENSOR.v_meas], qd)
+            t = np.where(self.sensing_on, self.sensor[:, SENSOR.t_meas], t)
+        if noise is not None:
+            q, qd = q + noise[:, :3], qd + noise[:, 3:]
         if self._kernels is not None:
             with first_call("observe"):
-                self._kernels.observe(q, qd, self.t, self._blk, self.obs_scale, self.obs)
+                self._kernels.observe(
+                    np.ascontiguousarray(q), np.ascontiguousarray(qd), np.ascontiguousarray(t), self._blk,
+                    self.obs_scale, self.obs,
+                )  # fmt: skip
         else:
-            self.obs[:] = _numpy.features(self, q, qd)
+            self.obs[:] = _numpy.features(self, q, qd, t)
         return self.obs

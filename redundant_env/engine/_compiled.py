@@ -14,10 +14,14 @@ per control step, in this order (the order of :mod:`._numpy`, the reference):
    beyond ``max_error`` (``TRACKING``) ends it without integrating;
 4. RK4 with the torque held; a non-finite result keeps the previous state (``NONFINITE``); a
    joint outside the plant's limits ends it after the update (``JOINT_LIMIT``).
+5. where an arm has sensors (``RedundantPuma-v2``), its encoders read the new state, the
+   difference of the counts is filtered into the measured velocity, and the measurement the
+   observation is computed at is kept at its latency (:func:`_block_sense`).
 
 Then each arm's results (:data:`~redundant_env.layout.STEP`: means, reward, status, the last
-control step's torques and points) and its observation (:data:`~redundant_env.layout.OBS`) are
-written, and the call's sums are added to the arm's episode totals.
+control step's torques and points) and its observation (:data:`~redundant_env.layout.OBS_V2`,
+at the measurement where the arm has sensors) are written, and the call's sums are added to
+the arm's episode totals.
 
 The arms are advanced in blocks of :data:`BLOCK` by a loop that LLVM vectorises across arms
 (SIMD: 4 arms per instruction with AVX2): the block's state and parameters sit in one scratch
@@ -40,11 +44,13 @@ from ..layout import (
     METRIC_MAXES,
     METRIC_SUMS,
     METRICS,
-    OBS_V1,
+    OBS_V2,
     PARAMS,
     PATH,
     REWARD,
     REWARD_TERMS,
+    SENSE,
+    SENSOR,
     STEP,
     Status,
     indices,
@@ -68,8 +74,8 @@ from ._scalar import (
 )
 from .laws import anfis_speed, gradient_speed
 
-NP, NC, NT, NR, NM, NO = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size, OBS_V1.size
-NA, NX = ADAPT.size, CSTATE.size
+NP, NC, NT, NR, NM, NO = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size, OBS_V2.size
+NA, NX, NSE, NSN = ADAPT.size, CSTATE.size, SENSE.size, SENSOR.size
 # parameter rows of a block (stride BLOCK), kept by the engine between calls (:data:`PARAM_ROWS`)
 _BP = 0  # plant row
 _BMD = _BP + NP  # controller's model row
@@ -77,7 +83,8 @@ _BC = _BMD + NP  # controller row
 _BTK = _BC + NC  # path row
 _BRW = _BTK + NT  # reward row
 _BAD = _BRW + NR  # adaptation row (box and gains of the adaptive law)
-PARAM_ROWS = _BAD + NA
+_BSE = _BAD + NA  # sensing row (layout.SENSE)
+PARAM_ROWS = _BSE + NSE
 # scratch rows of a block (stride BLOCK), per call
 _RQ = 0  # q (3)
 _RV = 3  # q̇ (3)
@@ -94,7 +101,10 @@ _RNZ = _RPR + 11  # measurement noise of the observation: q (3), q̇ (3)
 _ROB = _RNZ + 6  # the observation's SI features (NO)
 _RX = _ROB + NO  # the controller's state (CSTATE): error integral (2), estimate θ̂ (11)
 _RCO = _RX + NX  # a separate control loop's outputs: τ_cmd (3), e (2), h, x (2), x_d (2)
-_NROWS = _RCO + 10
+_RSN = _RCO + 10  # the sensors' state (layout.SENSOR)
+_NROWS = _RSN + NSN
+_SN_C, _SN_V = _RSN + SENSOR.start("count"), _RSN + SENSOR.start("v")
+_SN_QM, _SN_VM, _SN_TM = _RSN + SENSOR.start("q_meas"), _RSN + SENSOR.start("v_meas"), _RSN + SENSOR.t_meas
 
 
 # named indices (compile-time constants)
@@ -366,16 +376,43 @@ def _law_speeds(W, Pb, nb, law, LP, S):
 
 
 @vjit
-def _block_features(W, Pb, nb):
-    """The observation features of the arms ``0 .. nb-1`` of a block scratch at their measured
-    state (state plus noise rows); a branch-free loop that vectorises."""
+def _block_sense(W, Pb, nb, dt, k, n_sub):
+    """After control step ``k`` (of ``n_sub``): each arm's encoders read its state (quantised to
+    the resolution; none where 0), the difference of the counts is filtered into the velocity,
+    and the measurement ``latency`` steps before the call's end is kept (the exact state for an
+    arm without sensing); :mod:`redundant_env.robot.sensors`. Branch-free."""
+    B = BLOCK
+    for j in range(nb):
+        o = _BSE * B + j
+        on = Pb[o] > 0.5
+        r, a, lat = Pb[o + B], Pb[o + 2 * B], Pb[o + 3 * B]
+        rr = r if r > 0.0 else 1.0
+        take = float(k) == float(n_sub - 1) - lat
+        for c in range(3):
+            qc, vc = W[(_RQ + c) * B + j], W[(_RV + c) * B + j]
+            qm = rr * math.floor(qc / rr + 0.5)
+            qm = qm if r > 0.0 else qc
+            vf = W[(_SN_V + c) * B + j]
+            vf = vf + a * ((qm - W[(_SN_C + c) * B + j]) / dt - vf)
+            W[(_SN_C + c) * B + j] = qm
+            W[(_SN_V + c) * B + j] = vf
+            W[(_SN_QM + c) * B + j] = (qm if on else qc) if take else W[(_SN_QM + c) * B + j]
+            W[(_SN_VM + c) * B + j] = (vf if on else vc) if take else W[(_SN_VM + c) * B + j]
+        W[_SN_TM * B + j] = W[_RT * B + j] if take else W[_SN_TM * B + j]
+
+
+@vjit
+def _block_features(W, Pb, nb, rq, rv, rt):
+    """The observation features of the arms ``0 .. nb-1`` of a block scratch at the state in
+    its rows ``rq`` (q), ``rv`` (q̇), ``rt`` (t) plus the noise rows; a branch-free loop that
+    vectorises."""
     B = BLOCK
     for j in range(nb):
         f = features(
-            W[_RQ * B + j] + W[_RNZ * B + j], W[(_RQ + 1) * B + j] + W[(_RNZ + 1) * B + j],
-            W[(_RQ + 2) * B + j] + W[(_RNZ + 2) * B + j], W[_RV * B + j] + W[(_RNZ + 3) * B + j],
-            W[(_RV + 1) * B + j] + W[(_RNZ + 4) * B + j], W[(_RV + 2) * B + j] + W[(_RNZ + 5) * B + j],
-            W[_RT * B + j], ld_path(Pb, _BTK * B + j), ld_params(Pb, _BMD * B + j),
+            W[rq * B + j] + W[_RNZ * B + j], W[(rq + 1) * B + j] + W[(_RNZ + 1) * B + j],
+            W[(rq + 2) * B + j] + W[(_RNZ + 2) * B + j], W[rv * B + j] + W[(_RNZ + 3) * B + j],
+            W[(rv + 1) * B + j] + W[(_RNZ + 4) * B + j], W[(rv + 2) * B + j] + W[(_RNZ + 5) * B + j],
+            W[rt * B + j], ld_path(Pb, _BTK * B + j), ld_params(Pb, _BMD * B + j),
             ld_ctrl(Pb, _BC * B + j),
         )  # fmt: skip
         st_features(W, _ROB * B + j, f)
@@ -402,8 +439,9 @@ assert indices(STEP, REWARD_TERMS) == tuple(range(_S_RW, _S_RW + _N_RW)) and _N_
 
 @vjit
 def _advance_block(
-    b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs
-):
+    b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs,
+    sensor, sensing,
+):  # fmt: skip
     """Advance the arms of block ``b`` (``nb <= BLOCK`` of them) through a scratch, then write
     their results, totals, controller states and observations. ``mode``: the torque law
     (:class:`~redundant_env.layout.ControlMode`) of every arm."""
@@ -429,7 +467,9 @@ def _advance_block(
             W[(_RNZ + k) * B + j] = noise[i, k]
         for k in range(NX):
             W[(_RX + k) * B + j] = cs[i, k]
-    for _ in range(n_sub):
+        for k in range(NSN):
+            W[(_RSN + k) * B + j] = sensor[i, k]
+    for ks in range(n_sub):
         if law != 0:
             _law_speeds(W, Pb, nb, law, LP, S)
         if mode == 0:
@@ -440,6 +480,8 @@ def _advance_block(
             else:
                 _control_adaptive(W, Pb, nb, dt)
             _block_step_given(W, Pb, nb, dt)
+        if sensing:
+            _block_sense(W, Pb, nb, dt, ks, n_sub)
     for j in range(nb):
         i = i0 + j
         o = out[i]
@@ -450,6 +492,8 @@ def _advance_block(
             t[i] = W[_RT * B + j]
             for k in range(NX):
                 cs[i, k] = W[(_RX + k) * B + j]
+            for k in range(NSN):
+                sensor[i, k] = W[(_RSN + k) * B + j]
             m = W[(_RM + _M_N) * B + j]
             nn = m + (m == 0.0)
             for k in range(3):
@@ -505,7 +549,10 @@ def _advance_block(
             for k in range(o.shape[0]):
                 o[k] = 0.0
             o[_S_T] = t[i]
-    _block_features(W, Pb, nb)
+    if sensing:
+        _block_features(W, Pb, nb, _SN_QM, _SN_VM, _SN_TM)
+    else:
+        _block_features(W, Pb, nb, _RQ, _RV, _RT)
     for j in range(nb):
         ob = obs[i0 + j]
         for k in range(NO):
@@ -516,10 +563,11 @@ class StepState(NamedTuple):
     """The arrays a compiled step works on in place, kept by the engine across calls: the state
     of every arm (``q``, ``qd`` rad, rad/s; ``t`` s; ``s`` the null-space speeds, rad/s), the
     parameter rows block by block (``blk``), the observation's scale and the observation
-    (``scale``, ``obs``, :data:`~redundant_env.layout.OBS_V1`), the episode sums (``totals``,
+    (``scale``, ``obs``, :data:`~redundant_env.layout.OBS_V2`), the episode sums (``totals``,
     :data:`~redundant_env.layout.METRICS`), the last status of each arm (``status``,
     :class:`~redundant_env.layout.Status`) and the controllers' states (``cs``,
-    :data:`~redundant_env.layout.CSTATE`)."""
+    :data:`~redundant_env.layout.CSTATE`) and the sensors' states (``sensor``,
+    :data:`~redundant_env.layout.SENSOR`)."""
 
     q: np.ndarray
     qd: np.ndarray
@@ -531,35 +579,37 @@ class StepState(NamedTuple):
     obs: np.ndarray
     status: np.ndarray
     cs: np.ndarray
+    sensor: np.ndarray
 
 
 @vjit
-def step(S, out, active, noise, n_sub, dt, law, LP, mode):
+def step(S, out, active, noise, n_sub, dt, law, LP, mode, sensing):
     """Advance every ``active`` arm of the state ``S`` (:class:`StepState`) by up to ``n_sub``
     control steps of ``dt`` s, in place; write ``out`` (:data:`STEP` rows), the status of the
     active arms and every arm's observation. ``noise``: the observation's measurement noise
     ``(n, 6)``; ``law``, ``LP``: a packed self-motion law (0: the speeds ``S.s``); ``mode``: the
-    torque law (:class:`~redundant_env.layout.ControlMode`)."""
-    q, qd, t, s, blk, scale, totals, obs, status, cs = S
+    torque law (:class:`~redundant_env.layout.ControlMode`); ``sensing``: some arm measures
+    through its sensors (:func:`_block_sense`; the observation is then the measured state's)."""
+    q, qd, t, s, blk, scale, totals, obs, status, cs, sensor = S
     n = q.shape[0]
     for b in range((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
             b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP,
-            mode, cs,
+            mode, cs, sensor, sensing,
         )  # fmt: skip
 
 
 @pjit
-def step_parallel(S, out, active, noise, n_sub, dt, law, LP, mode):
+def step_parallel(S, out, active, noise, n_sub, dt, law, LP, mode, sensing):
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
-    q, qd, t, s, blk, scale, totals, obs, status, cs = S
+    q, qd, t, s, blk, scale, totals, obs, status, cs, sensor = S
     n = q.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
             b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP,
-            mode, cs,
+            mode, cs, sensor, sensing,
         )  # fmt: skip
 
 

@@ -2,7 +2,7 @@
 from the layouts of :mod:`redundant_env.layout`: do not edit."""
 
 # fmt: off
-from ..layout import CSTATE, CTRL, OBS_V1, PARAMS, PATH
+from ..layout import CSTATE, CTRL, OBS_V2, PARAMS, PATH
 from ._jit import ijit
 
 __all__ = ["BLOCK", "ld_ctrl", "ld_estimate", "ld_params", "ld_path", "st_features"]
@@ -10,7 +10,7 @@ __all__ = ["BLOCK", "ld_ctrl", "ld_estimate", "ld_params", "ld_path", "st_featur
 #: Arms per block (:data:`redundant_env.engine.codegen.BLOCK`).
 BLOCK = 32
 
-if (PARAMS.size, CTRL.size, PATH.size, CSTATE.width("theta"), OBS_V1.size) != (29, 21, 16, 11, 24):
+if (PARAMS.size, CTRL.size, PATH.size, CSTATE.width("theta"), OBS_V2.size) != (29, 21, 16, 11, 34):
     raise ImportError("the layouts changed: run python -m redundant_env.engine.codegen")
 
 
@@ -66,8 +66,8 @@ def ld_estimate(W, o):
 
 @ijit
 def st_features(W, o, f):
-    """Write the observation features ``f`` (:data:`OBS_V1`, SI units) into block scratch
-    column ``o`` (stride :data:`BLOCK`), ``OBS_V1.size`` = 24 slots."""
+    """Write the observation features ``f`` (:data:`OBS_V2`, SI units) into block scratch
+    column ``o`` (stride :data:`BLOCK`), ``OBS_V2.size`` = 34 slots."""
     b = BLOCK
     W[o + 0 * b] = f[0]
     W[o + 1 * b] = f[1]
@@ -93,3 +93,13 @@ def st_features(W, o, f):
     W[o + 21 * b] = f[21]
     W[o + 22 * b] = f[22]
     W[o + 23 * b] = f[23]
+    W[o + 24 * b] = f[24]
+    W[o + 25 * b] = f[25]
+    W[o + 26 * b] = f[26]
+    W[o + 27 * b] = f[27]
+    W[o + 28 * b] = f[28]
+    W[o + 29 * b] = f[29]
+    W[o + 30 * b] = f[30]
+    W[o + 31 * b] = f[31]
+    W[o + 32 * b] = f[32]
+    W[o + 33 * b] = f[33]

@@ -12,7 +12,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control.self_motion import SelfMotionLaw, joint_range
-from ..layout import CTRL, METRIC_MAXES, METRICS, OBS_V1, REWARD, REWARD_TERMS, STEP, Status, indices
+from ..layout import (
+    CTRL,
+    METRIC_MAXES,
+    METRICS,
+    OBS_V2,
+    PREVIEW_DT,
+    PREVIEW_STEPS,
+    REWARD,
+    REWARD_TERMS,
+    SENSE,
+    SENSOR,
+    STEP,
+    Status,
+    indices,
+)
 from ..robot.dynamics import forward_dynamics, gravity_torque
 from ..robot.kinematics import jacobian, kinematic_state, pseudo_inverse
 from ..robot.params import PumaParams
@@ -66,12 +80,12 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: SelfMotionLa
         lo, hi = C[CTRL.q_lo], C[CTRL.q_hi]
         lim = np.array(ctrl.model.torque_limits)
         lstart = eng.reward[idx, REWARD.lim_start][:, None]
-        q, qd, t = eng.q[idx].copy(), eng.qd[idx].copy(), eng.t[idx].copy()
-        cs = eng.cstate[idx].copy()
+        q, qd, t, cs = eng.q[idx].copy(), eng.qd[idx].copy(), eng.t[idx].copy(), eng.cstate[idx].copy()
         s, rows = eng.s[idx].copy(), eng.path[idx]
         s_max = eng.reward[idx, REWARD.s_max]
         m = np.zeros((len(idx), METRICS.size))
         m[:, METRICS.h_min] = np.inf
+        history = []  # the state after each control step, for the sensors
         probe = np.zeros((len(idx), 11))
         st = np.zeros(len(idx), dtype=np.int64)
         alive = np.ones(len(idx), dtype=bool)
@@ -104,11 +118,51 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: SelfMotionLa
             a, ta = a[~stop], ta[~stop]
             if a.size:
                 _integrate(a, ta, (q, qd, t), dt, plant, (lo, hi), st, alive)
+            history.append((q.copy(), qd.copy(), t.copy()))
+        _sense(eng, idx, history, (q, qd, t))
         eng.q[idx], eng.qd[idx], eng.t[idx] = q, qd, t
         eng.cstate[idx] = cs
         eng.status[idx] = st
         _results(eng, idx, m, st, probe, s if law is not None else None)
-    eng.obs[:] = features(eng, eng.q + noise[:, :3], eng.qd + noise[:, 3:])
+    _observe(eng, noise)
+
+
+def _observe(eng: Engine, noise: Array) -> None:
+    """``eng.obs`` at every arm's measurement (its state where it has no sensors) plus ``noise``."""
+    q, qd, t = eng.q, eng.qd, eng.t
+    if eng.sensing_on.any():
+        on = eng.sensing_on[:, None]
+        q = np.where(on, eng.sensor[:, SENSOR.q_meas], q)
+        qd = np.where(on, eng.sensor[:, SENSOR.v_meas], qd)
+        t = np.where(eng.sensing_on, eng.sensor[:, SENSOR.t_meas], t)
+    eng.obs[:] = features(eng, q + noise[:, :3], qd + noise[:, 3:], t)
+
+
+def _sense(
+    eng: Engine,
+    idx: NDArray[np.intp],
+    history: list[tuple[Array, Array, Array]],
+    last: tuple[Array, Array, Array],
+) -> None:
+    """The sensors of arms ``idx`` through the states after each control step (``history``; a
+    stopped arm holds ``last`` for the call's remaining steps): the arithmetic of the compiled
+    ``_block_sense``, arm by arm."""
+    if not eng.sensing_on.any():
+        return
+    history = history + [history[-1] if history else last] * (eng.n_sub - len(history))
+    rows, sv = eng.sense_rows[idx], eng.sensor[idx]
+    on = rows[:, SENSE.on] > 0.5
+    r, a, lat = rows[:, SENSE.resolution, None], rows[:, SENSE.alpha, None], rows[:, SENSE.latency]
+    rr = np.where(r > 0.0, r, 1.0)
+    for k, (q, qd, t) in enumerate(history):
+        qm = np.where(r > 0.0, rr * np.floor(q / rr + 0.5), q)
+        vf = sv[:, SENSOR.v] + a * ((qm - sv[:, SENSOR.count]) / eng.dt - sv[:, SENSOR.v])
+        sv[:, SENSOR.count], sv[:, SENSOR.v] = qm, vf
+        take = float(k) == float(eng.n_sub - 1) - lat
+        sv[take, SENSOR.q_meas] = np.where(on[:, None], qm, q)[take]
+        sv[take, SENSOR.v_meas] = np.where(on[:, None], vf, qd)[take]
+        sv[take, SENSOR.t_meas] = t[take]
+    eng.sensor[idx] = sv
 
 
 def _groups(eng: Engine, active: NDArray[np.bool_]) -> list[tuple[bool, NDArray[np.intp]]]:
@@ -236,10 +290,12 @@ def _results(
     eng.totals[idx] = summed
 
 
-def features(eng: Engine, q: Array, qd: Array) -> Array:
-    """The observation (documented units, :data:`OBS_V1`) of every arm of ``eng`` at ``(q, q̇)``."""
-    out = np.empty((eng.n, OBS_V1.size))
-    OBS = OBS_V1
+def features(eng: Engine, q: Array, qd: Array, t: Array | None = None) -> Array:
+    """The observation (documented units, :data:`OBS_V2`) of every arm of ``eng`` at ``(q, q̇)``
+    and the time ``t`` (s; default the arms' own)."""
+    out = np.empty((eng.n, OBS_V2.size))
+    OBS = OBS_V2
+    t = eng.t if t is None else t
     groups: dict[int, list[int]] = {}
     for i in range(eng.n):
         groups.setdefault(id(eng.models[i]), []).append(i)
@@ -248,8 +304,8 @@ def features(eng: Engine, q: Array, qd: Array) -> Array:
         model = eng.models[idx[0]]
         assert model is not None  # every arm is placed before it is observed
         st = kinematic_state(q[idx], qd[idx], model)
-        x_d, v_d, _ = evaluate(eng.path[idx], eng.t[idx])
-        th = phase(eng.path[idx], eng.t[idx])
+        x_d, v_d, _ = evaluate(eng.path[idx], t[idx])
+        th = phase(eng.path[idx], t[idx])
         o = out[idx]
         o[:, OBS.sin_q] = np.sin(q[idx])
         o[:, OBS.cos_q] = np.cos(q[idx])
@@ -263,6 +319,9 @@ def features(eng: Engine, q: Array, qd: Array) -> Array:
         o[:, OBS.n_grad_h] = np.einsum("ki,ki->k", st.n, st.grad_h)
         o[:, OBS.n_qd] = np.einsum("ki,ki->k", st.n, qd[idx])
         o[:, OBS.q_range] = joint_range(q[idx], eng.ctrl[idx][:, CTRL.q_lo], eng.ctrl[idx][:, CTRL.q_hi])
+        for k in range(PREVIEW_STEPS):
+            ahead = evaluate(eng.path[idx], t[idx] + (k + 1.0) * PREVIEW_DT)[0]
+            o[:, OBS.preview.start + 2 * k : OBS.preview.start + 2 * k + 2] = ahead
         out[idx] = o
     return out * eng.obs_scale
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..layout import CTRL, PARAMS, PATH
+from ..layout import CTRL, PARAMS, PATH, PREVIEW_DT, PREVIEW_STEPS
 from ._jit import ijit
 
 # parameter rows, by name
@@ -30,6 +30,8 @@ _OM, _PH0 = PATH.omega, PATH.phase0
 _A1, _B1 = PATH.start("a1"), PATH.start("b1")
 _A2P, _B2P = PATH.start("a2"), PATH.start("b2")
 _A3P, _B3P = PATH.start("a3"), PATH.start("b3")
+_PV = PREVIEW_DT  # s between the preview's points
+assert PREVIEW_STEPS == 5  # features() writes five points
 
 # sin/cos: Cody–Waite reduction by π/2 and the fdlibm kernel polynomials on [-π/4, π/4]
 _TWO_OVER_PI = 6.36619772367581382433e-01
@@ -316,8 +318,9 @@ def null_space_gradient(x, z, j11, j12, j13, j21, j22, j23, cx, cy, cz, t2x, t2z
 @ijit
 def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
     """The observation's SI features of one arm: ``sin q, cos q, q̇, e, ė, sin θ, cos θ, h, n,
-    n·∇h, nᵀq̇`` and each joint's position in its range (24 values, the order of
-    :data:`redundant_env.layout.OBS_V1`; the first 21 are :data:`~redundant_env.layout.OBS`)."""
+    n·∇h, nᵀq̇``, each joint's position in its range and the path preview ``x_d(t + k Δ)``,
+    ``k = 1 … 5`` (34 values, the order of :data:`redundant_env.layout.OBS_V2`; the first 21
+    are :data:`~redundant_env.layout.OBS`, the first 24 :data:`~redundant_env.layout.OBS_V1`)."""
     C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
     (x, z, xd, zd, j11, j12, j13, j21, j22, j23, _jdx, _jdz, cx, cy, cz, t2x, t2z, t3x, t3z) = kin(
         C1, S1, C2, S2, C3, S3, v1, v2, v3, M
@@ -328,9 +331,15 @@ def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
     )
     c2, s2 = sincos(q2)
     c3, s3 = sincos(q3)
+    p1 = path(T, t + _PV)
+    p2 = path(T, t + 2.0 * _PV)
+    p3 = path(T, t + 3.0 * _PV)
+    p4 = path(T, t + 4.0 * _PV)
+    p5 = path(T, t + 5.0 * _PV)
     return (
         S1, s2, s3, C1, c2, c3, v1, v2, v3,
         xdx - x, xdz - z, vdx - xd, vdz - zd, sth, cth, h, n1, n2, n3, ndh, n1 * v1 + n2 * v2 + n3 * v3,
         joint_range(q1, C[_QLO], C[_QHI]), joint_range(q2, C[_QLO + 1], C[_QHI + 1]),
         joint_range(q3, C[_QLO + 2], C[_QHI + 2]),
+        p1[0], p1[1], p2[0], p2[1], p3[0], p3[1], p4[0], p4[1], p5[0], p5[1],
     )  # fmt: skip

@@ -2,7 +2,8 @@
 spec (:mod:`~.spec`: ``RedundantPuma-v0``, the paper's task; ``RedundantPuma-v1``, the benchmark
 suite).
 
-:mod:`~.spec` (the versions), :mod:`~.config` (the validated options), :mod:`~.episode` (what
+:mod:`~.spec` (the versions; ``RedundantPuma-v2``, the branch suite under real sensing, in
+:mod:`~.env_v2`), :mod:`~.config` (the validated options), :mod:`~.episode` (what
 the single and the vector env share), :mod:`~.env`, :mod:`~.vector_env`, :mod:`~.env_v1` (v1's
 documentation and classes) and :mod:`~.render`. The env classes are imported on first use, so
 that the specs and the options work without Gymnasium.
@@ -18,6 +19,8 @@ __all__ = [
     "RedundantPumaEnv",
     "RedundantPumaV1Env",
     "RedundantPumaV1VectorEnv",
+    "RedundantPumaV2Env",
+    "RedundantPumaV2VectorEnv",
     "RedundantPumaVectorEnv",
 ]
 
@@ -27,6 +30,8 @@ _HOME = {
     "RedundantPumaVectorEnv": "vector_env",
     "RedundantPumaV1Env": "env_v1",
     "RedundantPumaV1VectorEnv": "env_v1",
+    "RedundantPumaV2Env": "env_v2",
+    "RedundantPumaV2VectorEnv": "env_v2",
 }
 
 

@@ -25,7 +25,9 @@ from ..engine.threads import check_threads
 from ..layout import MAX_SELF_MOTION_SPEED
 from ..options import Interval, Option
 from ..robot.params import PUMA560_JOINT_LIMITS, PumaParams
+from ..robot.sensors import Encoders
 from ..tasks.circle import TaskConfig
+from .option_docs import BACKENDS, DOCS, FRAME_SKIP, OFFSET_MAX, RANGES, SPLIT_NAMES, TASKS, choices
 from .spec import SPECS, EnvSpec, spec
 
 __all__ = [
@@ -36,106 +38,6 @@ __all__ = [
     "arguments_markdown",
     "option_names",
 ]
-
-
-TASKS = ("default", "random", "random-mismatch")
-SPLIT_NAMES = ("train", "test")
-BACKENDS = ("auto", "numba", "numpy")
-FRAME_SKIP = (1, 100)
-OFFSET_MAX = 0.5
-
-#: The numeric options and their allowed ranges (validation and the docs' argument table).
-RANGES: dict[str, Interval] = {
-    "radius": Interval(0.02, 0.3),
-    "period": Interval(1.0, 20.0),
-    "start_phase": Interval(0.05, 2 * math.pi, hi_open=True),
-    "tangent_angle": Interval(-math.pi, math.pi),
-    "gap": Interval(0.0, 0.05, hi_open=True),
-    "payload": Interval(0.0, 10.0),
-    "obs_noise_q": Interval(0.0, 0.1),
-    "obs_noise_qd": Interval(0.0, 1.0),
-    "kp": Interval(0.0, 1e5, lo_open=True),
-    "kv": Interval(0.0, 1e4, lo_open=True),
-    "null_space_gain": Interval(0.0, 1e3),
-    "max_self_motion_speed": Interval(0.0, 100.0, lo_open=True),
-    "control_dt": Interval(1e-4, 5e-3),
-    "reward_manipulability": Interval(0.0, 1e6),
-    "h_safe_fraction": Interval(0.0, 1.0, lo_open=True),
-    "reward_error": Interval(0.0, 1e6),
-    "reward_torque": Interval(0.0, 1e6),
-    "termination_penalty": Interval(0.0, 1e6),
-    "torque_limit_factor": Interval(1.0, 1e6, allow_inf=True),
-    "max_tracking_error": Interval(0.0, 1.0, lo_open=True, allow_inf=True),
-    "reward_dynamic_torque": Interval(0.0, 1e6),
-    "reward_self_motion": Interval(0.0, 1e6),
-    "reward_joint_limits": Interval(0.0, 1e6),
-    "limit_margin": Interval(0.0, 1.0, hi_open=True),
-    "path_speed": Interval(0.25, 4.0),
-}
-
-
-def _choices(values: tuple[str, ...]) -> str:
-    return ", ".join(f"`{v!r}`" for v in values)
-
-
-#: ``(unit, range, meaning)`` of every option, in table order; numeric ranges come from
-#: :data:`RANGES`, so the table and the validation cannot disagree.
-DOCS: dict[str, tuple[str, str, str]] = {
-    "task": ("", _choices(TASKS), "the paper's task from the options below, or a held-out suite"),
-    "radius": ("m", "", "circle radius"),
-    "period": ("s", "", "time for one lap"),
-    "start_phase": ("rad", "", "path angle between the start and the tangent point"),
-    "tangent_angle": ("rad", "", "polar angle of the tangent point seen from the shoulder"),
-    "gap": ("m", "", "the circle passes this far inside the singular point"),
-    "direction": ("", "+1 or -1", "counter-clockwise (+1) or clockwise in the x–z plane"),
-    "offset": (
-        "rad",
-        f"0 < abs < {OFFSET_MAX:g}",
-        "θ5 offset from `q0` of the configuration the start is traced back from",
-    ),
-    "motor_inertia": ("", "bool", "reflected rotor inertias in plant and model"),
-    "joint_limits": (
-        "rad",
-        "bool or 3 (lo, hi) pairs",
-        "True: the real PUMA ranges (the paper's task then cannot start: `ValueError`)",
-    ),
-    "payload": ("kg", "", "point mass at the flange, unknown to the controller"),
-    "plant_params": ("", "`PumaParams` or None", "the simulated robot (None: the controller's model)"),
-    "model_params": ("", "`PumaParams` or None", "the controller's model (None: AKB 1986)"),
-    "obs_noise_q": ("rad", "", "std of the joint-angle noise in the observation"),
-    "obs_noise_qd": ("rad/s", "", "std of the joint-velocity noise in the observation"),
-    "controller": ("", "", "the tracking law (`redundant_env.control.laws`; README: Control)"),
-    "kp": ("s⁻²", "", "task-space position gain"),
-    "kv": ("s⁻¹", "", "task-space velocity gain"),
-    "null_space_gain": ("s⁻¹", "", "gain `K_n` of the null-space velocity servo"),
-    "max_self_motion_speed": ("rad/s", "", "the self-motion speed of action 1"),
-    "control_dt": ("s", "", "control and RK4 integration step"),
-    "frame_skip": ("", f"int in [{FRAME_SKIP[0]}, {FRAME_SKIP[1]}]", "control steps per agent step"),
-    "reward_manipulability": ("", "", "reward weight `w_h` of the manipulability term"),
-    "h_safe_fraction": ("", "", "manipulability (fraction of `h_max`) above which it earns no more"),
-    "reward_error": ("", "", "reward weight `w_e` of the RMS tracking error (per mm)"),
-    "reward_torque": ("", "", "reward weight `w_τ` of the normalised torque effort"),
-    "termination_penalty": ("", "", "subtracted on a terminating step"),
-    "torque_limit_factor": ("", "", "termination: commanded torque over this many actuator limits"),
-    "max_tracking_error": ("m", "", "termination: tracking-error bound"),
-    "backend": ("", _choices(BACKENDS), "compiled kernels or the numpy fallback"),
-    "threads": (
-        "",
-        "`'auto'` or an int ≥ 1",
-        "threads of the compiled step: `'auto'` measures whether threads pay here (`1`: serial)",
-    ),
-    "split": (
-        "",
-        _choices(SPLIT_NAMES),
-        "the task seeds drawn at reset (`redundant_env.tasks.suite.SPLITS`)",
-    ),
-    "perturbed": ("", "bool", "perturbed plant: masses and inertias × U(0.9, 1.1), payload U(0, 1) kg"),
-    "reward_dynamic_torque": ("", "", "weight of the torque beyond gravity compensation"),
-    "reward_self_motion": ("", "", "weight of the self-motion effort `(s / s_max)²`"),
-    "reward_joint_limits": ("", "", "weight of the joint-limit barrier"),
-    "limit_margin": ("", "", "barrier start, as a fraction of each joint's half-range"),
-    "path_speed": ("", "", "each task's path run this many times faster: the same curve, period ÷ factor"),
-}
 
 
 @dataclass(frozen=True)
@@ -180,6 +82,9 @@ class EnvConfig:
     reward_joint_limits: float = 0.0
     limit_margin: float = 0.5
     path_speed: float = 1.0
+    encoder_counts: float = math.inf
+    velocity_cutoff_hz: float = math.inf
+    sensor_latency: int = 0
     version: int = 0
     #: the registered laws' own options (:func:`redundant_env.control.laws.law_options`) as
     #: ``(name, value)`` pairs; read them as attributes (``config.ki``) or by :meth:`law_values`
@@ -194,10 +99,10 @@ class EnvConfig:
             raise ValueError(f"perturbed must be a bool, got {self.perturbed!r}")
         set_(self, "perturbed", bool(self.perturbed))
         law = laws.get(self.controller)  # ValueError naming the registered laws
-        for name, choices in (("task", TASKS), ("backend", BACKENDS)):
+        for name, allowed in (("task", TASKS), ("backend", BACKENDS)):
             v = getattr(self, name)
-            if not isinstance(v, str) or v not in choices:
-                raise ValueError(f"{name} must be one of {list(choices)}, got {v!r}")
+            if not isinstance(v, str) or v not in allowed:
+                raise ValueError(f"{name} must be one of {list(allowed)}, got {v!r}")
         if (
             isinstance(self.direction, bool)
             or not isinstance(self.direction, (int, np.integer))
@@ -226,6 +131,12 @@ class EnvConfig:
                 f"offset must be a number with 0 < |offset| < {OFFSET_MAX:g} rad, got {self.offset!r}"
             )
         set_(self, "offset", float(self.offset))
+        lat = self.sensor_latency
+        if isinstance(lat, bool) or not isinstance(lat, (int, np.integer)) or not 0 <= lat < self.frame_skip:
+            raise ValueError(
+                f"sensor_latency must be an int in [0, frame_skip = {self.frame_skip}), got {lat!r}"
+            )
+        set_(self, "sensor_latency", int(lat))
         for name in ("plant_params", "model_params"):
             v = getattr(self, name)
             if v is not None and not isinstance(v, PumaParams):
@@ -302,6 +213,16 @@ class EnvConfig:
             joint_limits=jl,
         )
 
+    def sensors(self) -> Encoders | None:
+        """The sensors the observation is measured through (``None``: the exact state)."""
+        if (
+            math.isinf(self.encoder_counts)
+            and math.isinf(self.velocity_cutoff_hz)
+            and self.sensor_latency == 0
+        ):
+            return None
+        return Encoders(self.encoder_counts, self.velocity_cutoff_hz, self.sensor_latency)
+
     def make_controller(self, model: PumaParams) -> TrackingLaw:
         """The tracking law ``controller`` (:mod:`redundant_env.control.laws`) with these
         options, on the controller's ``model``."""
@@ -369,7 +290,7 @@ def _doc_row(name: str, version: int) -> tuple[object, str, str, str]:
     if name in RANGES:
         rng = RANGES[name].text()
     if name == "controller":
-        rng = _choices(tuple(laws.LAWS))
+        rng = choices(tuple(laws.LAWS))
     return f.default, rng, unit, meaning
 
 

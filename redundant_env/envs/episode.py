@@ -97,7 +97,7 @@ def obs_space(layout: Layout = OBS) -> spaces.Box:
     """The observation space of ``layout`` (:data:`OBS` or :data:`OBS_V1`): exact bounds where a
     feature is bounded, else infinite (``q_range`` is ±1 at the limits but passes them on the
     step that ends an episode there)."""
-    high = np.full(layout.size, np.inf, dtype=np.float32)
+    high = np.full(layout.size, np.inf, dtype=np.float32)  # the preview (m) too: any path
     for f in (OBS.sin_q, OBS.cos_q, OBS.sin_phase, OBS.cos_phase, OBS.h, OBS.n):
         high[f] = 1.0
     low = -high
@@ -178,6 +178,8 @@ class EpisodeCore:
             cfg.limit_margin,
         )
         self.noisy = cfg.obs_noise_q > 0.0 or cfg.obs_noise_qd > 0.0
+        #: the sensors the observation is measured through (``None``: the exact state)
+        self.sensors = cfg.sensors()
         #: the episode's ``min h`` (m²) that success needs (the spec's ``success_min_h_fraction``)
         self.success_h = self.spec.success_min_h_fraction * H_MAX
         #: where the episodes' tasks come from (:mod:`redundant_env.tasks.sources`)
@@ -234,7 +236,7 @@ class EpisodeCore:
         c, setup = self.cfg, drawn.setup
         self.engine.place(
             i, setup.q_start, setup.qd_start, setup.task, drawn.plant, self.controller,
-            c.torque_limit_factor, c.max_tracking_error, self.reward,
+            c.torque_limit_factor, c.max_tracking_error, self.reward, sensing=self.sensors,
         )  # fmt: skip
         return setup
 

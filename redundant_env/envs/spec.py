@@ -1,4 +1,4 @@
-"""Env versions as specs: what makes ``RedundantPuma-v0`` and ``RedundantPuma-v1`` different.
+"""Env versions as specs: what makes ``RedundantPuma-v0``, ``-v1`` and ``-v2`` different.
 
 One :class:`EnvSpec` per version holds its id and episode length, its task source, its
 observation layout, its ``info`` keys, the options only it has and its defaults where they
@@ -14,16 +14,17 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..layout import OBS, OBS_V1, REWARD_TERMS, STEP, Layout
+from ..layout import OBS, OBS_V1, OBS_V2, REWARD_TERMS, STEP, Layout
 from ..robot.params import PumaParams
 from ..tasks.sources import PaperCircle, RandomCircles, SuiteTasks, TaskSource
 from ..tasks.suite import JOINT_LIMITS as SUITE_JOINT_LIMITS
+from ..tasks.suite_table import V2_SUITE
 
 #: the options of an env (:class:`redundant_env.envs.config.EnvConfig`, which is built on the
 #: specs: typed here by what a task source reads of it)
 EnvConfig = Any
 
-__all__ = ["INFO_FIELDS", "SPECS", "V0", "V1", "V1_INFO_FIELDS", "EnvSpec", "spec"]
+__all__ = ["INFO_FIELDS", "SPECS", "V0", "V1", "V1_INFO_FIELDS", "V2", "EnvSpec", "spec"]
 
 #: ``info`` keys, each the :data:`~redundant_env.layout.STEP` field of the same name, and its
 #: type (plus ``termination``, the reason's text, and ``is_success``); among them the reward's
@@ -169,8 +170,32 @@ V1 = EnvSpec(
     vector_entry_point="redundant_env.envs.env_v1:RedundantPumaV1VectorEnv",
 )
 
+
+def _v2_source(cfg: EnvConfig, model: PumaParams, plant: PumaParams) -> TaskSource:
+    """v2's suite (:mod:`redundant_env.tasks.suite_v2`), as v1's."""
+    return SuiteTasks(cfg.split, cfg.perturbed, model, plant, cfg.backend, cfg.path_speed, V2_SUITE)
+
+
+#: ``RedundantPuma-v2``: the branch suite with real sensing (``redundant_env.envs.env_v2``): v1's
+#: options and defaults, the sensing options, on by default (:mod:`redundant_env.robot.sensors`),
+#: and the path preview in the observation.
+V2 = EnvSpec(
+    version=2,
+    id="RedundantPuma-v2",
+    max_episode_steps=1200,
+    obs=OBS_V2,
+    info_fields=V1_INFO_FIELDS,
+    only=(*V1.only, "encoder_counts", "velocity_cutoff_hz", "sensor_latency"),
+    defaults={**V1.defaults, "encoder_counts": 2.0**16, "velocity_cutoff_hz": 50.0, "sensor_latency": 2},
+    success_min_h_fraction=0.05,
+    source=_v2_source,
+    seeded_tasks=True,
+    entry_point="redundant_env.envs.env_v2:RedundantPumaV2Env",
+    vector_entry_point="redundant_env.envs.env_v2:RedundantPumaV2VectorEnv",
+)
+
 #: The env versions by number.
-SPECS: dict[int, EnvSpec] = {s.version: s for s in (V0, V1)}
+SPECS: dict[int, EnvSpec] = {s.version: s for s in (V0, V1, V2)}
 
 
 def spec(version: object) -> EnvSpec:
