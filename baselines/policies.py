@@ -194,14 +194,19 @@ class SB3Policy(Policy):
     """Adapter for a stable-baselines3 model or policy (anything with SB3's ``predict``): the
     deterministic action, ``model.predict(obs, deterministic=True)``, computed without its
     per-call overhead where :func:`deterministic_forward` applies (the same result). Shipped
-    agents come as SB3 policies rebuilt by :func:`baselines.agents.load_policy`."""
+    agents come as SB3 policies rebuilt by :func:`baselines.agents.load_policy`. ``fields``: the
+    model reads only the observation's first ``fields`` values (a v1 agent on v2, whose
+    observation begins with v1's at the same indices); ``None``: all of them."""
 
-    def __init__(self, model: Any, name: str) -> None:
+    def __init__(self, model: Any, name: str, fields: int | None = None) -> None:
         self.model = model
         self.name = name
+        self.fields = fields
         self._forward = deterministic_forward(model)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
+        if self.fields is not None:
+            obs = np.ascontiguousarray(obs[:, : self.fields])
         if self._forward is not None:
             action = self._forward(obs)
         else:

@@ -35,28 +35,33 @@ _PLANS: dict[tuple[Any, ...], np.ndarray] = {}
 class OraclePlannerPolicy(Policy):
     """The DP plan through a capped null-space servo (see the module): the plan's own move each
     step plus ``gain`` (in ``[0, 1]``) times the arm's distance from the plan, ``s_max``
-    (rad/s) the env's ``max_self_motion_speed``. Plans are cached per task start and path."""
+    (rad/s) the env's ``max_self_motion_speed``; ``folds``: the plan may pass between the elbow
+    branches (the two-branch DP of ``RedundantPuma-v2``'s ceiling, on its finer grid). Plans
+    are cached per task start and path."""
 
     name = "oracle-planner"
     information = "privileged"
 
-    def __init__(self, gain: float = 1.0, s_max: float = S_MAX) -> None:
+    def __init__(self, gain: float = 1.0, s_max: float = S_MAX, folds: bool = False) -> None:
         if not (np.isfinite(gain) and 0.0 <= gain <= 1.0):
             raise ValueError(f"gain must be in [0, 1], got {gain!r}")
         if not (np.isfinite(s_max) and s_max > 0):
             raise ValueError(f"s_max must be finite and > 0, got {s_max!r}")
-        self.gain, self.s_max = float(gain), float(s_max)
+        if not isinstance(folds, (bool, np.bool_)):
+            raise ValueError(f"folds must be a bool, got {folds!r}")
+        self.gain, self.s_max, self.folds = float(gain), float(s_max), bool(folds)
         self._plans = np.zeros((0, 1, 3))
         self._t, self._dt = 0, 0.01
 
     def plan(self, setup: Any, dt: float, steps: int) -> np.ndarray:
         """The plan ``(steps + 1, 3)`` (rad) of a task's setup (its path ``task`` and ``q_start``)."""
-        from redundant_env.tasks.ceiling_dp import dp_plan
+        from redundant_env.tasks.ceiling_dp import FOLD_GRID, dp_plan
 
-        key = (setup.q_start.tobytes(), repr(setup.task), dt, steps, self.s_max)
+        key = (setup.q_start.tobytes(), repr(setup.task), dt, steps, self.s_max, self.folds)
         if key not in _PLANS:
             x = setup.task.desired(np.arange(steps + 1) * dt)[0]
-            _PLANS[key] = dp_plan(x, setup.q_start, dt, s_max=self.s_max)[1]
+            grid = FOLD_GRID if self.folds else 720
+            _PLANS[key] = dp_plan(x, setup.q_start, dt, grid=grid, s_max=self.s_max, folds=self.folds)[1]
         return _PLANS[key]
 
     def attach(self, env: Any, arms: slice) -> None:

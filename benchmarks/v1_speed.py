@@ -1,6 +1,7 @@
-"""Throughput of the ``RedundantPuma-v1`` vector env against ``RedundantPuma-v0``'s, same run.
+"""Throughput of the ``RedundantPuma-v1`` vector env against ``RedundantPuma-v0``'s, same run
+(``--versions v1 v2``: v2's, with its sensing and preview, against v1's).
 
-    python benchmarks/v1_speed.py [--num-envs 256] [--seconds 10] [--rounds 5]
+    python benchmarks/v1_speed.py [--num-envs 256] [--seconds 10] [--rounds 5] [--versions v0 v1]
 
 Both vector envs (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) step random
 actions with autoreset; the rounds interleave the two (the machine's speed drifts), a rate is
@@ -35,33 +36,35 @@ def main() -> None:
     ap.add_argument("--num-envs", type=int, default=256)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--versions", nargs=2, default=["v0", "v1"], metavar=("BASE", "NEW"))
     a = ap.parse_args()
+    base, new = a.versions
     rng = np.random.default_rng(0)
     envs = {}
-    for v in ("v0", "v1"):
+    for v in (base, new):
         t0 = time.perf_counter()
         env = gym.make_vec(f"RedundantPuma-{v}", num_envs=a.num_envs, vectorization_mode="vector_entry_point")
         env.reset(seed=0)
         _rate(env, 0.5, rng)  # compile and warm
         print(f"{v}: built, reset and warmed in {time.perf_counter() - t0:.1f} s", flush=True)
         envs[v] = env
-    # v1: every episode is 1200 steps; one pass makes every arm reset at least once
+    # every suite episode is 1200 steps; one pass makes every arm reset at least once
     t0 = time.perf_counter()
     for _ in range(1201):
-        envs["v1"].step(rng.uniform(-1, 1, (a.num_envs, 1)).astype(np.float32))
+        envs[new].step(rng.uniform(-1, 1, (a.num_envs, 1)).astype(np.float32))
     cold = 1201 * a.num_envs / (time.perf_counter() - t0)
-    rates: dict[str, list[float]] = {"v0": [], "v1": []}
+    rates: dict[str, list[float]] = {base: [], new: []}
     for _ in range(a.rounds):
-        for v in ("v0", "v1"):
+        for v in (base, new):
             rates[v].append(_rate(envs[v], a.seconds / a.rounds / 2, rng))
-    ratios = [b / c for b, c in zip(rates["v1"], rates["v0"], strict=True)]
+    ratios = [b / c for b, c in zip(rates[new], rates[base], strict=True)]
     print(f"K = {a.num_envs}, {a.rounds} interleaved rounds of {a.seconds / a.rounds / 2:.1f} s each")
-    for v in ("v0", "v1"):
+    for v in (base, new):
         per_round = [round(r) for r in rates[v]]
         print(f"  {v}: {statistics.median(rates[v]):,.0f} env-steps/s (median; rounds {per_round})")
     per_ratio = [round(r, 2) for r in ratios]
-    print(f"  v1 / v0: {statistics.median(ratios):.2f} (median of per-round ratios {per_ratio})")
-    print(f"  v1 first pass (every arm's task read on first use): {cold:,.0f} env-steps/s")
+    print(f"  {new} / {base}: {statistics.median(ratios):.2f} (median of per-round ratios {per_ratio})")
+    print(f"  {new} first pass (every arm's task read on first use): {cold:,.0f} env-steps/s")
 
 
 if __name__ == "__main__":

@@ -322,6 +322,8 @@ BAD_V1_KWARGS = [
     ("limit_margin", 1.0),
     ("path_speed", 0.1),
 ]
+#: v2's own options (its sensors), each out of range
+BAD_V2_KWARGS = [("encoder_counts", 4.0), ("velocity_cutoff_hz", -1.0), ("sensor_latency", 10)]
 
 #: values of the wrong type: each must give a ValueError for every option, never a TypeError
 WRONG_TYPES = ["a", 1j, np.complex128(1.0), [1.0], np.array([1.0, 2.0]), object(), None]
@@ -352,13 +354,17 @@ def test_argument_table_is_generated_from_the_validation():
     """The documented range of each numeric option is the one the validation enforces."""
     from redundant_env.control.laws import law_options
     from redundant_env.envs.config import RANGES, arguments_markdown
-    from redundant_env.envs.spec import V1
+    from redundant_env.envs.spec import V1, V2
 
     table = arguments_markdown()
     ranges = {**RANGES, **{k: o.interval for k, o in law_options().items()}}
     for name, interval in ranges.items():
         if name in V1.only:
             assert f"| `{name}` |" not in table and f"| `{name}` |" in arguments_markdown(1)
+            continue
+        if name in V2.only:  # v2's sensing options
+            assert f"| `{name}` |" not in arguments_markdown(1) and interval.text() in arguments_markdown(2)
+            EnvConfig.from_kwargs(2, **{name: interval.hi})
             continue
         assert f"| `{name}` |" in table and interval.text() in table
         hi = interval.hi
@@ -376,12 +382,21 @@ def test_every_documented_kwarg_is_tested():
     from dataclasses import fields
 
     from redundant_env.envs.config import EnvConfig, option_names
-    from redundant_env.envs.spec import V1
+    from redundant_env.envs.spec import V1, V2
 
-    tested = {n for n, _ in BAD_KWARGS} | {n for n, _ in BAD_V1_KWARGS}
-    assert set(option_names(0)) | set(option_names(1)) == tested
+    tested = {n for n, _ in BAD_KWARGS} | {n for n, _ in BAD_V1_KWARGS} | {n for n, _ in BAD_V2_KWARGS}
+    assert set(option_names(0)) | set(option_names(1)) | set(option_names(2)) == tested
     assert {f.name for f in fields(EnvConfig)} - tested == {"version", "law_options"}
     assert {n for n, _ in BAD_V1_KWARGS} == set(V1.only)
+    assert {n for n, _ in BAD_V2_KWARGS} == set(V2.only) - set(V1.only)
+
+
+@pytest.mark.parametrize("name, value", BAD_V2_KWARGS)
+def test_out_of_range_v2_kwargs_raise(name, value):
+    from redundant_env.envs.env_v2 import RedundantPumaV2Env
+
+    with pytest.raises(ValueError, match=name):
+        RedundantPumaV2Env(**{name: value})
 
 
 @pytest.mark.parametrize("name, value", BAD_V1_KWARGS)

@@ -100,9 +100,10 @@ def update(readme: Path, leaderboards: Path) -> int:
         if m.group("file") == "paper-table2.md":
             count += 1
             return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group(5)}"
-        if m.group("file") in ("env-docstring", "env-v1-docstring"):
+        docs = {"env-docstring": 0, "env-v1-docstring": 1, "env-v2-docstring": 2}
+        if m.group("file") in docs:
             count += 1
-            return f"{m.group(1)}{env_docs(1 if 'v1' in m.group('file') else 0)}\n{m.group(5)}"
+            return f"{m.group(1)}{env_docs(docs[m.group('file')])}\n{m.group(5)}"
         source = read_consistent(leaderboards / m.group("file"))
         if m.group("section"):  # the table under the heading "## <section>"
             head = source.find(f"## {m.group('section')}")

@@ -13,10 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from redundant_env.envs.spec import V1
+from redundant_env.envs.spec import V1, V2
+from redundant_env.tasks import suite_v2
 from redundant_env.tasks.suite import SPLITS
 
-__all__ = ["BENCHMARKS", "V1_BENCHMARK", "BenchmarkSpec", "Variant", "benchmark"]
+__all__ = ["BENCHMARKS", "V1_BENCHMARK", "V2_BENCHMARK", "BenchmarkSpec", "Variant", "benchmark"]
 
 
 @dataclass(frozen=True)
@@ -127,8 +128,39 @@ V1_BENCHMARK = BenchmarkSpec(
     },
 )
 
+_TEST2 = suite_v2.SPLITS["test"][0]
+
+#: ``RedundantPuma-v2``'s benchmark: 60 test tasks in two sets of 30, the return as the score,
+#: every row under the env's real sensing. The variants: the exact state (v1's sensing), and
+#: the perturbed plant under the adaptive controller.
+V2_BENCHMARK = BenchmarkSpec(
+    id="redundant-puma-v2",
+    version=1,
+    env_id=V2.id,
+    split="test",
+    task_sets={"A": tuple(range(_TEST2, _TEST2 + 30)), "B": tuple(range(_TEST2 + 30, _TEST2 + 60))},
+    terms=("min_h_frac", "mean_h_frac", "rms_error_mm", "tau_dyn_sq", "effort", "limit"),
+    reference="multi-criterion",
+    variants={
+        v.name: v
+        for v in (
+            Variant("nominal", "the nominal plant, real sensing (the env's default)"),
+            Variant(
+                "exact-sensing",
+                "the exact state in the observation (v1's sensing)",
+                {"encoder_counts": float("inf"), "velocity_cutoff_hz": float("inf"), "sensor_latency": 0},
+            ),
+            Variant(
+                "perturbed-adaptive",
+                "perturbed plant under the adaptive controller",
+                {"perturbed": True, "controller": "adaptive"},
+            ),
+        )
+    },
+)
+
 #: Every benchmark by id.
-BENCHMARKS: dict[str, BenchmarkSpec] = {V1_BENCHMARK.id: V1_BENCHMARK}
+BENCHMARKS: dict[str, BenchmarkSpec] = {b.id: b for b in (V1_BENCHMARK, V2_BENCHMARK)}
 
 
 def benchmark(name: str) -> BenchmarkSpec:

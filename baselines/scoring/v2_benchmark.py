@@ -1,0 +1,150 @@
+"""``RedundantPuma-v2``'s leaderboard (``python -m baselines.scoring.v2_benchmark evaluate``) and
+its sweep (``… sweep``).
+
+``evaluate`` scores every row of :func:`~baselines.scoring.v2_scoring.v2_rows` on the
+benchmark's 60 test tasks (:data:`~baselines.scoring.spec.V2_BENCHMARK`, two sets of 30) under
+real sensing, and writes ``leaderboards/RedundantPuma-v2.json`` and ``.md``: per row the return's
+IQM with its CI and the IQM of the per-task ratios to the task's two-branch DP ceiling
+(``redundant_env/data/v2_ceiling.npz``) with its CI; the ranking on each set; the same ratio on
+the tasks where the ceiling's plan passes the fold and on those where it does not; and how far
+below the best feedback classical row each hand-made rule stays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from redundant_env.files import atomic_write_group
+from redundant_env.provenance import RUN_SUFFIX, run_record
+from redundant_env.tasks.ceiling_table import load_ceiling
+
+from .metrics import iqm
+from .scorer import rollout
+from .spec import V2_BENCHMARK
+from .stats import iqm_interval, score_matrix
+from .v1_scoring import summarize_row
+from .v2_scoring import RULES, V2_ID, sweep, v2_rows
+
+__all__ = ["evaluate", "main"]
+
+#: rows that are neither methods nor rules: the floor and the learned rows trained elsewhere
+_FLOORS = ("no-avoidance", "random")
+
+
+def _episodes(runs: list[tuple[int | None, Any]], seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """The episodes of a row's runs (one policy, or one per training seed, tagged ``train_seed``)."""
+    out: list[dict[str, Any]] = []
+    for seed, policy in runs:
+        eps = rollout(policy, seeds, env_id=V2_ID)
+        out += eps if seed is None else [{**e, "train_seed": seed} for e in eps]
+    return out
+
+
+def _ratio(episodes: list[dict[str, Any]], ceiling: dict[int, float], tasks: set[int]) -> list[float]:
+    """``[IQM, lo, hi]`` of ``100 · return / ceiling`` over the episodes on ``tasks``."""
+    eps = [e for e in episodes if int(e["task_seed"]) in tasks]
+    if not eps:
+        return [float("nan")] * 3
+    m = score_matrix(eps)
+    ts = sorted({int(e["task_seed"]) for e in eps})
+    return list(iqm_interval(100.0 * m / np.array([ceiling[t] for t in ts])))
+
+
+def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
+    """Score the rows (``names``: a subset) and write the leaderboard (see the module)."""
+    b = V2_BENCHMARK
+    dp = load_ceiling(kind="dp", suite="v2")
+    start = load_ceiling(kind="dp_start", suite="v2")
+    switches = load_ceiling(kind="switches", suite="v2")
+    seeds = b.seeds
+    switching = {s for s in seeds if switches[s] > 0}
+    staying = set(seeds) - switching
+    result: dict[str, Any] = {
+        "benchmark": b.key(),
+        "task_seeds": [seeds[0], seeds[-1]],
+        "ceiling": {
+            "dp_iqm": float(iqm(np.array([dp[s] for s in seeds]))),
+            "dp_start_iqm": float(iqm(np.array([start[s] for s in seeds]))),
+            "switching_tasks": sorted(switching),
+        },
+        "rows": {},
+        "sets": {k: {} for k in b.task_sets},
+        "failed": {},
+    }
+    loaders = v2_rows()
+    for name, load in loaders.items():
+        if names is not None and name not in names:
+            continue
+        t0 = time.perf_counter()
+        try:
+            eps = _episodes(load(), seeds)
+        except Exception as exc:  # a row fails alone
+            result["failed"][name] = f"{type(exc).__name__}: {exc}"
+            continue
+        row = summarize_row(eps, None, dp)
+        row["ceiling_pct_switching"] = _ratio(eps, dp, switching)
+        row["ceiling_pct_staying"] = _ratio(eps, dp, staying)
+        result["rows"][name] = row
+        for k, ts in b.task_sets.items():
+            result["sets"][k][name] = float(
+                iqm(score_matrix([e for e in eps if e["task_seed"] in ts]).ravel())
+            )
+        print(f"{name:22s} IQM {row['return_iqm']:8.1f}  {row.get('ceiling_pct', float('nan')):5.1f} % "
+              f"of ceiling  ({time.perf_counter() - t0:.0f} s)", flush=True)  # fmt: skip
+    result["rules"] = _rules(result["rows"])
+    command = "python -m baselines.scoring.v2_benchmark evaluate"
+    from .v2_tables import markdown
+
+    atomic_write_group(
+        out,
+        V2_ID,
+        {
+            f"{V2_ID}.json": json.dumps(result, indent=1),
+            f"{V2_ID}.md": "\n".join(markdown(result, command)) + "\n",
+            f"{V2_ID}{RUN_SUFFIX}": json.dumps(run_record(command), indent=1) + "\n",
+        },
+    )
+    return result
+
+
+def _rules(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The best feedback classical row and each rule's IQM as a percentage below it."""
+    methods = {
+        n: r
+        for n, r in rows.items()
+        if r["information"] == "feedback" and n not in RULES and n not in _FLOORS and "-v1" not in n
+        and n not in ("ppo", "sac", "td3")
+    }  # fmt: skip
+    if not methods:
+        return {}
+    best = max(methods, key=lambda n: methods[n]["return_iqm"])
+    top = methods[best]["return_iqm"]
+    below = {n: 100.0 * (1.0 - rows[n]["return_iqm"] / top) for n in RULES if n in rows}
+    return {"best_classical": best, "best_iqm": top, "percent_below": below}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m baselines.scoring.v2_benchmark", description=__doc__.split("\n")[0]
+    )
+    ap.add_argument("command", choices=["sweep", "evaluate"])
+    ap.add_argument("--episodes", type=int, default=32, help="sweep: train tasks per setting")
+    ap.add_argument("--rows", nargs="+", default=None, metavar="NAME", help="only these rows")
+    ap.add_argument("--out", type=Path, default=Path("leaderboards"))
+    a = ap.parse_args(argv)
+    if a.command == "sweep":
+        sweep(a.episodes, a.out, a.rows)
+    else:
+        evaluate(a.out, a.rows)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
