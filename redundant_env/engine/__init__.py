@@ -375,12 +375,7 @@ class Engine:
     def observe(self, noise: Array | None = None) -> Array:
         """The observation of every arm at its state (plus ``noise``), :data:`OBS_V2` rows (fills
         and returns :attr:`obs`); an arm with sensors is observed at its measurement."""
-        q, qd, t = self.q, self.qd, self.t
-        if self.sensing_on.any():
-            on = self.sensing_on[:, None]
-            q = np.where(on, self.sensor[:, SENSOR.q_meas], q)
-            qd = np.where(on, self.sensor[:, SENSOR.v_meas], qd)
-            t = np.where(self.sensing_on, self.sensor[:, SENSOR.t_meas], t)
+        q, qd, t = _numpy.measured(self)
         if noise is not None:
             q, qd = q + noise[:, :3], qd + noise[:, 3:]
         if self._kernels is not None:

@@ -127,14 +127,21 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: SelfMotionLa
     _observe(eng, noise)
 
 
-def _observe(eng: Engine, noise: Array) -> None:
-    """``eng.obs`` at every arm's measurement (its state where it has no sensors) plus ``noise``."""
+def measured(eng: Engine) -> tuple[Array, Array, Array]:
+    """``(q, q̇, t)`` of every arm as its observation sees it: its sensors' measurement, or its
+    state where it has none."""
     q, qd, t = eng.q, eng.qd, eng.t
     if eng.sensing_on.any():
         on = eng.sensing_on[:, None]
         q = np.where(on, eng.sensor[:, SENSOR.q_meas], q)
         qd = np.where(on, eng.sensor[:, SENSOR.v_meas], qd)
         t = np.where(eng.sensing_on, eng.sensor[:, SENSOR.t_meas], t)
+    return q, qd, t
+
+
+def _observe(eng: Engine, noise: Array) -> None:
+    """``eng.obs`` at every arm's measurement plus ``noise``."""
+    q, qd, t = measured(eng)
     eng.obs[:] = features(eng, q + noise[:, :3], qd + noise[:, 3:], t)
 
 

@@ -78,14 +78,14 @@ and the episode's min h at or above 5 % of `h_max` so far (the leaderboard's suc
 
 from __future__ import annotations
 
-from ..layout import OBS_V1
+from ..layout import OBS_V1, Layout
 from ..tasks.suite import SPLITS
 from .config import arguments_markdown
 from .env import RedundantPumaEnv
 from .spec import V1
 from .vector_env import RedundantPumaVectorEnv
 
-__all__ = ["RedundantPumaV1Env", "RedundantPumaV1VectorEnv"]
+__all__ = ["RedundantPumaV1Env", "RedundantPumaV1VectorEnv", "suite_docstring"]
 
 _VERSIONS = (
     "## Version History\n"
@@ -97,24 +97,28 @@ _VERSIONS = (
 )
 
 
-def _spec_text() -> str:
-    """The module docstring with the observation table and the split ranges filled in."""
-    assert __doc__ is not None
-    (a, b), (c, d) = SPLITS["train"], SPLITS["test"]
-    return (
-        __doc__.replace("{observation_table}", OBS_V1.markdown())
+def suite_docstring(
+    doc: str, layout: Layout, splits: dict[str, tuple[int, int]], version: int, history: str
+) -> str:
+    """A suite env's class docstring: its module docstring ``doc`` with the observation table of
+    ``layout`` and the ``splits``' seed ranges filled in, then the argument table of ``version``
+    and its ``history``."""
+    (a, b), (c, d) = splits["train"], splits["test"]
+    text = (
+        doc.replace("{observation_table}", layout.markdown())
         .replace("{train}", f"[{a}, {b})")
         .replace("{test}", f"[{c}, {d})")
+    )
+    return (
+        f"{text}"
+        "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
+        "constructors (generated from the validation in `redundant_env.envs.config`; a value out of "
+        f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(version)}\n\n{history}"
     )
 
 
 class RedundantPumaV1Env(RedundantPumaEnv):
-    __doc__ = (
-        f"{_spec_text()}"
-        "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
-        "constructors (generated from the validation in `redundant_env.envs.config`; a value out of "
-        f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(1)}\n\n{_VERSIONS}"
-    )
+    __doc__ = suite_docstring(__doc__ or "", OBS_V1, SPLITS, 1, _VERSIONS)
     SPEC = V1
 
 

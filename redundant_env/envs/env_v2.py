@@ -61,8 +61,8 @@ from __future__ import annotations
 
 from ..layout import OBS_V2
 from ..tasks.suite_v2 import SPLITS
-from .config import arguments_markdown
 from .env import RedundantPumaEnv
+from .env_v1 import suite_docstring
 from .spec import V2
 from .vector_env import RedundantPumaVectorEnv
 
@@ -77,24 +77,8 @@ _VERSIONS = (
 )
 
 
-def _spec_text() -> str:
-    """The module docstring with the observation table and the split ranges filled in."""
-    assert __doc__ is not None
-    (a, b), (c, d) = SPLITS["train"], SPLITS["test"]
-    return (
-        __doc__.replace("{observation_table}", OBS_V2.markdown())
-        .replace("{train}", f"[{a}, {b})")
-        .replace("{test}", f"[{c}, {d})")
-    )
-
-
 class RedundantPumaV2Env(RedundantPumaEnv):
-    __doc__ = (
-        f"{_spec_text()}"
-        "\n## Arguments\nKeyword arguments of `gym.make` / `gym.make_vec` and the "
-        "constructors (generated from the validation in `redundant_env.envs.config`; a value out of "
-        f"range raises `ValueError` naming the argument):\n\n{arguments_markdown(2)}\n\n{_VERSIONS}"
-    )
+    __doc__ = suite_docstring(__doc__ or "", OBS_V2, SPLITS, 2, _VERSIONS)
     SPEC = V2
 
 
