@@ -38,11 +38,14 @@ __all__ = ["evaluate", "main"]
 _FLOORS = ("no-avoidance", "random")
 
 
-def _episodes(runs: list[tuple[int | None, Any]], seeds: Sequence[int]) -> list[dict[str, Any]]:
-    """The episodes of a row's runs (one policy, or one per training seed, tagged ``train_seed``)."""
+def _episodes(
+    runs: list[tuple[int | None, Any]], seeds: Sequence[int], **env_kwargs: Any
+) -> list[dict[str, Any]]:
+    """The episodes of a row's runs (one policy, or one per training seed, tagged ``train_seed``)
+    under ``env_kwargs`` (a variant's options)."""
     out: list[dict[str, Any]] = []
     for seed, policy in runs:
-        eps = rollout(policy, seeds, env_id=V2_ID)
+        eps = rollout(policy, seeds, env_id=V2_ID, **env_kwargs)
         out += eps if seed is None else [{**e, "train_seed": seed} for e in eps]
     return out
 
@@ -57,6 +60,22 @@ def _ratio(episodes: list[dict[str, Any]], ceiling: dict[int, float], tasks: set
     return list(iqm_interval(100.0 * m / np.array([ceiling[t] for t in ts])))
 
 
+def _score_row(
+    load: Any, seeds: Sequence[int], dp: dict[int, float], switching: set[int]
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A row's summary on ``seeds`` (with the % of ceiling on the switching and the staying tasks
+    and, for a feedback row, its IQM under exact sensing) and its episodes."""
+    runs = load()
+    eps = _episodes(runs, seeds)
+    row = summarize_row(eps, None, dp)
+    if row["information"] == "feedback":  # privileged rows read the true state anyway
+        exact = _episodes(runs, seeds, **V2_BENCHMARK.variant("exact-sensing").env_kwargs)
+        row["exact_sensing"] = summarize_row(exact, None, dp)["return_iqm"]
+    row["ceiling_pct_switching"] = _ratio(eps, dp, switching)
+    row["ceiling_pct_staying"] = _ratio(eps, dp, set(seeds) - switching)
+    return row, eps
+
+
 def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
     """Score the rows (``names``: a subset) and write the leaderboard (see the module)."""
     b = V2_BENCHMARK
@@ -65,7 +84,6 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
     switches = load_ceiling(kind="switches", suite="v2")
     seeds = b.seeds
     switching = {s for s in seeds if switches[s] > 0}
-    staying = set(seeds) - switching
     result: dict[str, Any] = {
         "benchmark": b.key(),
         "task_seeds": [seeds[0], seeds[-1]],
@@ -84,13 +102,10 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
             continue
         t0 = time.perf_counter()
         try:
-            eps = _episodes(load(), seeds)
+            row, eps = _score_row(load, seeds, dp, switching)
         except Exception as exc:  # a row fails alone
             result["failed"][name] = f"{type(exc).__name__}: {exc}"
             continue
-        row = summarize_row(eps, None, dp)
-        row["ceiling_pct_switching"] = _ratio(eps, dp, switching)
-        row["ceiling_pct_staying"] = _ratio(eps, dp, staying)
         result["rows"][name] = row
         for k, ts in b.task_sets.items():
             result["sets"][k][name] = float(

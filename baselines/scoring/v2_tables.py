@@ -46,7 +46,8 @@ def markdown(result: dict[str, Any], command: str) -> list[str]:
         f"passes the fold on {n_sw} of the 60 tasks and stays on its branch on {60 - n_sw}. "
         "`% of ceiling`: the IQM of the per-task ratios of the return to the task's ceiling, with its "
         "95 % bootstrap CI; `switch` / `stay`: the same on the tasks where the plan passes the fold / "
-        "does not.",
+        "does not; `exact sensing`: the return's IQM of the same row with the exact state in the observation "
+        "(v1's sensing; the privileged rows read the true state anyway: —).",
         "",
     ]
     if result["failed"]:
@@ -56,16 +57,18 @@ def markdown(result: dict[str, Any], command: str) -> list[str]:
     md += [
         "## The leaderboard",
         "",
-        "| rank | row | information | return IQM [95 % CI] | % of ceiling | switch | stay | success | "
-        "mean h/h_max | limit | effort |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| rank | row | information | return IQM [95 % CI] | % of ceiling | switch | stay | exact sensing | "
+        "success | mean h/h_max | limit | effort |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for rank, n in _ranked(rows):
         r = rows[n]
         total = [r.get("ceiling_pct", float("nan")), *r.get("ceiling_pct_ci", [0.0, 0.0])]
+        exact = f"{r['exact_sensing']:.1f}" if "exact_sensing" in r else "—"
         md.append(
             f"| {rank} | {n} | {r['information']} | {ci(r)} | {_pct(total)} "
-            f"| {_pct(r['ceiling_pct_switching'])} | {_pct(r['ceiling_pct_staying'])} | {r['success']:.2f} "
+            f"| {_pct(r['ceiling_pct_switching'])} | {_pct(r['ceiling_pct_staying'])} | {exact} "
+            f"| {r['success']:.2f} "
             f"| {r['mean_h_frac']:.3f} | {r['limit']:.4f} | {r['effort']:.4f} |"
         )
     md += ["", "## The two sets of test tasks", "", "| row | set A IQM | set B IQM |", "|---|---|---|"]
