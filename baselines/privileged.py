@@ -36,8 +36,9 @@ class OraclePlannerPolicy(Policy):
     """The DP plan through a capped null-space servo (see the module): the plan's own move each
     step plus ``gain`` (in ``[0, 1]``) times the arm's distance from the plan, ``s_max``
     (rad/s) the env's ``max_self_motion_speed``; ``folds``: the plan may pass between the elbow
-    branches (the two-branch DP of ``RedundantPuma-v2``'s ceiling, on its finer grid). Plans
-    are cached per task start and path."""
+    branches (the two-branch DP of ``RedundantPuma-v2``'s ceiling, on its finer grid). With
+    obstacles (v2's variant) the plan is the DP's over collision-free configurations (it reads
+    the discs from the env's engine). Plans are cached per task start, path and discs."""
 
     name = "oracle-planner"
     information = "privileged"
@@ -53,23 +54,35 @@ class OraclePlannerPolicy(Policy):
         self._plans = np.zeros((0, 1, 3))
         self._t, self._dt = 0, 0.01
 
-    def plan(self, setup: Any, dt: float, steps: int) -> np.ndarray:
-        """The plan ``(steps + 1, 3)`` (rad) of a task's setup (its path ``task`` and ``q_start``)."""
+    def plan(self, setup: Any, dt: float, steps: int, discs: np.ndarray | None = None) -> np.ndarray:
+        """The plan ``(steps + 1, 3)`` (rad) of a task's setup (its path ``task`` and ``q_start``)
+        and obstacles (``discs``, ``(2, 3)`` m; ``None``: none)."""
         from redundant_env.tasks.ceiling_dp import FOLD_GRID, dp_plan
 
-        key = (setup.q_start.tobytes(), repr(setup.task), dt, steps, self.s_max, self.folds)
+        dk = None if discs is None else np.asarray(discs, float).tobytes()
+        key = (setup.q_start.tobytes(), repr(setup.task), dt, steps, self.s_max, self.folds, dk)
         if key not in _PLANS:
             x = setup.task.desired(np.arange(steps + 1) * dt)[0]
             grid = FOLD_GRID if self.folds else 720
-            _PLANS[key] = dp_plan(x, setup.q_start, dt, grid=grid, s_max=self.s_max, folds=self.folds)[1]
+            with np.errstate(invalid="ignore"):
+                _PLANS[key] = dp_plan(
+                    x, setup.q_start, dt, grid=grid, s_max=self.s_max, folds=self.folds, discs=discs
+                )[1]
         return _PLANS[key]
 
     def attach(self, env: Any, arms: slice) -> None:
         self._dt = float(env.dt)
         steps = int(env.max_episode_steps)
+        eng = env.engine
         self._plans = np.stack(
-            [self.plan(env.setups[i], self._dt, steps) for i in range(arms.start, arms.stop)]
-        )
+            [
+                self.plan(
+                    env.setups[i], self._dt, steps,
+                    eng.obstacle_rows[i].reshape(-1, 3) if eng.obstacles_on[i] else None,
+                )
+                for i in range(arms.start, arms.stop)
+            ]
+        )  # fmt: skip
         self._t = 0
 
     def reset(self, seed: int | None = None) -> None:

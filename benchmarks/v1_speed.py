@@ -1,5 +1,6 @@
 """Throughput of the ``RedundantPuma-v1`` vector env against ``RedundantPuma-v0``'s, same run
-(``--versions v1 v2``: v2's, with its sensing and preview, against v1's).
+(``--versions v1 v2``: v2's, with its sensing and preview, against v1's; ``v2-obstacles``: v2's
+obstacle variant, its clearance, contact check and barrier inside the compiled step).
 
     python benchmarks/v1_speed.py [--num-envs 256] [--seconds 10] [--rounds 5] [--versions v0 v1]
 
@@ -43,7 +44,11 @@ def main() -> None:
     envs = {}
     for v in (base, new):
         t0 = time.perf_counter()
-        env = gym.make_vec(f"RedundantPuma-{v}", num_envs=a.num_envs, vectorization_mode="vector_entry_point")
+        version, _, variant = v.partition("-")
+        kwargs = {"obstacles": True} if variant == "obstacles" else {}
+        env = gym.make_vec(
+            f"RedundantPuma-{version}", num_envs=a.num_envs, vectorization_mode="vector_entry_point", **kwargs
+        )
         env.reset(seed=0)
         _rate(env, 0.5, rng)  # compile and warm
         print(f"{v}: built, reset and warmed in {time.perf_counter() - t0:.1f} s", flush=True)

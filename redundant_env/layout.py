@@ -22,6 +22,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from .robot.kinematics import max_manipulability
+from .robot.obstacles import MAX_DISCS
 from .tuned import TUNED
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "METRIC_SUMS",
     "N_BASE",
     "OBS",
+    "OBSTACLES",
     "OBS_V1",
     "OBS_V2",
     "PARAMS",
@@ -54,6 +56,7 @@ __all__ = [
     "REASONS",
     "REWARD",
     "REWARD_TERMS",
+    "REWARD_TERMS_V1",
     "SENSE",
     "SENSOR",
     "STEP",
@@ -146,6 +149,7 @@ class Status(enum.IntEnum):
     TRACKING = 2  #: a tracking error beyond ``max_error``
     NONFINITE = 3  #: a non-finite command or state
     JOINT_LIMIT = 4  #: a joint outside the plant's limits
+    CONTACT = 5  #: a link touching an obstacle (clearance <= 0; ``RedundantPuma-v2``'s obstacle variant)
 
     @property
     def reason(self) -> str:
@@ -154,7 +158,7 @@ class Status(enum.IntEnum):
 
 
 #: ``info["termination"]`` text of each status.
-REASONS: dict[int, str] = {0: "", 1: "torque", 2: "tracking", 3: "non-finite", 4: "joint limit"}
+REASONS: dict[int, str] = {0: "", 1: "torque", 2: "tracking", 3: "non-finite", 4: "joint limit", 5: "contact"}
 
 
 # ------------------------------------------------------------------------------ engine rows
@@ -219,6 +223,10 @@ SENSOR = Layout(
     units={"count": "rad", "v": "rad/s", "q_meas": "rad", "v_meas": "rad/s", "t_meas": "s"},
 )
 
+#: An arm's obstacles (:mod:`redundant_env.robot.obstacles`): :data:`MAX_DISCS` discs
+#: ``(x, z, ρ)`` (m) in the arm's plane, an absent one with ``ρ = 0``.
+OBSTACLES = Layout("obstacles", [("discs", 3 * MAX_DISCS)], units={"discs": "m"})
+
 #: Harmonics of the desired path's Fourier series (see :mod:`redundant_env.engine.paths`).
 PATH_HARMONICS = 3
 #: A desired path ``x_d(t) = c + Σ_k (a_k cos kθ + b_k sin kθ)``, ``θ = phase0 + ω t``: the
@@ -233,12 +241,14 @@ PATH = Layout(
 #: Reward weights: ``w_h``, ``h_safe`` (m²), ``w_e`` (per mm RMS), ``w_tau``, the termination
 #: penalty, and the terms ``RedundantPuma-v0`` leaves at zero: ``w_dyn`` (torque beyond gravity
 #: compensation), ``w_s`` (self-motion effort ``(s / s_max)²``, ``s_max`` in rad/s), ``w_lim``
-#: (joint-limit nearness, a barrier that starts at ``lim_start`` of each half-range).
+#: (joint-limit nearness, a barrier that starts at ``lim_start`` of each half-range) and
+#: ``w_clear`` (the clearance barrier of the obstacles, from ``clear_start`` m).
 REWARD = Layout(
     "reward",
     [
         ("w_h", 1), ("h_safe", 1), ("w_e", 1), ("w_tau", 1), ("penalty", 1),
         ("w_dyn", 1), ("w_s", 1), ("s_max", 1), ("w_lim", 1), ("lim_start", 1),
+        ("w_clear", 1), ("clear_start", 1),
     ],
 )  # fmt: skip
 
@@ -249,13 +259,14 @@ METRICS = Layout(
     [
         ("abs_tau", 3), ("tau_norm_sq", 1), ("tau_cmd_peak", 3), ("saturated_steps", 1),
         ("abs_e", 2), ("e_sq", 1), ("e_max", 1), ("h_min", 1), ("steps", 1),
-        ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1),
+        ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1), ("clearance", 1),
     ],
 )  # fmt: skip
 
 #: How each metric combines over control steps, engine calls and an episode.
 METRIC_SUMS = (
     "abs_tau", "tau_norm_sq", "saturated_steps", "abs_e", "e_sq", "steps", "tau_dyn_sq", "limit", "effort",
+    "clearance",
 )  # fmt: skip
 METRIC_MAXES = ("tau_cmd_peak", "e_max")
 
@@ -269,7 +280,9 @@ def indices(layout: Layout, names: Sequence[str]) -> tuple[int, ...]:
 #: reward, the last control step's signed torques, tool point, target and h, and the means of
 #: the v1 score's terms: ``tau_dyn_sq`` (``Σ_j ((τ_j − g_j(q)) / τmax_j)² / 3``, the torque
 #: beyond the plant's gravity load), ``limit`` (the joint-limit barrier, mean over the joints)
-#: and ``effort`` (``(s / s_max)²``), then the reward's weighted terms (:data:`REWARD_TERMS`).
+#: and ``effort`` (``(s / s_max)²``), ``clearance`` (the clearance barrier of the obstacles,
+#: :func:`redundant_env.robot.obstacles.clearance_barrier`, mean over the control steps; 0
+#: without obstacles), then the reward's weighted terms (:data:`REWARD_TERMS`).
 STEP = Layout(
     "step result",
     [
@@ -277,17 +290,20 @@ STEP = Layout(
         ("e_mean_abs", 2), ("e_sq_mean", 1), ("e_max", 1), ("h_min", 1), ("control_steps", 1),
         ("reward", 1), ("status", 1), ("t", 1), ("self_motion", 1),
         ("tau", 3), ("tau_cmd", 3), ("x", 2), ("x_d", 2), ("h", 1),
-        ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1),
+        ("tau_dyn_sq", 1), ("limit", 1), ("effort", 1), ("clearance", 1),
     ]
     + [(name, 1) for name in ("reward_manipulability", "reward_error", "reward_torque", "reward_termination",
-                              "reward_dynamic_torque", "reward_self_motion", "reward_joint_limits")],
+                              "reward_dynamic_torque", "reward_self_motion", "reward_joint_limits",
+                              "reward_clearance")],
 )  # fmt: skip
 #: The reward's weighted terms (the :data:`STEP` fields, and ``info`` keys, of those names): the
 #: reward is their sum, in this order. Each is its weight times its term, with the sign it adds
 #: with: ``w_h min(h_min / h_safe, 1)``, ``−w_e RMS|e| / 1 mm``, ``−w_τ mean Σ(τ/τmax)²/3``,
 #: ``−penalty · ended``, ``−w_dyn mean Σ((τ − g)/τmax)²/3``, ``−w_s (s / s_max)²``,
-#: ``−w_lim mean barrier``.
+#: ``−w_lim mean barrier``, ``−w_clear mean clearance barrier``.
 REWARD_TERMS: tuple[str, ...] = tuple(STEP.names[STEP.names.index("reward_manipulability") :])
+#: The terms of ``RedundantPuma-v0`` and ``-v1`` (all but the clearance's, which they do not have).
+REWARD_TERMS_V1: tuple[str, ...] = REWARD_TERMS[:-1]
 
 #: The observation of ``RedundantPuma-v0``, in its documented units (mm for errors, ``h`` and
 #: ``n·∇h`` over :data:`H_MAX`).
@@ -330,17 +346,24 @@ OBS_V1 = Layout(
 PREVIEW_STEPS = 5
 PREVIEW_DT = 0.1
 #: The observation of ``RedundantPuma-v2``: every field of :data:`OBS_V1` at the same index and
-#: in the same units, then the path preview. The engine computes this row for every version;
-#: a version's observation is its first ``obs.size`` fields.
+#: in the same units, then the path preview and the obstacles (the clearance, its gradient
+#: along ``n`` and the discs; the cap, 0 and zeros where there are none). The engine computes
+#: this row for every version; a version's observation is its first ``obs.size`` fields.
 OBS_V2 = Layout(
     "observation (v2)",
-    [*OBS_V1.fields, ("preview", 2 * PREVIEW_STEPS)],
-    units={**OBS_V1.units, "preview": "m"},
+    [
+        *OBS_V1.fields, ("preview", 2 * PREVIEW_STEPS), ("clearance", 1), ("n_grad_clearance", 1),
+        ("discs", 3 * MAX_DISCS),
+    ],
+    units={**OBS_V1.units, "preview": "m", "clearance": "m", "n_grad_clearance": "m/rad", "discs": "m"},
     docs={
         **OBS_V1.docs,
         "preview": "the desired tool point `x_d(t + k·0.1 s)`, k = 1 … 5, as (x, z) pairs from the shoulder",
+        "clearance": "the links' clearance `c` from the nearest disc, capped at 0.3 m (0.3: none nearer)",
+        "n_grad_clearance": "`n · ∇c`: the clearance gained per rad of self-motion (0 at the cap)",
+        "discs": "the obstacle discs `(x, z, ρ)`, two of them (zeros: no disc)",
     },
-)
+)  # fmt: skip
 
 # ------------------------------------------------------------------------------ constants
 #: Workspace maximum of ``h`` for the PUMA geometry, m² (the observation's scale).

@@ -323,7 +323,10 @@ BAD_V1_KWARGS = [
     ("path_speed", 0.1),
 ]
 #: v2's own options (its sensors), each out of range
-BAD_V2_KWARGS = [("encoder_counts", 4.0), ("velocity_cutoff_hz", -1.0), ("sensor_latency", 10)]
+BAD_V2_KWARGS = [
+    ("encoder_counts", 4.0), ("velocity_cutoff_hz", -1.0), ("sensor_latency", 10), ("obstacles", 1),
+    ("reward_clearance", -1.0), ("clearance_margin", 0.5),
+]  # fmt: skip
 
 #: values of the wrong type: each must give a ValueError for every option, never a TypeError
 WRONG_TYPES = ["a", 1j, np.complex128(1.0), [1.0], np.array([1.0, 2.0]), object(), None]

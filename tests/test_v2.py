@@ -124,7 +124,7 @@ def test_the_preview_is_the_path_ahead_in_the_arm_frame():
         np.testing.assert_allclose(obs[-1, i, OBS_V2.preview].reshape(-1, 2), ahead, atol=1e-12)
 
 
-def test_the_v2_env_observes_34_fields_with_sensing_by_default():
+def test_the_v2_env_observes_42_fields_with_sensing_by_default():
     gym = pytest.importorskip("gymnasium")
     import redundant_env  # noqa: F401
 

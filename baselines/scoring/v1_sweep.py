@@ -28,16 +28,19 @@ def run_grids(
     seeds: list[int],
     env_id: str,
     names: list[str] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Every setting of ``grids`` (of the rows ``names``, default all) on the train tasks
-    ``seeds`` of ``env_id``: ``{row: {"grid": [summaries], "best": setting}}``."""
+    ``seeds`` of ``env_id`` (with the options ``env_kwargs``): ``{row: {"grid": [summaries],
+    "best": setting}}``."""
     out: dict[str, Any] = {}
     for name, grid in grids.items():
         if names is not None and name not in names:
             continue
         rows = []
         for kw in grid:
-            s = summarize_row(rollout(make(name, kw), seeds, split="train", env_id=env_id), None)
+            eps = rollout(make(name, kw), seeds, split="train", env_id=env_id, **(env_kwargs or {}))
+            s = summarize_row(eps, None)
             rows.append({"setting": kw, **s})
             print(f"{name:22s} {kw}  IQM {s['return_iqm']:8.1f}  success {s['success']:.2f}", flush=True)
         best = max(rows, key=lambda r: r["return_iqm"])

@@ -31,6 +31,7 @@ from ..layout import (
     METRICS,
     OBS,
     OBS_V2,
+    OBSTACLES,
     PARAMS,
     PATH,
     SENSE,
@@ -44,6 +45,7 @@ from . import _numpy
 from ._numpy import rk4_step
 from .backend import ANNOUNCE_AFTER_S, BACKENDS, HAVE_NUMBA, WARM, first_call, load_kernels, resolve_backend
 from .paths import Path
+from .placing import place_discs, place_sensors
 from .rows import pack_controller, pack_params, pack_reward
 from .scores import episode_scores
 from .threads import KernelThreads
@@ -110,7 +112,8 @@ class Engine:
     (episode sums, :data:`METRICS`), ``out`` (the last call's :data:`STEP` rows) and ``obs`` (the
     last observation, :data:`OBS_V2`, whose first :data:`OBS` fields are the v0 observation;
     ``sensor``, the sensors' states, :data:`~redundant_env.layout.SENSOR`; ``sensing_on``, which
-    arms observe through sensors).
+    arms observe through sensors; ``obstacle_rows``, ``obstacles_on``: each arm's discs and
+    which arms have any).
     The parameter rows (``plant_rows``, ``model_rows``, ``ctrl``, ``adapt``, ``path``,
     ``reward``) are set by :meth:`place` only: the compiled backend keeps its own block-major
     copy of them, so writing them directly would not reach it. One call of :meth:`step` runs one
@@ -148,6 +151,8 @@ class Engine:
         self.sense_rows = np.zeros((n, SENSE.size))
         self.sensor = np.zeros((n, SENSOR.size))
         self.sensing_on = np.zeros(n, dtype=bool)
+        self.obstacle_rows = np.zeros((n, OBSTACLES.size))
+        self.obstacles_on = np.zeros(n, dtype=bool)
         self.obs_scale = OBS_SCALE
         self._zero_noise = np.zeros((n, 6))
         self._all_active = np.ones(n, dtype=bool)  # the mask of every call without one (not written)
@@ -218,12 +223,15 @@ class Engine:
         reward: Array | None = None,
         servo: bool = True,
         sensing: Encoders | None = None,
+        discs: ArrayLike | None = None,
     ) -> None:
         """Start an episode of arm ``i`` at ``(q, q̇)`` and ``t = 0`` on ``path`` (totals cleared).
 
         ``torque_factor``, ``max_error`` (m): the termination bounds (``inf``: none); ``reward``:
         a :func:`pack_reward` row (``None``: reward 0); ``servo=False``: the pure law 6a;
-        ``sensing``: the arm's observation is measured through these sensors (``None``: exact).
+        ``sensing``: the arm's observation is measured through these sensors (``None``: exact);
+        ``discs``: the obstacles, ``(k, 3)`` of ``(x, z, ρ)`` m, ``k <= 2`` (``None``: none; a link
+        touching one ends the episode, ``Status.CONTACT``).
         """
         self.q[i] = q
         self.qd[i] = qd
@@ -240,7 +248,8 @@ class Engine:
         self._place_controller(i, plant, controller, torque_factor, max_error, servo)
         self.reward[i] = self._no_reward if reward is None else reward
         self.totals[i] = self._fresh_totals
-        self._place_sensors(i, sensing)
+        place_sensors(self, i, sensing)
+        place_discs(self, i, discs)
         if self._kernels is not None:
             b, j = divmod(i, self._kernels.BLOCK)
             rows = (
@@ -251,6 +260,7 @@ class Engine:
                 self.reward,
                 self.adapt,
                 self.sense_rows,
+                self.obstacle_rows,
             )
             self._blk_view[b, :, j] = np.concatenate([r[i] for r in rows])
 
@@ -280,28 +290,6 @@ class Engine:
         if mode != self._modes[i] or self._mode is None:
             self._modes[i] = mode
             self._mode = None
-
-    def _place_sensors(self, i: int, sensing: Encoders | None) -> None:
-        """Arm ``i``'s sensing row and its sensors' state at the start (the counts of ``q``, the
-        filter settled at ``q̇``)."""
-        if sensing is None:
-            self.sense_rows[i] = 0.0
-            self.sensing_on[i] = False
-            self.sensor[i] = 0.0
-            return
-        if not isinstance(sensing, Encoders):
-            raise ValueError(f"sensing must be an Encoders or None, got {sensing!r}")
-        if sensing.latency_steps >= self.n_sub:
-            raise ValueError(
-                f"sensing.latency_steps must be below the {self.n_sub} control steps of a call, "
-                f"got {sensing.latency_steps}"
-            )
-        self.sense_rows[i] = sensing.row(self.dt)
-        self.sensing_on[i] = True
-        qm = sensing.quantise(self.q[i])
-        sv = self.sensor[i]
-        sv[SENSOR.count], sv[SENSOR.v] = qm, self.qd[i]
-        sv[SENSOR.q_meas], sv[SENSOR.v_meas], sv[SENSOR.t_meas] = qm, self.qd[i], 0.0
 
     @property
     def mode(self) -> int:
@@ -356,8 +344,8 @@ class Engine:
         c, chooser = self._kernels, self.kernel_threads
         threaded = chooser.pick()
         fn, name = (c.step_parallel, "step_parallel") if threaded else (c.step, "step")
-        sensing = bool(self.sensing_on.any())
-        args = (self._state, self.out, act, noise, self.n_sub, self.dt, kind, lp, mode, sensing)
+        sensing, obstacles = bool(self.sensing_on.any()), bool(self.obstacles_on.any())
+        args = (self._state, self.out, act, noise, self.n_sub, self.dt, kind, lp, mode, sensing, obstacles)
         warm = name in WARM
         if threaded:
             c.set_threads(chooser.threads)

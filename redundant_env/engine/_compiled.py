@@ -14,6 +14,10 @@ per control step, in this order (the order of :mod:`._numpy`, the reference):
    beyond ``max_error`` (``TRACKING``) ends it without integrating;
 4. RK4 with the torque held; a non-finite result keeps the previous state (``NONFINITE``); a
    joint outside the plant's limits ends it after the update (``JOINT_LIMIT``).
+(Before step 1, where an arm has obstacles, its clearance at the state is computed
+(:func:`_block_clearance`): in contact (``CONTACT``) it ends there, else the clearance
+barrier of the state is summed.)
+
 5. where an arm has sensors (``RedundantPuma-v2``), its encoders read the new state, the
    difference of the counts is filtered into the measured velocity, and the measurement the
    observation is computed at is kept at its latency (:func:`_block_sense`).
@@ -45,6 +49,7 @@ from ..layout import (
     METRIC_SUMS,
     METRICS,
     OBS_V2,
+    OBSTACLES,
     PARAMS,
     PATH,
     REWARD,
@@ -55,7 +60,9 @@ from ..layout import (
     Status,
     indices,
 )
+from ..robot.obstacles import CLEARANCE_CAP
 from ._adaptive import adaptive_control
+from ._clearance import clearance, obstacle_features
 from ._jit import ijit, pjit, prange, vjit
 from ._jit import set_threads as set_threads  # the engine sets the threaded kernel's width
 from ._loaders import BLOCK, ld_ctrl, ld_estimate, ld_params, ld_path, st_features
@@ -75,7 +82,7 @@ from ._scalar import (
 from .laws import anfis_speed, gradient_speed
 
 NP, NC, NT, NR, NM, NO = PARAMS.size, CTRL.size, PATH.size, REWARD.size, METRICS.size, OBS_V2.size
-NA, NX, NSE, NSN = ADAPT.size, CSTATE.size, SENSE.size, SENSOR.size
+NA, NX, NSE, NSN, NOB = ADAPT.size, CSTATE.size, SENSE.size, SENSOR.size, OBSTACLES.size
 # parameter rows of a block (stride BLOCK), kept by the engine between calls (:data:`PARAM_ROWS`)
 _BP = 0  # plant row
 _BMD = _BP + NP  # controller's model row
@@ -84,7 +91,8 @@ _BTK = _BC + NC  # path row
 _BRW = _BTK + NT  # reward row
 _BAD = _BRW + NR  # adaptation row (box and gains of the adaptive law)
 _BSE = _BAD + NA  # sensing row (layout.SENSE)
-PARAM_ROWS = _BSE + NSE
+_BOB = _BSE + NSE  # obstacle row (layout.OBSTACLES)
+PARAM_ROWS = _BOB + NOB
 # scratch rows of a block (stride BLOCK), per call
 _RQ = 0  # q (3)
 _RV = 3  # q̇ (3)
@@ -94,6 +102,7 @@ _RST = 8  # status: 0 running, > 0 ended in this call (a layout.Status code), -1
 #: the status codes as the rows hold them (floats; compile-time constants of the kernels)
 _ST_OK, _ST_TORQUE, _ST_TRACKING = float(Status.OK), float(Status.TORQUE), float(Status.TRACKING)
 _ST_NONFINITE, _ST_JOINT_LIMIT = float(Status.NONFINITE), float(Status.JOINT_LIMIT)
+_ST_CONTACT = float(Status.CONTACT)
 _INACTIVE = -1.0  # an arm this call does not run
 _RM = 9  # metric sums of this call
 _RPR = _RM + NM  # the last control step: τ (3), τ_cmd (3), x (2), x_d (2), h
@@ -127,12 +136,16 @@ _M_E, _M_E2, _M_EMAX, _M_H, _M_N = (
     METRICS.h_min,
     METRICS.steps,
 )
-_M_TD, _M_LIM, _M_EF = METRICS.tau_dyn_sq, METRICS.limit, METRICS.effort
+_M_TD, _M_LIM, _M_EF, _M_CL = METRICS.tau_dyn_sq, METRICS.limit, METRICS.effort, METRICS.clearance
 #: metric fields that add up over calls, and those that are maxima (h_min is the minimum)
 _SUMS = indices(METRICS, METRIC_SUMS)
 _MAXES = indices(METRICS, METRIC_MAXES)
 _W_H, _W_HS, _W_E, _W_T, _W_P = REWARD.w_h, REWARD.h_safe, REWARD.w_e, REWARD.w_tau, REWARD.penalty
 _W_D, _W_S, _W_SM, _W_L, _W_LS = REWARD.w_dyn, REWARD.w_s, REWARD.s_max, REWARD.w_lim, REWARD.lim_start
+_W_C, _W_CS = REWARD.w_clear, REWARD.clear_start
+_ON, _OCL = OBS_V2.start("n"), OBS_V2.start("clearance")  # the observation's n, its obstacle fields
+assert NO - _OCL == 8 and OBS_V2.names[-3:] == ("clearance", "n_grad_clearance", "discs")
+_CAP = CLEARANCE_CAP
 
 
 @vjit
@@ -375,6 +388,31 @@ def _law_speeds(W, Pb, nb, law, LP, S):
         W[(_RM + _M_EF) * B + j] += sm * sm
 
 
+@ijit
+def _discs(Pb, j):
+    """The obstacle row (:data:`~redundant_env.layout.OBSTACLES`) of arm ``j`` of a block."""
+    B = BLOCK
+    o = _BOB * B + j
+    return (Pb[o], Pb[o + B], Pb[o + 2 * B], Pb[o + 3 * B], Pb[o + 4 * B], Pb[o + 5 * B])
+
+
+@vjit
+def _block_clearance(W, Pb, nb):
+    """At the start of a control step: each running arm's clearance from its discs (the plant's
+    geometry); one in contact (``c <= 0``) ends (``CONTACT``), the others add the clearance
+    barrier ``(max(0, 1 − c / clear_start))²`` to their sum. Branch-free."""
+    B = BLOCK
+    for j in range(nb):
+        alive = W[_RST * B + j] == _ST_OK
+        C1, S1, C2, S2, C3, S3 = trig(W[_RQ * B + j], W[(_RQ + 1) * B + j], W[(_RQ + 2) * B + j])
+        c = clearance(C1, S1, C2, S2, C3, S3, ld_params(Pb, _BP * B + j), _discs(Pb, j))[0]
+        cs = Pb[(_BRW + _W_CS) * B + j]
+        u = max(1.0 - c / (cs if cs > 0.0 else 1.0), 0.0) if cs > 0.0 else 0.0
+        hit = alive & (c <= 0.0)
+        W[_RST * B + j] = _ST_CONTACT if hit else W[_RST * B + j]
+        W[(_RM + _M_CL) * B + j] += u * u if alive & (not hit) else 0.0
+
+
 @vjit
 def _block_sense(W, Pb, nb, dt, k, n_sub):
     """After control step ``k`` (of ``n_sub``): each arm's encoders read its state (quantised to
@@ -418,6 +456,23 @@ def _block_features(W, Pb, nb, rq, rv, rt):
         st_features(W, _ROB * B + j, f)
 
 
+@vjit
+def _block_obstacle_features(W, Pb, nb, rq):
+    """The observation's obstacle fields of the arms of a block at the angles in its rows
+    ``rq`` plus the noise rows, after :func:`_block_features` (it reads their ``n``); a pass of
+    its own so that the other fields' code is the same with obstacles or without."""
+    B = BLOCK
+    for j in range(nb):
+        f = obstacle_features(
+            W[rq * B + j] + W[_RNZ * B + j], W[(rq + 1) * B + j] + W[(_RNZ + 1) * B + j],
+            W[(rq + 2) * B + j] + W[(_RNZ + 2) * B + j], W[(_ROB + _ON) * B + j],
+            W[(_ROB + _ON + 1) * B + j], W[(_ROB + _ON + 2) * B + j], ld_params(Pb, _BMD * B + j),
+            _discs(Pb, j),
+        )  # fmt: skip
+        for k in range(8):
+            W[(_ROB + _OCL + k) * B + j] = f[k]
+
+
 _S_TAU, _S_PK, _S_TN, _S_SAT = (
     STEP.start("tau_mean_abs"),
     STEP.start("tau_cmd_peak"),
@@ -432,15 +487,15 @@ _S_E, _S_E2, _S_EMAX, _S_H, _S_N = (
     STEP.control_steps,
 )
 _S_R, _S_ST, _S_T, _S_S, _S_PR = STEP.reward, STEP.status, STEP.t, STEP.self_motion, STEP.start("tau")
-_S_TD, _S_LIM, _S_EF = STEP.tau_dyn_sq, STEP.limit, STEP.effort
+_S_TD, _S_LIM, _S_EF, _S_CL = STEP.tau_dyn_sq, STEP.limit, STEP.effort, STEP.clearance
 _S_RW, _N_RW = STEP.start(REWARD_TERMS[0]), len(REWARD_TERMS)
-assert indices(STEP, REWARD_TERMS) == tuple(range(_S_RW, _S_RW + _N_RW)) and _N_RW == 7
+assert indices(STEP, REWARD_TERMS) == tuple(range(_S_RW, _S_RW + _N_RW)) and _N_RW == 8
 
 
 @vjit
 def _advance_block(
     b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP, mode, cs,
-    sensor, sensing,
+    sensor, sensing, obstacles,
 ):  # fmt: skip
     """Advance the arms of block ``b`` (``nb <= BLOCK`` of them) through a scratch, then write
     their results, totals, controller states and observations. ``mode``: the torque law
@@ -469,7 +524,12 @@ def _advance_block(
             W[(_RX + k) * B + j] = cs[i, k]
         for k in range(NSN):
             W[(_RSN + k) * B + j] = sensor[i, k]
+        W[(_ROB + _OCL) * B + j] = _CAP  # the obstacle fields without obstacles: the cap, zeros
+        for k in range(1, 8):
+            W[(_ROB + _OCL + k) * B + j] = 0.0
     for ks in range(n_sub):
+        if obstacles:
+            _block_clearance(W, Pb, nb)
         if law != 0:
             _law_speeds(W, Pb, nb, law, LP, S)
         if mode == 0:
@@ -520,6 +580,7 @@ def _advance_block(
             o[_S_TD] = W[(_RM + _M_TD) * B + j] / nn
             o[_S_LIM] = W[(_RM + _M_LIM) * B + j] / nn
             o[_S_EF] = ef
+            o[_S_CL] = W[(_RM + _M_CL) * B + j] / nn
             # the reward's weighted terms (REWARD_TERMS), then their sum
             o[_S_RW] = Pb[r + _W_H * B] * min(hmin / Pb[r + _W_HS * B], 1.0)
             o[_S_RW + 1] = -Pb[r + _W_E * B] * (math.sqrt(o[_S_E2]) * 1e3)
@@ -528,6 +589,7 @@ def _advance_block(
             o[_S_RW + 4] = -Pb[r + _W_D * B] * o[_S_TD]
             o[_S_RW + 5] = -Pb[r + _W_S * B] * ef
             o[_S_RW + 6] = -Pb[r + _W_L * B] * o[_S_LIM]
+            o[_S_RW + 7] = -Pb[r + _W_C * B] * o[_S_CL]
             rw = 0.0
             for k in range(_N_RW):
                 rw += o[_S_RW + k]
@@ -553,6 +615,8 @@ def _advance_block(
         _block_features(W, Pb, nb, _SN_QM, _SN_VM, _SN_TM)
     else:
         _block_features(W, Pb, nb, _RQ, _RV, _RT)
+    if obstacles:
+        _block_obstacle_features(W, Pb, nb, _SN_QM if sensing else _RQ)
     for j in range(nb):
         ob = obs[i0 + j]
         for k in range(NO):
@@ -583,25 +647,26 @@ class StepState(NamedTuple):
 
 
 @vjit
-def step(S, out, active, noise, n_sub, dt, law, LP, mode, sensing):
+def step(S, out, active, noise, n_sub, dt, law, LP, mode, sensing, obstacles):
     """Advance every ``active`` arm of the state ``S`` (:class:`StepState`) by up to ``n_sub``
     control steps of ``dt`` s, in place; write ``out`` (:data:`STEP` rows), the status of the
     active arms and every arm's observation. ``noise``: the observation's measurement noise
     ``(n, 6)``; ``law``, ``LP``: a packed self-motion law (0: the speeds ``S.s``); ``mode``: the
     torque law (:class:`~redundant_env.layout.ControlMode`); ``sensing``: some arm measures
-    through its sensors (:func:`_block_sense`; the observation is then the measured state's)."""
+    through its sensors (:func:`_block_sense`; the observation is then the measured state's);
+    ``obstacles``: some arm has obstacles (:func:`_block_clearance`)."""
     q, qd, t, s, blk, scale, totals, obs, status, cs, sensor = S
     n = q.shape[0]
     for b in range((n + BLOCK - 1) // BLOCK):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
             b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP,
-            mode, cs, sensor, sensing,
+            mode, cs, sensor, sensing, obstacles,
         )  # fmt: skip
 
 
 @pjit
-def step_parallel(S, out, active, noise, n_sub, dt, law, LP, mode, sensing):
+def step_parallel(S, out, active, noise, n_sub, dt, law, LP, mode, sensing, obstacles):
     """:func:`step` with the blocks spread over threads (worth it from a few blocks)."""
     q, qd, t, s, blk, scale, totals, obs, status, cs, sensor = S
     n = q.shape[0]
@@ -609,7 +674,7 @@ def step_parallel(S, out, active, noise, n_sub, dt, law, LP, mode, sensing):
         nb = min(BLOCK, n - b * BLOCK)
         _advance_block(
             b, nb, q, qd, t, s, blk, n_sub, dt, active, noise, scale, totals, out, obs, status, law, LP,
-            mode, cs, sensor, sensing,
+            mode, cs, sensor, sensing, obstacles,
         )  # fmt: skip
 
 
@@ -624,8 +689,17 @@ def observe(q, qd, t, blk, scale, obs):
             ld_params(Pb, _BMD * B + j), ld_ctrl(Pb, _BC * B + j),
         )  # fmt: skip
         ob = obs[i]
-        for k in range(NO):
+        for k in range(_OCL):
             ob[k] = f[k] * scale[k]
+    for i in range(q.shape[0]):  # the obstacle fields, in a loop of their own (see above)
+        Pb, j = blk[i // B], i % B
+        ob = obs[i]
+        f = obstacle_features(
+            q[i, 0], q[i, 1], q[i, 2], ob[_ON], ob[_ON + 1], ob[_ON + 2], ld_params(Pb, _BMD * B + j),
+            _discs(Pb, j),
+        )  # fmt: skip
+        for k in range(8):
+            ob[_OCL + k] = f[k] * scale[_OCL + k]
 
 
 @ijit

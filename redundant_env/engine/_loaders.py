@@ -10,7 +10,9 @@ __all__ = ["BLOCK", "ld_ctrl", "ld_estimate", "ld_params", "ld_path", "st_featur
 #: Arms per block (:data:`redundant_env.engine.codegen.BLOCK`).
 BLOCK = 32
 
-if (PARAMS.size, CTRL.size, PATH.size, CSTATE.width("theta"), OBS_V2.size) != (29, 21, 16, 11, 34):
+if (
+    PARAMS.size, CTRL.size, PATH.size, CSTATE.width("theta"), OBS_V2.start("clearance")
+) != (29, 21, 16, 11, 34):
     raise ImportError("the layouts changed: run python -m redundant_env.engine.codegen")
 
 
@@ -66,8 +68,9 @@ def ld_estimate(W, o):
 
 @ijit
 def st_features(W, o, f):
-    """Write the observation features ``f`` (:data:`OBS_V2`, SI units) into block scratch
-    column ``o`` (stride :data:`BLOCK`), ``OBS_V2.size`` = 34 slots."""
+    """Write the observation features ``f`` (:data:`OBS_V2` up to its obstacle fields, SI
+    units) into block scratch column ``o`` (stride :data:`BLOCK`),
+    ``OBS_V2.start("clearance")`` = 34 slots."""
     b = BLOCK
     W[o + 0 * b] = f[0]
     W[o + 1 * b] = f[1]

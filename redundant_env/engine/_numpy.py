@@ -29,6 +29,7 @@ from ..layout import (
 )
 from ..robot.dynamics import forward_dynamics, gravity_torque
 from ..robot.kinematics import jacobian, kinematic_state, pseudo_inverse
+from ..robot.obstacles import MAX_DISCS, clearance
 from ..robot.params import PumaParams
 from .paths import evaluate, phase
 
@@ -69,8 +70,7 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: SelfMotionLa
     """Advance the active arms of ``eng`` by ``eng.n_sub`` control steps (see :mod:`._compiled`
     for the order of the checks); write ``eng.out``, ``eng.obs``, the totals and the status.
     ``law``: a self-motion law evaluated at every control step (``None``: the speeds)."""
-    dt = eng.dt
-    eng.out[~active] = 0.0
+    dt, eng.out[~active] = eng.dt, 0.0
     eng.out[~active, STEP.t] = eng.t[~active]
     for servo, idx in _groups(eng, active):
         plant, ctrl = eng.plants[idx[0]], eng.controllers[idx[0]]
@@ -90,6 +90,7 @@ def step(eng: Engine, active: NDArray[np.bool_], noise: Array, law: SelfMotionLa
         st = np.zeros(len(idx), dtype=np.int64)
         alive = np.ones(len(idx), dtype=bool)
         for _ in range(eng.n_sub):
+            _contact(eng, idx, q, plant, st, alive, m)  # with obstacles: contact ends an arm
             a = np.flatnonzero(alive)
             if a.size == 0:
                 break
@@ -170,6 +171,31 @@ def _sense(
         sv[take, SENSOR.v_meas] = np.where(on[:, None], vf, qd)[take]
         sv[take, SENSOR.t_meas] = t[take]
     eng.sensor[idx] = sv
+
+
+def _contact(
+    eng: Engine,
+    idx: NDArray[np.intp],
+    q: Array,
+    plant: PumaParams,
+    st: NDArray[np.int64],
+    alive: NDArray[np.bool_],
+    m: Array,
+) -> None:
+    """The compiled ``_block_clearance`` for the running arms of ``idx`` (their ``q``): contact
+    ends an arm (``CONTACT``), the others add the clearance barrier to their sum (none without
+    obstacles)."""
+    a = np.flatnonzero(alive)
+    if a.size == 0 or not eng.obstacles_on.any():
+        return
+    discs = eng.obstacle_rows[idx[a]].reshape(-1, MAX_DISCS, 3)
+    c = clearance(q[a], discs, plant)[0]
+    cs = eng.reward[idx[a], REWARD.clear_start]
+    u = np.where(cs > 0.0, np.maximum(1.0 - c / np.where(cs > 0.0, cs, 1.0), 0.0), 0.0)
+    hit = c <= 0.0
+    st[a[hit]] = Status.CONTACT
+    alive[a[hit]] = False
+    m[a[~hit], METRICS.clearance] += (u * u)[~hit]
 
 
 def _groups(eng: Engine, active: NDArray[np.bool_]) -> list[tuple[bool, NDArray[np.intp]]]:
@@ -270,6 +296,7 @@ def _results(
     o[:, STEP.tau_dyn_sq] = m[:, METRICS.tau_dyn_sq] / nn
     o[:, STEP.limit] = m[:, METRICS.limit] / nn
     o[:, STEP.effort] = ef
+    o[:, STEP.clearance] = m[:, METRICS.clearance] / nn
     terms = (  # the reward's weighted terms (REWARD_TERMS), then their sum
         R[:, REWARD.w_h] * np.minimum(h_min / R[:, REWARD.h_safe], 1.0),
         -R[:, REWARD.w_e] * (np.sqrt(o[:, STEP.e_sq_mean]) * 1e3),
@@ -278,6 +305,7 @@ def _results(
         -R[:, REWARD.w_dyn] * o[:, STEP.tau_dyn_sq],
         -R[:, REWARD.w_s] * ef,
         -R[:, REWARD.w_lim] * o[:, STEP.limit],
+        -R[:, REWARD.w_clear] * o[:, STEP.clearance],
     )
     rw = np.zeros(len(idx))
     for name, term in zip(REWARD_TERMS, terms, strict=True):
@@ -329,6 +357,11 @@ def features(eng: Engine, q: Array, qd: Array, t: Array | None = None) -> Array:
         for k in range(PREVIEW_STEPS):
             ahead = evaluate(eng.path[idx], t[idx] + (k + 1.0) * PREVIEW_DT)[0]
             o[:, OBS.preview.start + 2 * k : OBS.preview.start + 2 * k + 2] = ahead
+        discs = eng.obstacle_rows[idx]
+        c, grad = clearance(q[idx], discs.reshape(-1, MAX_DISCS, 3), model)
+        o[:, OBS.clearance] = c
+        o[:, OBS.n_grad_clearance] = np.einsum("ki,ki->k", st.n, grad)
+        o[:, OBS.discs] = discs
         out[idx] = o
     return out * eng.obs_scale
 

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from ..control.base import TrackingLaw
 from ..layout import ADAPT, CTRL, PARAMS, REWARD
+from ..robot.obstacles import CLEARANCE_START
 from ..robot.params import PumaParams
 
 __all__ = [
@@ -72,19 +73,26 @@ def pack_reward(
     s_max: float = 1.0,
     w_lim: float = 0.0,
     lim_start: float = 0.5,
+    w_clear: float = 0.0,
+    clear_start: float = CLEARANCE_START,
 ) -> Array:
     """The :data:`~redundant_env.layout.REWARD` row (all zero weights: reward 0).
 
     Per engine call the reward is ``w_h min(h_min / h_safe, 1) − w_e RMS|e| / 1 mm − w_τ
     mean Σ(τ/τmax)²/3 − penalty · ended − w_dyn mean Σ((τ − g)/τmax)²/3 − w_s (s / s_max)²
-    − w_lim mean barrier``; the barrier of a joint is ``(max(0, |u| − lim_start) / (1 −
-    lim_start))²`` with ``u`` its position in its range (−1 … 1).
+    − w_lim mean barrier − w_clear mean clearance barrier``; the barrier of a joint is
+    ``(max(0, |u| − lim_start) / (1 − lim_start))²`` with ``u`` its position in its range
+    (−1 … 1), the clearance barrier ``(max(0, 1 − c / clear_start))²`` with ``c`` the links'
+    clearance from the obstacles (m; :mod:`redundant_env.robot.obstacles`).
     """
     if not (s_max > 0.0 and 0.0 <= lim_start < 1.0):
         raise ValueError(f"s_max must be > 0 rad/s and lim_start in [0, 1), got {s_max!r}, {lim_start!r}")
+    if not clear_start > 0.0:
+        raise ValueError(f"clear_start must be > 0 m, got {clear_start!r}")
     row = np.zeros(REWARD.size)
     row[REWARD.w_h], row[REWARD.h_safe], row[REWARD.w_e] = w_h, h_safe, w_e
     row[REWARD.w_tau], row[REWARD.penalty] = w_tau, penalty
     row[REWARD.w_dyn], row[REWARD.w_s], row[REWARD.s_max] = w_dyn, w_s, s_max
     row[REWARD.w_lim], row[REWARD.lim_start] = w_lim, lim_start
+    row[REWARD.w_clear], row[REWARD.clear_start] = w_clear, clear_start
     return row

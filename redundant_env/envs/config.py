@@ -24,6 +24,7 @@ from ..control.base import TrackingLaw
 from ..engine.threads import check_threads
 from ..layout import MAX_SELF_MOTION_SPEED
 from ..options import Interval, Option
+from ..robot.obstacles import CLEARANCE_START
 from ..robot.params import PUMA560_JOINT_LIMITS, PumaParams
 from ..robot.sensors import Encoders
 from ..tasks.circle import TaskConfig
@@ -85,6 +86,9 @@ class EnvConfig:
     encoder_counts: float = math.inf
     velocity_cutoff_hz: float = math.inf
     sensor_latency: int = 0
+    obstacles: bool = False
+    reward_clearance: float = 0.0
+    clearance_margin: float = CLEARANCE_START
     version: int = 0
     #: the registered laws' own options (:func:`redundant_env.control.laws.law_options`) as
     #: ``(name, value)`` pairs; read them as attributes (``config.ki``) or by :meth:`law_values`
@@ -98,6 +102,9 @@ class EnvConfig:
         if not isinstance(self.perturbed, (bool, np.bool_)):
             raise ValueError(f"perturbed must be a bool, got {self.perturbed!r}")
         set_(self, "perturbed", bool(self.perturbed))
+        if not isinstance(self.obstacles, (bool, np.bool_)):
+            raise ValueError(f"obstacles must be a bool, got {self.obstacles!r}")
+        set_(self, "obstacles", bool(self.obstacles))
         law = laws.get(self.controller)  # ValueError naming the registered laws
         for name, allowed in (("task", TASKS), ("backend", BACKENDS)):
             v = getattr(self, name)

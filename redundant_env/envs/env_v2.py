@@ -21,9 +21,13 @@ As v1: `Box(-1, 1, (1,), float32)`, the self-motion speed `s = a · max_self_mot
 (8 rad/s) along the unit null-space direction `n(q)`, held for 10 ms.
 
 ## Observation Space
-`Box(low, high, (34,), float32)`: v1's 24 fields at the same indices and in the same units, then
+`Box(low, high, (42,), float32)`: v1's 24 fields at the same indices and in the same units, then
 the path preview: the desired tool point 0.1, 0.2, … 0.5 s ahead, in metres from the shoulder,
-so that a feedback policy can plan ahead as the privileged rows do. The fields are named in
+so that a feedback policy can plan ahead as the privileged rows do; then the obstacles (the
+variant below; without it they read 0.3, 0 and zeros): the links' clearance `c` from the nearest
+disc, `n · ∇c` (what a unit of self-motion gains in clearance, the quantity a null-space
+obstacle-avoidance law of Maciejewski & Klein (1985) acts on) and the discs themselves, so that
+a policy can see an obstacle before its gradient reaches it. The fields are named in
 `redundant_env.layout.OBS_V2`:
 
 {observation_table}
@@ -41,7 +45,23 @@ tracking controller itself runs on the exact state: it stands for the robot's ow
 state of v1).
 
 ## Rewards
-As v1 (`RedundantPuma-v1`'s five terms and weights), computed from the true state.
+As v1 (`RedundantPuma-v1`'s five terms and weights), computed from the true state, plus a
+sixth that is zero without obstacles: `−reward_clearance · mean (max(0, 1 − c / clearance_margin))²`
+(`info["reward_clearance"]`; weight 1, margin 5 cm): a barrier that starts 5 cm from a disc and
+reaches 1 at contact, the clearance counterpart of v1's joint-limit barrier, so that a plan is
+paid for keeping its distance and not only for avoiding contact.
+
+## Obstacle variant
+`obstacles=True`: one or two static discs in the arm's plane per task
+(`redundant_env.tasks.obstacles`), each placed against the configuration the start branch
+would hold at a drawn time in [2, 11] s (holding the start branch's static maximum would hit
+it), at least 1.5 cm from the tool's path and clear of the start. The links are capsules of
+2 cm radius about the segments shoulder–elbow, elbow–wrist and wrist–tool. Only tasks whose
+placement admits a collision-free plan (checked by the DP over collision-free configurations
+of both branches) are in the table built once
+(`python -m redundant_env.tasks.obstacles`): the first 60 test and 32 train tasks of the
+suite, less any that found no such placement; a reset draws among them (`task_seed` must be
+one of them).
 
 ## Starting State
 As v1, on the v2 task of a seed of the split (`split="train"`: seeds {train}; `"test"`: {test},
@@ -51,10 +71,11 @@ counts of `q_start`, the filter at `q̇_start`). `perturbed=True` as on v1.
 
 ## Episode End
 As v1: terminated on a torque or tracking-error bound, a non-finite state or a joint leaving its
-range (`info["termination"]`); truncated after 1,200 steps (12 s).
+range (`info["termination"]`); in the obstacle variant also on contact (`"contact"`: a link's
+clearance at or below 0 at the start of a control step); truncated after 1,200 steps (12 s).
 
 ## Info
-As v1.
+As v1, plus `clearance` (the mean clearance barrier of the step) and `reward_clearance`.
 """
 
 from __future__ import annotations
@@ -71,7 +92,7 @@ __all__ = ["RedundantPumaV2Env", "RedundantPumaV2VectorEnv"]
 _VERSIONS = (
     "## Version History\n"
     "* v2 (redundant-puma 0.8.0): tasks placed so that the elbow branch is a decision, the `drift`\n"
-    "  family, the path preview, real sensing by default.\n"
+    "  family, the path preview, real sensing by default, the obstacle variant.\n"
     "* v1: the benchmark suite (see `RedundantPuma-v1`).\n"
     "* v0: the paper's task (see `RedundantPuma-v0`).\n"
 )

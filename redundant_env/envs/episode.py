@@ -15,6 +15,7 @@ from ..control.base import NO_KERNEL
 from ..engine import Engine, pack_reward
 from ..layout import H_MAX, METRICS, OBS, REASONS, STEP, Layout
 from ..robot.kinematics import as_real_array
+from ..robot.obstacles import CLEARANCE_CAP
 from ..tasks.circle import TaskSetup
 from .config import EnvConfig
 from .spec import INFO_FIELDS, V1_INFO_FIELDS
@@ -94,7 +95,7 @@ def info(
 
 
 def obs_space(layout: Layout = OBS) -> spaces.Box:
-    """The observation space of ``layout`` (:data:`OBS` or :data:`OBS_V1`): exact bounds where a
+    """The observation space of ``layout`` (:data:`OBS`, ``OBS_V1``, ``OBS_V2``): exact bounds where a
     feature is bounded, else infinite (``q_range`` is ±1 at the limits but passes them on the
     step that ends an episode there)."""
     high = np.full(layout.size, np.inf, dtype=np.float32)  # the preview (m) too: any path
@@ -102,6 +103,8 @@ def obs_space(layout: Layout = OBS) -> spaces.Box:
         high[f] = 1.0
     low = -high
     low[OBS.h] = 0.0
+    if "clearance" in layout.names:  # v2: at most the cap (below 0 only on the step of a contact)
+        high[layout.clearance] = CLEARANCE_CAP
     return spaces.Box(low, high, dtype=np.float32)
 
 
@@ -176,6 +179,8 @@ class EpisodeCore:
             cfg.max_self_motion_speed,
             cfg.reward_joint_limits,
             cfg.limit_margin,
+            cfg.reward_clearance,
+            cfg.clearance_margin,
         )
         self.noisy = cfg.obs_noise_q > 0.0 or cfg.obs_noise_qd > 0.0
         #: the sensors the observation is measured through (``None``: the exact state)
@@ -237,6 +242,7 @@ class EpisodeCore:
         self.engine.place(
             i, setup.q_start, setup.qd_start, setup.task, drawn.plant, self.controller,
             c.torque_limit_factor, c.max_tracking_error, self.reward, sensing=self.sensors,
+            discs=drawn.discs,
         )  # fmt: skip
         return setup
 

@@ -44,6 +44,8 @@ RANGES: dict[str, Interval] = {
     "path_speed": Interval(0.25, 4.0),
     "encoder_counts": Interval(16.0, 1e12, allow_inf=True),
     "velocity_cutoff_hz": Interval(0.1, 1e5, allow_inf=True),
+    "reward_clearance": Interval(0.0, 1e6),
+    "clearance_margin": Interval(0.0, 0.3, lo_open=True),
 }
 
 
@@ -116,4 +118,7 @@ DOCS: dict[str, tuple[str, str, str]] = {
         "int in [0, `frame_skip`)",
         "the observation is the measurement this many control steps before the agent step's end",
     ),
+    "obstacles": ("", "bool", "the obstacle variant: discs in the arm's plane, contact ends the episode"),
+    "reward_clearance": ("", "", "weight of the clearance barrier (0 without obstacles)"),
+    "clearance_margin": ("m", "", "the clearance at which the clearance barrier starts"),
 }

@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..layout import OBS, OBS_V1, OBS_V2, REWARD_TERMS, STEP, Layout
+from ..layout import OBS, OBS_V1, OBS_V2, REWARD_TERMS, REWARD_TERMS_V1, STEP, Layout
 from ..robot.params import PumaParams
 from ..tasks.sources import PaperCircle, RandomCircles, SuiteTasks, TaskSource
 from ..tasks.suite import JOINT_LIMITS as SUITE_JOINT_LIMITS
@@ -24,11 +24,11 @@ from ..tasks.suite_table import V2_SUITE
 #: specs: typed here by what a task source reads of it)
 EnvConfig = Any
 
-__all__ = ["INFO_FIELDS", "SPECS", "V0", "V1", "V1_INFO_FIELDS", "V2", "EnvSpec", "spec"]
+__all__ = ["INFO_FIELDS", "SPECS", "V0", "V1", "V1_INFO_FIELDS", "V2", "V2_INFO_FIELDS", "EnvSpec", "spec"]
 
 #: ``info`` keys, each the :data:`~redundant_env.layout.STEP` field of the same name, and its
 #: type (plus ``termination``, the reason's text, and ``is_success``); among them the reward's
-#: weighted terms (:data:`~redundant_env.layout.REWARD_TERMS`, as Reacher-v5's ``reward_dist``
+#: weighted terms (:data:`~redundant_env.layout.REWARD_TERMS_V1`, as Reacher-v5's ``reward_dist``
 #: and ``reward_ctrl``): the step's reward is their sum.
 INFO_FIELDS: dict[str, type] = {
     "tau_mean_abs": float,
@@ -42,11 +42,14 @@ INFO_FIELDS: dict[str, type] = {
     "control_steps": int,
     "self_motion": float,
     "t": float,
-    **dict.fromkeys(REWARD_TERMS, float),
+    **dict.fromkeys(REWARD_TERMS_V1, float),
 }
 #: v1's ``info`` keys: v0's and the means of the score's terms over the step.
 V1_INFO_FIELDS: dict[str, type] = {**INFO_FIELDS, "tau_dyn_sq": float, "limit": float, "effort": float}
-assert all(hasattr(STEP, k) for k in V1_INFO_FIELDS)
+#: v2's: v1's, the mean clearance barrier and its weighted term (0 without obstacles).
+V2_INFO_FIELDS: dict[str, type] = {**V1_INFO_FIELDS, "clearance": float, "reward_clearance": float}
+assert all(hasattr(STEP, k) for k in V2_INFO_FIELDS)
+assert set(REWARD_TERMS) - set(REWARD_TERMS_V1) == {"reward_clearance"}
 
 
 @dataclass(frozen=True)
@@ -172,21 +175,39 @@ V1 = EnvSpec(
 
 
 def _v2_source(cfg: EnvConfig, model: PumaParams, plant: PumaParams) -> TaskSource:
-    """v2's suite (:mod:`redundant_env.tasks.suite_v2`), as v1's."""
-    return SuiteTasks(cfg.split, cfg.perturbed, model, plant, cfg.backend, cfg.path_speed, V2_SUITE)
+    """v2's suite (:mod:`redundant_env.tasks.suite_v2`), as v1's; with ``obstacles``, the
+    suite's obstacle tasks (:mod:`redundant_env.tasks.obstacles`)."""
+    return SuiteTasks(
+        cfg.split, cfg.perturbed, model, plant, cfg.backend, cfg.path_speed, V2_SUITE, cfg.obstacles
+    )
 
 
 #: ``RedundantPuma-v2``: the branch suite with real sensing (``redundant_env.envs.env_v2``): v1's
 #: options and defaults, the sensing options, on by default (:mod:`redundant_env.robot.sensors`),
-#: and the path preview in the observation.
+#: the path preview and the obstacle fields in the observation, and the obstacle variant
+#: (``obstacles=True``: discs, contact, the clearance barrier weighted 1).
 V2 = EnvSpec(
     version=2,
     id="RedundantPuma-v2",
     max_episode_steps=1200,
     obs=OBS_V2,
-    info_fields=V1_INFO_FIELDS,
-    only=(*V1.only, "encoder_counts", "velocity_cutoff_hz", "sensor_latency"),
-    defaults={**V1.defaults, "encoder_counts": 2.0**16, "velocity_cutoff_hz": 50.0, "sensor_latency": 2},
+    info_fields=V2_INFO_FIELDS,
+    only=(
+        *V1.only,
+        "encoder_counts",
+        "velocity_cutoff_hz",
+        "sensor_latency",
+        "obstacles",
+        "reward_clearance",
+        "clearance_margin",
+    ),
+    defaults={
+        **V1.defaults,
+        "encoder_counts": 2.0**16,
+        "velocity_cutoff_hz": 50.0,
+        "sensor_latency": 2,
+        "reward_clearance": 1.0,
+    },
     success_min_h_fraction=0.05,
     source=_v2_source,
     seeded_tasks=True,

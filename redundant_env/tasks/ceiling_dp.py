@@ -10,7 +10,10 @@ moves), with the score's terms as the reward defines them for a tool on the path
 * the self-motion it took, ``s = n · Δq / Δt`` (``n`` the unit null-space direction: with exact
   tracking the null-space speed is ``n · q̇``), at most ``s_max`` (8 rad/s), charged the effort
   term ``(s / s_max)²``;
-* the configurations within the joint ranges (the env ends an episode at a limit).
+* the configurations within the joint ranges (the env ends an episode at a limit);
+* with obstacles (``discs``, v2's obstacle variant), the collision-free configurations only
+  (clearance ``> 0``, :mod:`redundant_env.robot.obstacles`), each charged the score's
+  clearance barrier.
 
 The tracking and torque terms are costs the plan does not charge, and the step's value is taken
 at its end rather than its smallest ``h``: the ceiling is a reference of what the kinematics
@@ -28,11 +31,12 @@ from numpy.typing import NDArray
 
 from ..engine.backend import HAVE_NUMBA
 from ..layout import H_MAX, MAX_SELF_MOTION_SPEED
+from ..robot.obstacles import CLEARANCE_START, MAX_DISCS, clearance, clearance_barrier
 from ..robot.params import PumaParams
 from .ceiling import _GEO, _HI, _LO, _WRAPS, _h, _joints, _wrist, null_direction
 from .suite import make_suite_setup, sample_task
 
-__all__ = ["FOLD_GRID", "branch_switches", "dp_ceiling", "dp_plan"]
+__all__ = ["FOLD_GRID", "branch_switches", "dp_ceiling", "dp_plan", "obstacle_values"]
 
 Array = NDArray[np.float64]
 #: The grid of ``φ`` of the two-branch DP (``folds=True``): near the fold ``θ3 − β`` changes
@@ -58,6 +62,21 @@ def _layers(x: Array, phi: Array, margin: float) -> tuple[Array, Array, Array, N
     ok = np.all((qw >= _LO) & (qw <= _HI), axis=-1) & reach[:, :, None]
     value = np.where(ok, h[:, :, None] - np.mean(d * d, axis=-1), -np.inf)
     return q, n, value, reach
+
+
+def obstacle_values(
+    q: Array, value: Array, discs: Array, start: float = CLEARANCE_START, weight: float = 1.0, chunk: int = 64
+) -> Array:
+    """``value`` (``(T, 2, 3, G)``) of the configurations ``q`` (``(T, 2, G, 3)``) less ``weight``
+    times the clearance barrier from ``discs`` (``(MAX_DISCS, 3)``), ``-inf`` where a link
+    touches one (clearance ``<= 0``); computed ``chunk`` instants at a time."""
+    out = np.array(value, dtype=float)
+    d = np.asarray(discs, dtype=float).reshape(MAX_DISCS, 3)
+    for a in range(0, len(q), chunk):
+        c = clearance(q[a : a + chunk], d)[0]  # (t, 2, G)
+        pen = np.where(c > 0.0, weight * clearance_barrier(c, start), np.inf)
+        out[a : a + chunk] -= pen[:, :, None, :]
+    return out
 
 
 def dp_ceiling(
@@ -87,15 +106,18 @@ def dp_plan(
     grid: int = 720,
     s_max: float = MAX_SELF_MOTION_SPEED,
     folds: bool = False,
+    discs: Array | None = None,
 ) -> tuple[float, Array]:
     """The DP's best plan along the tool points ``x`` (``(T + 1, 2)``, m, one an agent step of
     ``agent_dt`` s apart) from ``q_start``: its value and its configurations ``(T + 1, 3)``
     (rad, ``θ5`` in its range), the first ``q_start``'s cell (compiled; numba needed).
     ``folds``: the plan may change elbow branch where the branches meet (the fold, elbow
-    straight; :func:`._ceiling_kernel.viterbi`); otherwise it keeps ``q_start``'s."""
+    straight; :func:`._ceiling_kernel.viterbi`); otherwise it keeps ``q_start``'s. ``discs``:
+    obstacles (:func:`obstacle_values`); the value is ``-inf`` where no collision-free plan
+    exists (the plan is then meaningless)."""
     q0 = np.asarray(q_start, float)
     value, back, (q, e, w_last, g_last) = _recursion(
-        x, q0, agent_dt, grid=grid, s_max=s_max, plan=True, folds=folds
+        x, q0, agent_dt, grid=grid, s_max=s_max, plan=True, folds=folds, discs=discs
     )
     plan = np.empty((len(x), 3))
     g, w = g_last, w_last
@@ -127,6 +149,7 @@ def _recursion(
     band_factor: float = 1.0,
     plan: bool = False,
     folds: bool = False,
+    discs: Array | None = None,
 ) -> Any:
     """The recursion over the tool points ``x`` from ``q0``: its best value, and with ``plan``
     the back-pointers and ``(q, elbow, representative, cell)`` of the best end; ``folds``: moves
@@ -138,6 +161,8 @@ def _recursion(
         q, n, value = layers(np.ascontiguousarray(x), phi, margin, _WRAPS, _GEO, _LO, _HI, H_MAX)
     else:
         q, n, value, _ = _layers(x, phi, margin)
+    if discs is not None:
+        value = obstacle_values(q, value, discs)
     steps = len(x) - 1
     # the start: its cell, elbow and representative of θ5
     g0 = int(np.argmin(np.abs((phi - q0.sum() + math.pi) % (2 * math.pi) - math.pi)))

@@ -21,7 +21,7 @@ from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..robot.params import PumaParams
 from .circle import TaskConfig, TaskSetup, make_task
@@ -47,6 +47,8 @@ class Drawn(NamedTuple):
     setup: TaskSetup
     plant: PumaParams
     seed: int = -1
+    #: the obstacles, ``(k, 3)`` discs ``(x, z, ρ)`` m (``None``: none)
+    discs: NDArray[np.float64] | None = None
 
 
 def perturb(plant: PumaParams, mass_factors: ArrayLike, payload: float) -> PumaParams:
@@ -165,7 +167,9 @@ class SuiteTasks(TaskSource):
     a seed of ``split`` (its splits, e.g. :data:`~redundant_env.tasks.suite.SPLITS`), drawn from
     the generator or given; with ``perturbed``, the plant perturbation drawn from the same seed
     (:func:`perturb`); with ``speed`` other than 1, every path run that many times faster
-    (:func:`~redundant_env.tasks.suite.faster`: the same curve, its start traced again)."""
+    (:func:`~redundant_env.tasks.suite.faster`: the same curve, its start traced again); with
+    ``obstacles``, the task's discs of the obstacle table (:mod:`redundant_env.tasks.obstacles`:
+    only its seeds)."""
 
     def __init__(
         self,
@@ -176,11 +180,19 @@ class SuiteTasks(TaskSource):
         backend: str = "auto",
         speed: float = 1.0,
         suite: Suite = V1_SUITE,
+        obstacles: bool = False,
     ) -> None:
         if split not in suite.splits:
             raise ValueError(f"split must be one of {list(suite.splits)}, got {split!r}")
         super().__init__(model, plant, backend)
         self.split, self.perturbed, self.speed, self.suite = split, bool(perturbed), float(speed), suite
+        #: the obstacle tasks of the split by seed (empty without obstacles)
+        self.discs: dict[int, np.ndarray] = {}
+        if obstacles:
+            from .obstacles import load_obstacles
+
+            lo, hi = suite.splits[split]
+            self.discs = {k: v for k, v in load_obstacles().items() if lo <= k < hi}
 
     def check_seed(self, seed: object, name: str = "task_seed") -> int:
         lo, hi = self.suite.splits[self.split]
@@ -190,10 +202,19 @@ class SuiteTasks(TaskSource):
             or not lo <= seed < hi
         ):
             raise ValueError(f"{name} must be an int in [{lo}, {hi}) for split={self.split!r}, got {seed!r}")
+        if self.discs and int(seed) not in self.discs:
+            known = sorted(self.discs)
+            raise ValueError(
+                f"{name} must be one of the {len(known)} obstacle tasks of split={self.split!r} "
+                f"({known[0]} … {known[-1]}, redundant_env/data/v2_obstacles.npz), got {seed!r}"
+            )
         return int(seed)
 
     def draw(self, rng: np.random.Generator, seed: int | None = None) -> Drawn:
-        if seed is None:
+        if seed is None and self.discs:
+            keys = sorted(self.discs)
+            seed = keys[int(rng.integers(len(keys)))]
+        elif seed is None:
             lo, hi = self.suite.splits[self.split]
             seed = int(lo + rng.integers(hi - lo))
         else:
@@ -202,4 +223,5 @@ class SuiteTasks(TaskSource):
         if self.speed != 1.0:
             task = faster(task, self.speed)
             setup = make_suite_setup(task, self.model, self.backend)
-        return Drawn(setup, perturb(self.plant, task.mass_factors, task.payload), seed)
+        discs = self.discs.get(seed) if self.discs else None
+        return Drawn(setup, perturb(self.plant, task.mass_factors, task.payload), seed, discs)
