@@ -46,7 +46,14 @@ def test_shared_values_have_one_source():
     assert policies.AnalyticGradientPolicy().alpha == demo.DEFAULT_ALPHA == L.ANALYTIC_ALPHA
     assert policies.DampedLeastSquaresPolicy().env_kwargs["dls_lambda_max"] == c.dls_lambda_max
     assert policies.S_MAX == c.max_self_motion_speed
-    assert [L.REASONS[s] for s in L.Status] == ["", "torque", "tracking", "non-finite", "joint limit", "contact"]
+    assert [L.REASONS[s] for s in L.Status] == [
+        "",
+        "torque",
+        "tracking",
+        "non-finite",
+        "joint limit",
+        "contact",
+    ]
 
 
 def _run(code: str) -> subprocess.CompletedProcess[str]:

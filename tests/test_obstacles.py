@@ -202,3 +202,40 @@ def test_the_clearance_rows():
         ClearancePushPolicy().act(obs[:, :24])
     with pytest.raises(ValueError, match="kappa"):
         ClearanceGradientPolicy(kappa=-1.0)
+
+
+def test_the_obstacle_settings_are_the_best_of_the_committed_sweep():
+    import json
+    from pathlib import Path
+
+    from baselines.scoring.v2_obstacles import GRIDS_OBSTACLES, KEY, SETTINGS_OBSTACLES
+
+    sweep = json.loads((Path(__file__).parents[1] / "leaderboards" / f"{KEY}-sweep.json").read_text())
+    assert set(sweep["rows"]) == set(GRIDS_OBSTACLES)
+    for name in GRIDS_OBSTACLES:
+        assert sweep["rows"][name]["best"] == SETTINGS_OBSTACLES[name], name
+        assert [g["setting"] for g in sweep["rows"][name]["grid"]] == GRIDS_OBSTACLES[name]
+
+
+def test_the_committed_obstacle_board_matches_its_table_and_a_rescored_row():
+    """The board's tasks and ceiling are the table's, and the obstacle-aware row rescored on
+    three tasks gives the board's episodes' returns."""
+    import json
+    from pathlib import Path
+
+    from baselines.scoring.metrics import iqm
+    from baselines.scoring.scorer import rollout
+    from baselines.scoring.v2_obstacles import ENV_KWARGS, KEY, SETTINGS_OBSTACLES, make_row, task_seeds
+    from redundant_env.tasks.obstacles import load_obstacles
+
+    board = json.loads((Path(__file__).parents[1] / "leaderboards" / f"{KEY}.json").read_text())
+    seeds = task_seeds("test")
+    assert board["task_seeds"] == seeds and len(seeds) == 60
+    dp = load_obstacles(kind="dp")
+    assert board["ceiling"]["dp_iqm"] == pytest.approx(float(iqm(np.array([dp[s] for s in seeds]))))
+    row = board["rows"]["clearance-gradient"]
+    assert row["episodes"] == 60 and row["ceiling_pct"] < 90.0
+    assert board["rows"]["oracle-planner"]["ceiling_pct"] >= 97.0
+    eps = rollout(make_row("clearance-gradient", SETTINGS_OBSTACLES["clearance-gradient"]), seeds[:2],
+                  env_id="RedundantPuma-v2", **ENV_KWARGS)  # fmt: skip
+    assert all(e["return"] <= dp[e["task_seed"]] + 1e-6 for e in eps)

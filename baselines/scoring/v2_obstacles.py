@@ -52,30 +52,35 @@ __all__ = [
 ]
 
 KEY = f"{V2_ID}-obstacles"
-ENV_KWARGS = {"obstacles": True}
+ENV_KWARGS: dict[str, Any] = {"obstacles": True}
 #: the rows swept on the variant's train tasks
 GRIDS_OBSTACLES: dict[str, list[dict[str, Any]]] = {
     "clearance-gradient": [
-        {"alpha": a, "k": 1.0, "kappa": kp, "influence": d}
-        for a in (75.0, 150.0)
-        for kp in (0.3, 1.0, 3.0, 10.0)
+        {"alpha": a, "k": k, "kappa": kp, "influence": d}
+        for a in (75.0, 150.0, 300.0)
+        for k in (1.0, 3.0)
+        for kp in (0.1, 0.3, 1.0, 3.0)
         for d in (0.05, 0.1, 0.2)
     ],
     "clearance-push": [{"gain": g} for g in (1.0, 3.0, 10.0, 30.0, 100.0)],
-    **{k: GRIDS_V2[k] for k in ("analytic-gradient", "multi-criterion", "constant-drift", "fold-push")},
+    **{k: v for k, v in GRIDS_V2.items() if k not in ("mppi", "oracle-planner")},
 }
 #: the rules (:mod:`baselines.rules`, :class:`~baselines.obstacle_policies.ClearancePushPolicy`)
 RULES_OBSTACLES = ("constant-drift", "gradient-sign", "joint-centring", "fold-push", "clearance-push")
-#: the best setting of each swept row on the variant's train tasks; the unswept rows keep v2's
+#: the best setting of each swept row on the variant's train tasks (the oracle: v2's)
 SETTINGS_OBSTACLES: dict[str, dict[str, Any]] = {
-    **{k: SETTINGS_V2[k] for k in ("damped-least-squares", "j-parse", "manipulability-qp", "oracle-planner")},
-    **{k: SETTINGS_V2[k] for k in ("gradient-sign", "joint-centring")},
-    "clearance-gradient": {"alpha": 150.0, "k": 1.0, "kappa": 1.0, "influence": 0.1},
-    "clearance-push": {"gain": 10.0},
-    "analytic-gradient": {"alpha": 150.0},
-    "multi-criterion": {"alpha": 150.0, "k": 1.0},
-    "constant-drift": {"value": 0.03},
-    "fold-push": {"t0": 0.6, "duration": 0.3, "value": 1.0},
+    "oracle-planner": SETTINGS_V2["oracle-planner"],
+    "clearance-gradient": {"alpha": 150.0, "k": 1.0, "kappa": 0.3, "influence": 0.05},
+    "clearance-push": {"gain": 3.0},
+    "analytic-gradient": {"alpha": 50.0},
+    "multi-criterion": {"alpha": 150.0, "k": 3.0},
+    "constant-drift": {"value": -0.02},
+    "damped-least-squares": {"lambda_max": 0.01, "threshold": 0.05},
+    "j-parse": {"gamma": 0.05, "gain": 1.0, "alpha": 150.0},
+    "manipulability-qp": {"alpha": 1200.0, "xi": 0.3, "influence": 1.0},
+    "gradient-sign": {"value": 0.02},
+    "joint-centring": {"gain": 10.0},
+    "fold-push": {"t0": 0.6, "duration": 0.3, "value": 0.5},
 }
 _MAKERS = {**V2_MAKERS, "clearance-gradient": ClearanceGradientPolicy, "clearance-push": ClearancePushPolicy}
 

@@ -319,8 +319,9 @@ def null_space_gradient(x, z, j11, j12, j13, j21, j22, j23, cx, cy, cz, t2x, t2z
 def features(q1, q2, q3, v1, v2, v3, t, T, M, C):
     """The observation's SI features of one arm: ``sin q, cos q, q̇, e, ė, sin θ, cos θ, h, n,
     n·∇h, nᵀq̇``, each joint's position in its range and the path preview ``x_d(t + k Δ)``,
-    ``k = 1 … 5`` (34 values, the order of :data:`redundant_env.layout.OBS_V2`; the first 21
-    are :data:`~redundant_env.layout.OBS`, the first 24 :data:`~redundant_env.layout.OBS_V1`)."""
+    ``k = 1 … 5`` (34 values, the fields of :data:`redundant_env.layout.OBS_V2` before its
+    obstacle fields, which :func:`._clearance.obstacle_features` computes; the first 21 are
+    :data:`~redundant_env.layout.OBS`, the first 24 :data:`~redundant_env.layout.OBS_V1`)."""
     C1, S1, C2, S2, C3, S3 = trig(q1, q2, q3)
     (x, z, xd, zd, j11, j12, j13, j21, j22, j23, _jdx, _jdz, cx, cy, cz, t2x, t2z, t3x, t3z) = kin(
         C1, S1, C2, S2, C3, S3, v1, v2, v3, M

@@ -60,8 +60,8 @@ it), at least 1.5 cm from the tool's path and clear of the start. The links are 
 placement admits a collision-free plan (checked by the DP over collision-free configurations
 of both branches) are in the table built once
 (`python -m redundant_env.tasks.obstacles`): the first 60 test and 32 train tasks of the
-suite, less any that found no such placement; a reset draws among them (`task_seed` must be
-one of them).
+suite, in seed order, that found one; a reset draws among them (`task_seed` must be one of
+them).
 
 ## Starting State
 As v1, on the v2 task of a seed of the split (`split="train"`: seeds {train}; `"test"`: {test},
