@@ -166,6 +166,25 @@ def test_a_run_shorter_than_the_evaluation_period_is_still_evaluated(tmp_path, c
     assert events.stat().st_size > 200
 
 
+def test_an_agent_trains_on_v2_with_v1s_recipe_on_v2s_train_tasks(tmp_path):
+    """``--env RedundantPuma-v2``: v1's settings, v2's train split and its own evaluation tasks
+    (the observation of 42 fields, real sensing)."""
+    from baselines.training.settings import HYPERPARAMS_V1, V2_EVAL_SEEDS
+    from redundant_env.tasks.suite_v2 import SPLITS
+
+    d = tmp_path / "v2"
+    tr.main([
+        "--env", "RedundantPuma-v2", "--algo", "ppo", "--seed", "1", "--timesteps", "256", "--num-envs", "2",
+        "--eval-freq", "256", "--run-dir", str(d), "--no-progress",
+    ])  # fmt: skip
+    cfg = json.loads((d / "config.json").read_text())
+    assert cfg["env_id"] == "RedundantPuma-v2" and cfg["hyperparams"] == HYPERPARAMS_V1["ppo"]
+    lo, hi = SPLITS["train"]
+    assert all(lo <= s < hi for s in V2_EVAL_SEEDS) and len(V2_EVAL_SEEDS) == 16
+    (h,) = json.loads((d / "history.json").read_text())
+    assert h["timesteps"] == 256 and np.isfinite(h["return"])
+
+
 def test_shipped_v1_settings_are_the_committed_searches_best():
     import json
 

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,11 +16,14 @@ from typing import Any
 
 import numpy as np
 
+from redundant_env.tasks.suite_v2 import SPLITS as V2_SPLITS
+
 from ..policies import SB3Policy
 from ..scoring.leaderboard import ENV_ID
 from ..scoring.metrics import iqm
 from ..scoring.rows import run_episodes
 from ..scoring.v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
+from ..scoring.v2_scoring import V2_ID
 
 __all__ = [
     "HYPERPARAMS",
@@ -29,6 +33,7 @@ __all__ = [
     "TRAIN_SPECS",
     "V1_NUM_ENVS",
     "V1_TIMESTEPS",
+    "V2_EVAL_SEEDS",
     "TrainSpec",
     "train_spec",
 ]
@@ -93,6 +98,10 @@ V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
 V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 
 
+#: The v2 train tasks an agent's training evaluation scores (the first 16 of v2's train split;
+#: v2's classical rows were tuned on its train tasks 0–31).
+V2_EVAL_SEEDS = tuple(range(V2_SPLITS["train"][0], V2_SPLITS["train"][0] + 16))
+
 #: Env-steps and training envs of v0's shipped agents (every algorithm).
 V0_TIMESTEPS, V0_NUM_ENVS = 50_000, 1
 
@@ -111,21 +120,28 @@ def _score_v0(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[s
     return score_v0
 
 
-def _score_v1(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
-    """v1's evaluation: one episode on each of :data:`V1_EVAL_SEEDS` (train split) in one vector
-    env; the IQM of their returns, the mean return, the success fraction and the terms' means."""
+def _suite_scorer(seeds: tuple[int, ...]) -> Callable[[str, dict[str, Any]], Callable[[Any], dict[str, Any]]]:
+    """A suite's evaluation (v1's, v2's): one episode on each train task of ``seeds`` in one
+    vector env; the IQM of their returns, the mean return, the success fraction and the terms'
+    means."""
 
-    def score_v1(model: Any) -> dict[str, Any]:
-        eps = rollout(SB3Policy(model, "agent"), V1_EVAL_SEEDS, split="train", **env_kwargs)
-        x = np.array([e["return"] for e in eps])
-        return {
-            "return": float(iqm(x)),
-            "return_mean": float(x.mean()),
-            "success": float(np.mean([e["success"] for e in eps])),
-            **{k: float(np.mean([e[k] for e in eps])) for k in _V1_TERMS},
-        }
+    def evaluator(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
+        return functools.partial(_score_suite, seeds, env_id, env_kwargs)
 
-    return score_v1
+    return evaluator
+
+
+def _score_suite(
+    seeds: tuple[int, ...], env_id: str, env_kwargs: dict[str, Any], model: Any
+) -> dict[str, Any]:
+    eps = rollout(SB3Policy(model, "agent"), seeds, split="train", env_id=env_id, **env_kwargs)
+    x = np.array([e["return"] for e in eps])
+    return {
+        "return": float(iqm(x)),
+        "return_mean": float(x.mean()),
+        "success": float(np.mean([e["success"] for e in eps])),
+        **{k: float(np.mean([e[k] for e in eps])) for k in _V1_TERMS},
+    }
 
 
 def _vec_env_v0(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any]) -> Any:
@@ -193,9 +209,22 @@ TRAIN_SPECS: dict[str, TrainSpec] = {
         V1_NUM_ENVS,
         Path("v1"),
         _vec_env_v1,
-        _score_v1,
+        _suite_scorer(V1_EVAL_SEEDS),
         {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train"},
         cli=f" --env {V1_ID}",
+    ),
+    # v2 (the branch suite under real sensing) with v1's recipe: its settings and arms, its own
+    # train split and evaluation tasks; no agents shipped yet
+    V2_ID: TrainSpec(
+        V2_ID,
+        HYPERPARAMS_V1,
+        V1_TIMESTEPS,
+        V1_NUM_ENVS,
+        Path("v2"),
+        _vec_env_v1,
+        _suite_scorer(V2_EVAL_SEEDS),
+        {"eval_task_seeds": list(V2_EVAL_SEEDS), "split": "train"},
+        cli=f" --env {V2_ID}",
     ),
 }
 

@@ -1,4 +1,4 @@
-"""Train stable-baselines3 agents on ``RedundantPuma-v0`` or ``-v1`` and ship them to the leaderboard.
+"""Train stable-baselines3 agents on ``RedundantPuma-v0``, ``-v1`` or ``-v2``; ship them to the leaderboard.
 
     python -m baselines.training.train --algo sac --timesteps 50000 --seed 0 [--num-envs 1]
                               [--run-dir runs/sac-seed0] [--ship leaderboards/agents]
@@ -13,6 +13,8 @@ On ``RedundantPuma-v1`` a run trains on the train split (tasks drawn at each res
 ``python -m baselines.training.ray_sweep search``), and its evaluation callback scores the IQM of the
 returns on the train tasks :data:`V1_EVAL_SEEDS` (one vector env, deterministic actions); the
 test split is never seen. ``python -m baselines.training.ray_sweep run`` runs the v1 agents' seeds.
+``--env RedundantPuma-v2`` trains with the same recipe on v2's train split (its observation of
+42 fields, real sensing), evaluated on :data:`~baselines.training.settings.V2_EVAL_SEEDS`.
 
 SAC, TD3 and PPO share one code path; their settings are :data:`HYPERPARAMS` (one table, here).
 A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints (``checkpoints/``),
