@@ -32,7 +32,7 @@ from .stats import iqm_interval, score_matrix
 from .v1_scoring import summarize_row
 from .v2_scoring import RULES, V2_ID, sweep, v2_rows
 
-__all__ = ["evaluate", "main"]
+__all__ = ["evaluate", "main", "rules_below"]
 
 #: rows that are neither methods nor rules: the floor and the learned rows trained elsewhere
 _FLOORS = ("no-avoidance", "random")
@@ -113,7 +113,7 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
             )
         print(f"{name:22s} IQM {row['return_iqm']:8.1f}  {row.get('ceiling_pct', float('nan')):5.1f} % "
               f"of ceiling  ({time.perf_counter() - t0:.0f} s)", flush=True)  # fmt: skip
-    result["rules"] = _rules(result["rows"])
+    result["rules"] = rules_below(result["rows"], RULES)
     command = "python -m baselines.scoring.v2_benchmark evaluate"
     from .v2_tables import markdown
 
@@ -129,19 +129,20 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
     return result
 
 
-def _rules(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The best feedback classical row and each rule's IQM as a percentage below it."""
+def rules_below(rows: dict[str, dict[str, Any]], rules: Sequence[str]) -> dict[str, Any]:
+    """The best feedback classical row of ``rows`` (neither one of the ``rules``, a floor, nor a
+    learned row) and each rule's IQM as a percentage below it."""
     methods = {
         n: r
         for n, r in rows.items()
-        if r["information"] == "feedback" and n not in RULES and n not in _FLOORS and "-v1" not in n
+        if r["information"] == "feedback" and n not in rules and n not in _FLOORS and "-v1" not in n
         and n not in ("ppo", "sac", "td3")
     }  # fmt: skip
     if not methods:
         return {}
     best = max(methods, key=lambda n: methods[n]["return_iqm"])
     top = methods[best]["return_iqm"]
-    below = {n: 100.0 * (1.0 - rows[n]["return_iqm"] / top) for n in RULES if n in rows}
+    below = {n: 100.0 * (1.0 - rows[n]["return_iqm"] / top) for n in rules if n in rows}
     return {"best_classical": best, "best_iqm": top, "percent_below": below}
 
 

@@ -38,6 +38,7 @@ from .stats import iqm_interval, score_matrix
 from .v1_scoring import summarize_row
 from .v1_sweep import run_grids, write_sweep
 from .v1_tables import ci
+from .v2_benchmark import rules_below
 from .v2_scoring import _MAKERS as V2_MAKERS
 from .v2_scoring import GRIDS_V2, SETTINGS_V2, V2_ID
 
@@ -167,7 +168,7 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
             f"{row['ended_early']} ended early ({time.perf_counter() - t0:.0f} s)",
             flush=True,
         )
-    result["rules"] = _rules(result["rows"])
+    result["rules"] = rules_below(result["rows"], RULES_OBSTACLES)
     command = "python -m baselines.scoring.v2_obstacles evaluate"
     atomic_write_group(
         out,
@@ -179,20 +180,6 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
         },
     )
     return result
-
-
-def _rules(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The best feedback classical row and each rule's IQM as a percentage below it."""
-    methods = {
-        n: r for n, r in rows.items()
-        if r["information"] == "feedback" and n not in RULES_OBSTACLES and n not in ("no-avoidance", "random")
-    }  # fmt: skip
-    if not methods:
-        return {}
-    best = max(methods, key=lambda n: methods[n]["return_iqm"])
-    top = methods[best]["return_iqm"]
-    below = {n: 100.0 * (1.0 - rows[n]["return_iqm"] / top) for n in RULES_OBSTACLES if n in rows}
-    return {"best_classical": best, "best_iqm": top, "percent_below": below}
 
 
 def _p(v: Any) -> str:
