@@ -196,17 +196,38 @@ class SB3Policy(Policy):
     per-call overhead where :func:`deterministic_forward` applies (the same result). Shipped
     agents come as SB3 policies rebuilt by :func:`baselines.agents.load_policy`. ``fields``: the
     model reads only the observation's first ``fields`` values (a v1 agent on v2, whose
-    observation begins with v1's at the same indices); ``None``: all of them."""
+    observation begins with v1's at the same indices); ``None``: all of them. ``frames``: the
+    model reads the last ``frames`` observations side by side, oldest first, as SB3's
+    ``VecFrameStack`` gave them in training (zeros before an episode's first observation);
+    :meth:`reset` starts a new stack, so the scorer's episodes of one batch start together."""
 
-    def __init__(self, model: Any, name: str, fields: int | None = None) -> None:
+    def __init__(self, model: Any, name: str, fields: int | None = None, frames: int = 1) -> None:
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+            raise ValueError(f"frames must be an int >= 1, got {frames!r}")
         self.model = model
         self.name = name
         self.fields = fields
+        self.frames = frames
+        self._stack: np.ndarray | None = None
         self._forward = deterministic_forward(model)
+
+    def reset(self, seed: int | None = None) -> None:
+        self._stack = None
+
+    def _stacked(self, obs: np.ndarray) -> np.ndarray:
+        n = obs.shape[1]
+        if self._stack is None or self._stack.shape != (obs.shape[0], n * self.frames):
+            self._stack = np.zeros((obs.shape[0], n * self.frames), dtype=np.float32)
+        else:
+            self._stack[:, :-n] = self._stack[:, n:].copy()
+        self._stack[:, -n:] = obs
+        return self._stack.copy()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.fields is not None:
             obs = np.ascontiguousarray(obs[:, : self.fields])
+        if self.frames > 1:
+            obs = self._stacked(obs)
         if self._forward is not None:
             action = self._forward(obs)
         else:

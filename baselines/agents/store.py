@@ -59,7 +59,9 @@ __all__ = [
     "POLICY_FILE",
     "discover",
     "import_sb3_zip",
+    "load_agent",
     "load_policy",
+    "observation_frames",
     "policy_settings",
     "read_json",
     "save_policy",
@@ -168,7 +170,10 @@ def load_policy(
         env = gym.make(cfg["env_id"], **cfg.get("env_kwargs", {}))
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: env_kwargs do not make {cfg['env_id']} ({exc})") from exc
-    obs_space, act_space = env.observation_space, env.action_space
+    obs_space, act_space = (
+        stacked_space(env.observation_space, observation_frames(cfg, where)),
+        env.action_space,
+    )
     env.close()
     dims = int((obs_space.shape or (0,))[0]), int((act_space.shape or (0,))[0])
     state = _read_weights(weights, algo, settings, dims, where)
@@ -183,6 +188,43 @@ def load_policy(
         raise ValueError(f"{weights}: the weights do not fit the {cls_name} of {where} ({exc})") from exc
     policy.set_training_mode(False)
     return policy, cfg
+
+
+def observation_frames(cfg: dict[str, Any], where: str = CONFIG_FILE) -> int:
+    """The number of stacked observations an agent reads (``config.json``'s
+    ``"observation": {"frames": k}``, as ``VecFrameStack`` built them in training; absent: 1)."""
+    obs = cfg.get("observation", {"frames": 1})
+    frames = obs.get("frames") if isinstance(obs, dict) else None
+    if (
+        set(obs if isinstance(obs, dict) else ()) - {"frames"}
+        or type(frames) is not int
+        or not 1 <= frames <= 16
+    ):
+        raise ValueError(
+            f"{where}: 'observation' must be {{\"frames\": k}} with an int k in [1, 16], got {obs!r}"
+        )
+    return frames
+
+
+def stacked_space(space: Any, frames: int) -> Any:
+    """``space`` as ``VecFrameStack`` stacks ``frames`` of it (the same shape; SB3's bounds)."""
+    if frames == 1:
+        return space
+    import numpy as np
+
+    low, high = np.repeat(space.low, frames, axis=-1), np.repeat(space.high, frames, axis=-1)
+    return gym.spaces.Box(low=low, high=high, dtype=space.dtype)
+
+
+def load_agent(
+    folder: str | Path, agents: str | Path | None, env_id: str | None, name: str, fields: int | None = None
+) -> Any:
+    """A shipped agent as a leaderboard policy (:class:`baselines.policies.SB3Policy`): the
+    policy of :func:`load_policy` behind the observation stack its config records."""
+    from ..policies import SB3Policy
+
+    policy, cfg = load_policy(folder, agents, env_id)
+    return SB3Policy(policy, name, fields=fields, frames=observation_frames(cfg))
 
 
 def discover(agents: str | Path = AGENTS) -> dict[str, list[tuple[str, Path]]]:

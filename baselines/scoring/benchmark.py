@@ -7,7 +7,7 @@ leaderboard of the test split and the agents' learning curves.
                                              [--variants all|NAME,...] [--results DIR]
                                              [--workers N] [--address ADDR]
                                              [--no-figures] [--no-progress]
-    python -m baselines.scoring.benchmark curves                      # the agents' learning curves
+    python -m baselines.scoring.benchmark curves [--version v2]       # the agents' learning curves
     python -m baselines.scoring.benchmark render --results DIR        # a board from result files
 
 The rows and the scorer are :mod:`baselines.scoring.v1_scoring`'s. ``evaluate`` runs every row (or the
@@ -53,6 +53,7 @@ from .v1_scoring import (
     TEST_SETS,
     V1_EVAL_SEEDS,
     V1_ID,
+    agent_folders,
     agent_rows,
     classical_rows,
     learned_rows,
@@ -60,7 +61,6 @@ from .v1_scoring import (
     rollout,
     rollout_agents,
     summarize_row,
-    v1_agents_folder,
     v1_rows,
 )
 from .v1_tables import markdown
@@ -275,9 +275,7 @@ def _write(out: Path, stem: str, result: dict[str, Any], run: dict[str, Any], fi
 
 
 def _agent_folders(agents: Path | None) -> dict[str, list[tuple[str, Path]]]:
-    from ..agents import discover
-
-    return discover(Path(agents) if agents is not None else v1_agents_folder())
+    return agent_folders("v1", agents)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -319,6 +317,7 @@ def _parser() -> argparse.ArgumentParser:
         help="evaluate: spread the scoring over Ray (local, auto, ray://host:10001)",
     )
     ap.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    ap.add_argument("--version", choices=["v1", "v2"], default="v1", help="curves: the agents of v1 or of v2")
     ap.add_argument("--out", type=Path, default=Path("leaderboards"))
     return ap
 
@@ -339,7 +338,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif a.command == "curves":
         from .curves import write_curves
 
-        write_curves(a.out)
+        write_curves(a.out, a.version)
     elif a.command == "render":
         if a.results is None:
             ap.error("render needs --results DIR (a folder of result files)")

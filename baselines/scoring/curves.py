@@ -17,9 +17,15 @@ from ..agents import AGENTS, LEADERBOARDS
 from .leaderboard import ENV_ID
 from .metrics import bootstrap_iqm
 from .runtime import one_torch_thread
-from .v1_scoring import SETTINGS, V1_EVAL_SEEDS, V1_ID, learned_rows, make_row, rollout, v1_agents_folder
+from .v1_scoring import SETTINGS, V1_EVAL_SEEDS, V1_ID, learned_rows, make_row, rollout
 
-__all__ = ["plot_learning_curves", "plot_v1_learning_curves", "v1_learning_curves", "write_curves"]
+__all__ = [
+    "learning_curves",
+    "plot_learning_curves",
+    "plot_v1_learning_curves",
+    "v1_learning_curves",
+    "write_curves",
+]
 
 
 def plot_learning_curves(
@@ -83,7 +89,14 @@ def plot_v1_learning_curves(data: dict[str, Any], title: str):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
-    colors = {"ppo": "C0", "sac": "C1", "td3": "C2"}
+    colors = {
+        "ppo": "C0",
+        "sac": "C1",
+        "td3": "C2",
+        "ppo-robust": "C3",
+        "sac-robust": "C4",
+        "td3-robust": "C5",
+    }
     styles = {"analytic-gradient": ("k", "--"), "multi-criterion": ("m", "-."), "anfis-v1": ("r", ":")}
     for ax in axes:
         for algo, c in data["curves"].items():
@@ -95,9 +108,14 @@ def plot_v1_learning_curves(data: dict[str, Any], title: str):
             label = f"{algo} (IQM of {len(c['seeds'])} seeds)"
             ax.plot(t, mid, "-o", ms=2.5, lw=1.2, color=color, label=label)
             ax.fill_between(t, lo, hi, color=color, alpha=0.2, lw=0)
+            if "noisy" in c:
+                tn = [p["timesteps"] for p in c["noisy"]]
+                ax.plot(tn, [p["iqm"] for p in c["noisy"]], ":", lw=1.2, color=color, label=f"{algo}, noisy")
         for name, value in data["lines"].items():
             color, ls = styles.get(name, ("0.5", "-"))
             ax.axhline(value, color=color, ls=ls, lw=1.2, label=name)
+        for name, value in data.get("lines_noisy", {}).items():
+            ax.axhline(value, color="m", ls=":", lw=1.0, label=f"{name}, noisy")
         ax.set_xscale("log")
         ax.set_xlabel("training env-steps")
     axes[0].set_ylabel("IQM of the returns on 16 train tasks")
@@ -110,51 +128,111 @@ def plot_v1_learning_curves(data: dict[str, Any], title: str):
     return fig
 
 
-def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
-    """The v1 agents' learning curves: per algorithm, at each evaluation, the IQM over training
-    seeds of their score (the IQM of the returns on the train tasks of
-    :data:`V1_EVAL_SEEDS`) with its 95 % bootstrap CI over seeds; and the
-    classical rows' and the ANFIS's score on the same train tasks (their horizontal lines)."""
-    from ..agents import discover, read_json
-    from .metrics import iqm
+def _points(hists: dict[int, list[dict[str, Any]]], key: str) -> list[dict[str, Any]]:
+    """At each evaluation every seed made, the IQM over seeds of ``key`` with its 95 % CI."""
+    steps = sorted(set.intersection(*[{h["timesteps"] for h in hist} for hist in hists.values()]))
+    points = []
+    for t in steps:
+        vals = [next(h[key] for h in hist if h["timesteps"] == t) for hist in hists.values()]
+        mid, lo, hi = bootstrap_iqm([vals])
+        walls = [next(h["wall_s"] for h in hist if h["timesteps"] == t) for hist in hists.values()]
+        points.append(
+            {"timesteps": t, "iqm": mid, "ci": [lo, hi], "seeds": vals, "wall_s": float(np.median(walls))}
+        )
+    return points
 
-    root = Path(agents) if agents is not None else v1_agents_folder()
+
+def _passes(points: list[dict[str, Any]], line: float) -> dict[str, Any] | None:
+    """The first evaluation whose IQM over seeds is above ``line``: its steps and median wall time."""
+    for p in points:
+        if p["iqm"] > line:
+            return {"timesteps": p["timesteps"], "wall_s": p["wall_s"]}
+    return None
+
+
+def _v1_lines() -> tuple[str, tuple[int, ...], dict[str, Any]]:
+    lines = {n: make_row(n, SETTINGS[n]) for n in ("analytic-gradient", "multi-criterion")}
+    return V1_ID, V1_EVAL_SEEDS, {**lines, **{p.name: p for p in learned_rows()}}
+
+
+def _v2_lines() -> tuple[str, tuple[int, ...], dict[str, Any]]:
+    from .v2_scoring import SETTINGS_V2, V2_EVAL_SEEDS, V2_ID
+    from .v2_scoring import make_row as make_v2
+
+    rows = {n: make_v2(n, kw) for n, kw in SETTINGS_V2.items()}
+    return V2_ID, V2_EVAL_SEEDS, {n: p for n, p in rows.items() if p.information == "feedback"}
+
+
+#: Per version: the env id, the training evaluation's train tasks and the rows drawn as lines.
+_LINES = {"v1": _v1_lines, "v2": _v2_lines}
+#: Per version: the option of ``python -m baselines.scoring.benchmark curves`` that writes its curves.
+_CURVES_FLAG = {"v1": "", "v2": " --version v2"}
+
+
+def learning_curves(version: str = "v1", agents: Path | None = None) -> dict[str, Any]:
+    """The agents' learning curves on ``version`` (``"v1"``, ``"v2"``): per agent row
+    (:func:`~.v1_scoring.agent_folders`), at each evaluation, the IQM over training seeds of its
+    score on the training evaluation's train tasks with its 95 % bootstrap CI over seeds (a robust
+    recipe's rows: the nominal score, and under the evaluation's encoder-level noise as
+    ``noisy``); the feedback rows' scores on the same tasks (their lines; ``lines_noisy``: the
+    multi-criterion row under that noise); and, per row, the steps and wall time at which it
+    first passes the multi-criterion line."""
+    from ..agents import read_json
+    from .metrics import iqm
+    from .v1_scoring import EVAL_NOISE, agent_folders
+
+    lines_of = _LINES.get(version)
+    if lines_of is None:
+        raise ValueError(f"version must be one of {sorted(_LINES)}, got {version!r}")
+    env_id, seeds, line_rows = lines_of()
     one_torch_thread()
     curves: dict[str, Any] = {}
-    for algo, runs in discover(root).items():
+    for name, runs in agent_folders(version, agents).items():
         hists = {int(s): read_json(f / "history.json", 16 * 1024 * 1024) for s, f in runs}
-        steps = sorted(set.intersection(*[{h["timesteps"] for h in hist} for hist in hists.values()]))
-        points = []
-        for t in steps:
-            vals = [next(h["return"] for h in hist if h["timesteps"] == t) for hist in hists.values()]
-            mid, lo, hi = bootstrap_iqm([vals])
-            points.append({"timesteps": t, "iqm": mid, "ci": [lo, hi], "seeds": vals})
-        walls = [hist[-1]["wall_s"] for hist in hists.values() if hist]
-        curves[algo] = {"seeds": sorted(hists), "points": points, "wall_s": walls}
-    lines = {}
-    for name in ("analytic-gradient", "multi-criterion"):
-        eps = rollout(make_row(name, SETTINGS[name]), V1_EVAL_SEEDS, split="train")
-        lines[name] = float(iqm(np.array([e["return"] for e in eps])))
-    for p in learned_rows():
-        lines[p.name] = float(iqm(np.array([e["return"] for e in rollout(p, V1_EVAL_SEEDS, split="train")])))
-    return {"eval_task_seeds": list(V1_EVAL_SEEDS), "split": "train", "curves": curves, "lines": lines}
+        robust = all("return_nominal" in h for hist in hists.values() for h in hist)
+        c: dict[str, Any] = {
+            "seeds": sorted(hists),
+            "points": _points(hists, "return_nominal" if robust else "return"),
+        }
+        if robust:
+            c["noisy"] = _points(hists, "return_noisy")
+        c["wall_s"] = [hist[-1]["wall_s"] for hist in hists.values() if hist]
+        curves[name] = c
+
+    def score(p: Any, **kw: Any) -> float:
+        return float(iqm(np.array([e["return"] for e in rollout(p, seeds, "train", None, env_id, **kw)])))
+
+    lines = {name: score(p) for name, p in line_rows.items()}
+    noisy = {"multi-criterion": score(line_rows["multi-criterion"], **EVAL_NOISE)}
+    for c in curves.values():
+        c["passes_multi_criterion"] = _passes(c["points"], lines["multi-criterion"])
+        if "noisy" in c:
+            c["passes_multi_criterion_noisy"] = _passes(c["noisy"], noisy["multi-criterion"])
+    return {
+        "env": env_id, "eval_task_seeds": list(seeds), "split": "train", "eval_noise": EVAL_NOISE,
+        "curves": curves, "lines": lines, "lines_noisy": noisy,
+    }  # fmt: skip
 
 
-def write_curves(out: Path) -> dict[str, Any]:
-    """``python -m baselines.scoring.benchmark curves``: the shipped v1 agents' learning curves (IQM over
-    seeds, 95 % CIs) against the classical rows on the same train tasks, as JSON and a figure."""
-    from .curves import plot_v1_learning_curves
+def v1_learning_curves(agents: Path | None = None) -> dict[str, Any]:
+    """:func:`learning_curves` of v1."""
+    return learning_curves("v1", agents)
 
-    data = v1_learning_curves()
-    data["command"] = "python -m baselines.scoring.benchmark curves"
-    stem = f"{V1_ID}-learning-curves"
-    fig = plot_v1_learning_curves(data, f"{V1_ID}: agents (train split) against the classical rows")
+
+def write_curves(out: Path, version: str = "v1") -> dict[str, Any]:
+    """``python -m baselines.scoring.benchmark curves [--version v2]``: the shipped agents' learning
+    curves (IQM over seeds, 95 % CIs) against the feedback rows on the same train tasks, as JSON
+    and a figure."""
+    data = learning_curves(version)
+    data["command"] = "python -m baselines.scoring.benchmark curves" + _CURVES_FLAG[version]
+    stem = f"{data['env']}-learning-curves"
+    fig = plot_v1_learning_curves(data, f"{data['env']}: agents (train split) against the feedback rows")
     atomic_write_group(
         out,
         stem,
         {
             f"{stem}.json": json.dumps(data, indent=1) + "\n",
-            f"figures/v1/{stem}.png": figure_png(fig),
+            f"figures/{version}/{stem}.png": figure_png(fig),
             f"{stem}{RUN_SUFFIX}": json.dumps(run_record(data["command"]), indent=1) + "\n",
         },
     )

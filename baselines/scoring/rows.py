@@ -23,7 +23,7 @@ from redundant_env.layout import H_MAX, STEP
 from redundant_env.tasks.circle import TaskSetup
 
 from ..agents import AGENTS
-from ..policies import Policy, SB3Policy, classical_policies
+from ..policies import Policy, classical_policies
 from .metrics import episode_metrics
 from .scorer import drive, make_arms
 
@@ -136,9 +136,9 @@ def _anfis_loader(models: Path, files: tuple[str, ...], build: str) -> Callable[
 
 def _agent_loader(algo: str, runs: list[tuple[str, Path]], agents: Path) -> Callable[[], list[Policy]]:
     def load() -> list[Policy]:
-        from ..agents import load_policy
+        from ..agents import load_agent
 
-        return [SB3Policy(load_policy(folder, agents)[0], f"{algo}-seed{seed}") for seed, folder in runs]
+        return [load_agent(folder, agents, None, f"{algo}-seed{seed}") for seed, folder in runs]
 
     return load
 

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from ..agents import AGENTS, discover, load_policy
+from ..agents import load_agent as _shipped_agent
 from ..policies import Policy, SB3Policy
 from .results import write_result
 from .runtime import one_torch_thread
@@ -132,9 +133,9 @@ def load_agent(path: str | Path, trust_pickle: bool = False, env_id: str = "Redu
         if len(runs) > 1:
             raise ValueError(f"--agent {p}: holds the agents of {sorted(runs)}; give one algorithm's folder")
         ((algo, seeds),) = runs.items()
-        return {int(s): SB3Policy(load_policy(f, p, env_id=env_id)[0], algo) for s, f in seeds}
-    policy, cfg = load_policy(p, None, env_id=env_id)
-    return SB3Policy(policy, str(cfg.get("algo", p.name)))
+        return {int(s): _shipped_agent(f, p, env_id, algo) for s, f in seeds}
+    _, cfg = load_policy(p, None, env_id=env_id)
+    return _shipped_agent(p, None, env_id, str(cfg.get("algo", p.name)))
 
 
 def _load_zip(p: Path) -> Policy:

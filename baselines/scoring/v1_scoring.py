@@ -48,6 +48,7 @@ from .spec import V1_BENCHMARK
 from .stats import compare, iqm_interval, score_matrix
 
 __all__ = [
+    "EVAL_NOISE",
     "GRIDS",
     "SETTINGS",
     "SINGULAR_FRACTION",
@@ -55,6 +56,7 @@ __all__ = [
     "V1_EVAL_SEEDS",
     "V1_ID",
     "RowLoader",
+    "agent_folders",
     "agent_rows",
     "ceiling_for",
     "classical_rows",
@@ -122,6 +124,9 @@ _MAKERS: dict[str, Callable[..., Policy]] = {
 #: The train tasks that an agent's training evaluation scores (IQM of their returns,
 #: ``baselines.training.train``); the classical rows were tuned on train tasks 0–31.
 V1_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
+#: The encoder-level noise a robust recipe's training evaluation adds (v1's ``noise-q`` and
+#: ``noise-qd`` levels together), on the same train tasks.
+EVAL_NOISE = {"obs_noise_q": 0.002, "obs_noise_qd": 0.02}
 #: Test seeds of the leaderboard: two disjoint sets of 30 (the ranking must agree on both), the
 #: benchmark spec's (:data:`baselines.scoring.spec.V1_BENCHMARK`).
 TEST_SETS = {name: list(seeds) for name, seeds in V1_BENCHMARK.task_sets.items()}
@@ -155,19 +160,35 @@ def v1_agents_folder() -> Path:
     return AGENTS / "v1"
 
 
+#: The recipes whose agents have rows of their own, ``<algo>-<recipe>``, beside the plain
+#: ones (``<algo>``): their folders are ``leaderboards/agents/<version>-<recipe>``.
+ROW_RECIPES = ("robust",)
+
+
+def agent_folders(version: str = "v1", agents: Path | None = None) -> dict[str, list[tuple[str, Path]]]:
+    """Each agent row's runs, ``{row: [(seed, folder), ...]}``: the plain agents of ``agents``
+    (default: the version's folder, ``leaderboards/agents/v1`` or ``v2``) as ``<algo>`` and,
+    without ``agents``, those of each recipe of :data:`ROW_RECIPES` as ``<algo>-<recipe>``
+    (found by name, nothing opened)."""
+    from ..agents import AGENTS, discover
+
+    out = dict(discover(Path(agents) if agents is not None else AGENTS / version))
+    if agents is None:
+        for name in ROW_RECIPES:
+            out.update(
+                {f"{algo}-{name}": runs for algo, runs in discover(AGENTS / f"{version}-{name}").items()}
+            )
+    return out
+
+
 #: A row of the leaderboard, not yet loaded: ``() -> [(training seed or None, policy), ...]``.
 RowLoader = Callable[[], list[tuple[int | None, Policy]]]
 
 
 def _load_agents(algo: str, runs: list[tuple[str, Path]], root: Path) -> list[tuple[int | None, Policy]]:
-    from ..agents import load_policy
-    from ..policies import SB3Policy
+    from ..agents import load_agent
 
-    out: list[tuple[int | None, Policy]] = []
-    for seed, folder in runs:
-        policy, _ = load_policy(folder, root, env_id=V1_ID)
-        out.append((int(seed), SB3Policy(policy, algo)))
-    return out
+    return [(int(seed), load_agent(folder, folder.parent, V1_ID, algo)) for seed, folder in runs]
 
 
 def _single(policy: Policy) -> list[tuple[int | None, Policy]]:
@@ -187,27 +208,21 @@ def v1_rows(
     fails its own row): the classical rows at their swept settings, ``anfis-v1`` if
     ``models/v1.json`` exists (default ``anfis/models``), one row per agent algorithm in
     ``agents`` (default ``leaderboards/agents/v1``; folders found by name, nothing opened)."""
-    from ..agents import discover
-
     rows: dict[str, RowLoader] = {p.name: functools.partial(_single, p) for p in classical_rows(controller)}
     folder = anfis_models() if models is None else Path(models)
     if (folder / "v1.json").exists():
         rows["anfis-v1"] = functools.partial(_load_anfis, folder)
-    root = Path(agents) if agents is not None else v1_agents_folder()
-    for algo, runs in discover(root).items():
-        rows[algo] = functools.partial(_load_agents, algo, runs, root)
+    for name, runs in agent_folders("v1", agents).items():
+        rows[name] = functools.partial(_load_agents, name, runs, Path())
     return rows
 
 
 def agent_rows(agents: Path | None = None) -> dict[str, list[tuple[int, Policy]]]:
     """``{algo: [(training seed, policy), ...]}`` of the shipped v1 agents (safe format,
     :func:`baselines.agents.load_policy`), loaded now; one leaderboard row per algorithm."""
-    from ..agents import discover
-
-    root = Path(agents) if agents is not None else v1_agents_folder()
     return {
-        algo: [(int(s), p) for s, p in _load_agents(algo, runs, root)]  # type: ignore[arg-type]
-        for algo, runs in discover(root).items()
+        name: [(int(s), p) for s, p in _load_agents(name, runs, Path())]  # type: ignore[arg-type]
+        for name, runs in agent_folders("v1", agents).items()
     }
 
 

@@ -32,7 +32,7 @@ from .stats import iqm_interval, score_matrix
 from .v1_scoring import summarize_row
 from .v2_scoring import RULES, V2_ID, sweep, v2_rows
 
-__all__ = ["evaluate", "main", "rules_below"]
+__all__ = ["agent_claims", "evaluate", "main", "rules_below"]
 
 #: rows that are neither methods nor rules: the floor and the learned rows trained elsewhere
 _FLOORS = ("no-avoidance", "random")
@@ -114,6 +114,9 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
         print(f"{name:22s} IQM {row['return_iqm']:8.1f}  {row.get('ceiling_pct', float('nan')):5.1f} % "
               f"of ceiling  ({time.perf_counter() - t0:.0f} s)", flush=True)  # fmt: skip
     result["rules"] = rules_below(result["rows"], RULES)
+    claims = agent_claims(result["rows"])
+    if any(n not in ("ppo", "sac", "td3") for n in claims):  # v2's own agents (v1's are known to lose)
+        result["agent_claims"] = claims
     command = "python -m baselines.scoring.v2_benchmark evaluate"
     from .v2_tables import markdown
 
@@ -132,18 +135,46 @@ def evaluate(out: Path, names: Sequence[str] | None = None) -> dict[str, Any]:
 def rules_below(rows: dict[str, dict[str, Any]], rules: Sequence[str]) -> dict[str, Any]:
     """The best feedback classical row of ``rows`` (neither one of the ``rules``, a floor, nor a
     learned row) and each rule's IQM as a percentage below it."""
-    methods = {
-        n: r
-        for n, r in rows.items()
-        if r["information"] == "feedback" and n not in rules and n not in _FLOORS and "-v1" not in n
-        and n not in ("ppo", "sac", "td3")
-    }  # fmt: skip
+    methods = {n: r for n, r in _classical(rows).items() if n not in rules}
     if not methods:
         return {}
     best = max(methods, key=lambda n: methods[n]["return_iqm"])
     top = methods[best]["return_iqm"]
     below = {n: 100.0 * (1.0 - rows[n]["return_iqm"] / top) for n in rules if n in rows}
     return {"best_classical": best, "best_iqm": top, "percent_below": below}
+
+
+def _learned(name: str, row: dict[str, Any]) -> bool:
+    """A row trained elsewhere or by learning: an agent (training seeds as strata) or v1's nets."""
+    return "seed_iqms" in row or "-v1" in name
+
+
+def _classical(rows: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The feedback classical rows (rules included): neither privileged, a floor nor learned."""
+    return {
+        n: r
+        for n, r in rows.items()
+        if r["information"] == "feedback" and n not in _FLOORS and not _learned(n, r)
+    }
+
+
+def agent_claims(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Per agent row: against every feedback classical row, whether the agent's return CI lies
+    wholly above the row's (``"above"``), wholly below (``"below"``) or overlaps (``"overlap"``);
+    ``above_all``: above every one. The CIs resample the tasks and the agent's training seeds."""
+    classical = _classical(rows)
+    out: dict[str, Any] = {}
+    for name, row in rows.items():
+        if "seed_iqms" not in row:
+            continue
+        lo, hi = row["return_ci"]
+        vs = {}
+        for c, r in classical.items():
+            clo, chi = r["return_ci"]
+            vs[c] = "above" if lo > chi else ("below" if hi < clo else "overlap")
+        worst = min(row["seed_iqms"].values())
+        out[name] = {"against": vs, "above_all": all(v == "above" for v in vs.values()), "worst_seed": worst}
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -30,9 +30,12 @@ from .v1_scoring import _MAKERS as V1_MAKERS
 from .v1_scoring import GRIDS, RowLoader
 from .v1_sweep import run_grids, write_sweep
 
-__all__ = ["GRIDS_V2", "RULES", "SETTINGS_V2", "V2_ID", "make_row", "sweep", "v2_rows"]
+__all__ = ["GRIDS_V2", "RULES", "SETTINGS_V2", "V2_EVAL_SEEDS", "V2_ID", "make_row", "sweep", "v2_rows"]
 
 V2_ID = V2.id
+#: The v2 train tasks an agent's training evaluation scores (the first 16 of v2's train split;
+#: v2's classical rows were tuned on its train tasks 0–31).
+V2_EVAL_SEEDS = tuple(range(SPLITS["train"][0], SPLITS["train"][0] + 16))
 #: v2's sweeps: v1's grids (the oracle on the two-branch plan) and the rules'.
 GRIDS_V2: dict[str, list[dict[str, Any]]] = {
     **{k: v for k, v in GRIDS.items() if k != "oracle-planner"},
@@ -84,21 +87,18 @@ def _load_agents(algo: str, runs: list[tuple[str, Path]], root: Path) -> list[tu
     from redundant_env.envs.spec import V1
     from redundant_env.layout import OBS_V1
 
-    from ..agents import load_policy
-    from ..policies import SB3Policy
+    from ..agents import load_agent
 
-    return [
-        (int(seed), SB3Policy(load_policy(folder, root, env_id=V1.id)[0], algo, fields=OBS_V1.size))
-        for seed, folder in runs
-    ]
+    return [(int(seed), load_agent(folder, root, V1.id, algo, fields=OBS_V1.size)) for seed, folder in runs]
 
 
 def v2_rows(settings: dict[str, dict[str, Any]] | None = None) -> dict[str, RowLoader]:
     """Every row of the v2 leaderboard by name, loaded when it runs: no avoidance, random, the
-    swept rows at ``settings`` (default :data:`SETTINGS_V2`), v1's ANFIS and v1's agents."""
+    swept rows at ``settings`` (default :data:`SETTINGS_V2`), v1's ANFIS, v1's agents (their
+    first 24 fields) and v2's own agents (``<algo>-robust``, ``leaderboards/agents/v2-robust``)."""
     from ..agents import discover
     from .rows import anfis_models
-    from .v1_scoring import _load_anfis, v1_agents_folder
+    from .v1_scoring import _load_anfis, agent_folders, v1_agents_folder
 
     chosen = SETTINGS_V2 if settings is None else settings
     rows: dict[str, RowLoader] = {
@@ -111,7 +111,15 @@ def v2_rows(settings: dict[str, dict[str, Any]] | None = None) -> dict[str, RowL
     root = v1_agents_folder()
     for algo, runs in discover(root).items():
         rows[algo] = functools.partial(_load_agents, algo, runs, root)
+    for name, runs in agent_folders("v2").items():  # v2's own agents (the robust recipe's)
+        rows[name] = functools.partial(_load_v2_agents, name, runs)
     return rows
+
+
+def _load_v2_agents(name: str, runs: list[tuple[str, Path]]) -> list[tuple[int | None, Policy]]:
+    from ..agents import load_agent
+
+    return [(int(seed), load_agent(folder, folder.parent, V2_ID, name)) for seed, folder in runs]
 
 
 def sweep(episodes: int, out: Path, names: list[str] | None = None) -> dict[str, Any]:

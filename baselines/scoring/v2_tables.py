@@ -86,4 +86,29 @@ def markdown(result: dict[str, Any], command: str) -> list[str]:
             "",
         ]
         md += [f"* `{n}`: {v:.1f} % below" for n, v in rules["percent_below"].items()]
+    return md + _claims(result.get("agent_claims") or {})
+
+
+def _claims(claims: dict[str, Any]) -> list[str]:
+    """The agents' section: each agent's CI against every feedback classical row's."""
+    if not claims:
+        return []
+    md = [
+        "",
+        "## The agents against the feedback classical rows",
+        "",
+        "Whether an agent row's return CI (resampling the tasks and its training seeds) lies wholly "
+        "above a feedback classical row's CI, wholly below it, or overlaps it.",
+        "",
+        "| agent | worst seed IQM | above every row? | above | overlapping | below |",
+        "|---|---|---|---|---|---|",
+    ]
+    for n, c in claims.items():
+        group = {
+            k: ", ".join(f"`{r}`" for r, v in c["against"].items() if v == k) or "—"
+            for k in ("above", "overlap", "below")
+        }
+        yes = "yes" if c["above_all"] else "no"
+        cells = " | ".join(group[k] for k in ("above", "overlap", "below"))
+        md.append(f"| {n} | {c['worst_seed']:.1f} | {yes} | {cells} |")
     return md

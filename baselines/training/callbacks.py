@@ -15,6 +15,7 @@ from redundant_env.files import atomic_path, atomic_write_text
 from ..agents import HISTORY_FILE, POLICY_FILE, save_policy
 from ..scoring.leaderboard import ENV_ID
 from .checkpoints import BEST_RECORD, Checkpoints, Clock
+from .randomise import recipe
 from .settings import train_spec
 
 __all__ = ["BEST_RECORD", "make_callbacks"]
@@ -34,7 +35,7 @@ def make_callbacks(
     """The training's callbacks: the evaluation (keeping the best model) and the checkpoints."""
     from stable_baselines3.common.callbacks import CallbackList
 
-    evaluate_model = score or train_spec(ENV_ID).evaluator(ENV_ID, {})
+    evaluate_model = score or train_spec(ENV_ID).evaluator(ENV_ID, {}, recipe(None))
     evaluation = _evaluation_callback(run_dir, eval_freq, history, clock, no_best, evaluate_model, on_eval)
     return CallbackList([evaluation, _checkpoint_callback(checkpoint_freq, clock, checkpoints)])
 

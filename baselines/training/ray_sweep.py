@@ -40,25 +40,38 @@ import hashlib
 import itertools
 import json
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from redundant_env.files import atomic_write_text, folder_mode
-from redundant_env.provenance import git_commit, versions
-
 from ..agents import AGENTS, CONFIG_FILE, HISTORY_FILE, POLICY_FILE
 from ..scoring.v1_scoring import V1_ID
+from ..scoring.v2_scoring import V2_ID
+from .randomise import RECIPES, recipe
 from .ray_search import SEARCHES, SPACES, _ray, search, split_setting, tuned
+from .settings import agents_folder
+from .sweep_files import merge_record, write_folder
 
-__all__ = ["SPACES", "V1_AGENTS", "Trial", "main", "plan", "run_trials", "search", "trial_key", "tuned"]
+__all__ = [
+    "SPACES",
+    "V1_AGENTS",
+    "Trial",
+    "agents_folder",
+    "main",
+    "plan",
+    "run_trials",
+    "search",
+    "trial_key",
+    "tuned",
+]
 
 #: Where the v1 agents are shipped (``python -m baselines.scoring.benchmark evaluate`` reads them).
 V1_AGENTS = AGENTS / "v1"
+#: A trial's keys that count in its key only where they differ from these (so that the keys of
+#: v1's plain trials, made before the keys existed, stay theirs).
+_KEY_DEFAULTS = {"env_id": V1_ID, "recipe": "plain"}
 
 
 class Trial(dict):
@@ -69,9 +82,15 @@ class Trial(dict):
 
 
 def trial_key(trial: dict[str, Any]) -> str:
-    """A hash of what decides a trial's result (not where it is written)."""
+    """A hash of what decides a trial's result (not where it is written); ``env_id`` and
+    ``recipe`` count where they are not v1 and the plain recipe (v1's shipped trials' keys)."""
     keys = ("algo", "seed", "timesteps", "num_envs", "hyperparams", "env_kwargs", "eval_freq")
-    text = json.dumps({k: trial[k] for k in keys}, sort_keys=True)
+    picked = {k: trial[k] for k in keys}
+    picked.update({k: trial[k] for k, default in _KEY_DEFAULTS.items() if trial.get(k, default) != default})
+    if "recipe" in picked:  # the recipe's content, not its name or notes
+        rec = recipe(picked["recipe"]).record()
+        picked["recipe"] = {k: v for k, v in rec.items() if k not in ("name", "notes")}
+    text = json.dumps(picked, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -104,9 +123,15 @@ def plan(
     grid: Sequence[dict[str, Any]] = (),
     env_kwargs: dict[str, Any] | None = None,
     eval_freq: dict[str, int] | None = None,
+    env_id: str = V1_ID,
+    recipe_name: str = "plain",
 ) -> list[Trial]:
-    """The trials of a run: every algorithm × grid point (or the shipped setting) × seed."""
-    from .settings import HYPERPARAMS_V1
+    """The trials of a run: every algorithm × grid point (or the shipped setting) × seed, on
+    ``env_id`` (v1 or v2) with the recipe ``recipe_name`` (:mod:`baselines.training.randomise`)."""
+    from .settings import HYPERPARAMS_V1, train_spec
+
+    train_spec(env_id)
+    recipe(recipe_name)
 
     out: list[Trial] = []
     for algo in algos:
@@ -132,6 +157,8 @@ def plan(
                         env_kwargs=dict(env_kwargs or {}),
                         eval_freq=int((eval_freq or {}).get(algo, max(steps // 20, 1))),  # 20 points
                         folder=folder,
+                        env_id=env_id,
+                        recipe=recipe_name,
                     )
                 )
     return out
@@ -156,10 +183,11 @@ def _train_trial(trial: dict[str, Any], runs: str, command: str) -> dict[str, An
         checkpoint_freq=max(trial["timesteps"] // 5, 1),
         resume=resume,
         progress=False,
-        env_id=V1_ID,
+        env_id=trial["env_id"],
         hyperparams=trial["hyperparams"],
         env_kwargs=trial["env_kwargs"],
         command=command,
+        recipe=trial["recipe"],
     )
     cfg["trial"] = trial_key(trial)
     cfg["sweep_setting"] = trial["hyperparams"]
@@ -186,25 +214,6 @@ def _finished(out: Path, trial: dict[str, Any]) -> bool:
             "choose another --out or remove the folder"
         )
     return (out / trial["folder"] / POLICY_FILE).is_file()
-
-
-def _write_folder(out: Path, folder: str, files: dict[str, str | bytes]) -> Path:
-    """Write a trial's files into a temporary folder beside ``out/folder``, then rename it in."""
-    dest = out / folder
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    os.chmod(tmp, folder_mode())  # mkdtemp makes 0700: other users of the machine could not read it
-    try:
-        for name, content in files.items():
-            data = content.encode() if isinstance(content, str) else content
-            (tmp / name).write_bytes(data)
-        if dest.exists():
-            shutil.rmtree(dest)
-        os.replace(tmp, dest)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return dest
 
 
 def run_trials(
@@ -245,7 +254,7 @@ def run_trials(
                 }
                 print(f"failed: {trial['folder']}: {exc!r}"[:500], file=sys.stderr, flush=True)
                 continue
-            dest = _write_folder(out, trial["folder"], files)
+            dest = write_folder(out, trial["folder"], files)
             cfg = json.loads(files[CONFIG_FILE])
             status[trial["folder"]] = {
                 "trial": trial_key(trial),
@@ -258,33 +267,7 @@ def run_trials(
                 f"best train-task IQM {cfg['best_return']:.1f})",
                 flush=True,
             )
-    record = _merge_record(out, status, time.perf_counter() - t0, command)
-    return record
-
-
-def _merge_record(
-    out: Path, status: dict[str, dict[str, Any]], seconds: float, command: str
-) -> dict[str, Any]:
-    path = out / "sweep.json"
-    old: dict[str, Any] = {}
-    if path.is_file():
-        try:
-            old = json.loads(path.read_text()).get("trials", {})
-        except (OSError, json.JSONDecodeError):
-            old = {}
-    for folder, s in status.items():
-        if s["status"].startswith("skipped") and folder in old and old[folder].get("trial") == s["trial"]:
-            continue  # keep the record of the run that made it
-        old[folder] = s
-    record = {
-        "command": command,
-        "last_run_seconds": seconds,
-        "trials": dict(sorted(old.items())),
-        "commit": git_commit(),
-        "versions": versions(),
-    }
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(record, indent=1) + "\n")
+    record = merge_record(out, status, time.perf_counter() - t0, command)
     return record
 
 
@@ -307,7 +290,11 @@ def _parser() -> argparse.ArgumentParser:
         "default: each algorithm's V1_TIMESTEPS",
     )
     r.add_argument("--grid", nargs="*", default=[], metavar="KEY=V1,V2", help="settings over the shipped one")
-    r.add_argument("--out", type=Path, default=V1_AGENTS)
+    r.add_argument("--env", default=V1_ID, choices=[V1_ID, V2_ID], help="the env id to train on")
+    r.add_argument(
+        "--recipe", default="plain", choices=sorted(RECIPES), help="baselines/training/randomise.py"
+    )
+    r.add_argument("--out", type=Path, default=None, help="default: agents_folder(env, recipe)")
     r.add_argument("--runs", type=Path, default=Path("runs") / "ray", help="training runs (on the workers)")
     r.add_argument("--retries", type=int, default=1)
     s = sub.add_parser("search", help="tune one algorithm on the train split (Ray Tune)")
@@ -326,12 +313,13 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _steps(ap: argparse.ArgumentParser, items: Sequence[str]) -> dict[str, int]:
+def _steps(ap: argparse.ArgumentParser, items: Sequence[str], recipe_name: str = "plain") -> dict[str, int]:
     """Env-steps per algorithm from ``--timesteps`` (``N`` for all, ``ALGO=N`` for one) over
-    each algorithm's default (:data:`baselines.training.settings.V1_TIMESTEPS`)."""
-    from .settings import V1_TIMESTEPS
+    each algorithm's default (:data:`baselines.training.settings.V1_TIMESTEPS`, or
+    :data:`~baselines.training.settings.ROBUST_TIMESTEPS` under a robust recipe)."""
+    from .settings import ROBUST_TIMESTEPS, V1_TIMESTEPS
 
-    steps = dict(V1_TIMESTEPS)
+    steps = dict(V1_TIMESTEPS if recipe_name == "plain" else ROBUST_TIMESTEPS)
     for item in items:
         algo, sep, n = item.rpartition("=")
         try:
@@ -368,10 +356,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         print(f"best setting: {rec['best']}")
         return 0
-    steps = _steps(ap, a.timesteps or [])
+    steps = _steps(ap, a.timesteps or [], a.recipe)
     try:
-        trials = plan(a.algos, a.seeds, steps, _parse_grid(a.grid))
-        rec = run_trials(trials, a.out, a.runs, a.address, a.retries, command, a.num_cpus)
+        trials = plan(a.algos, a.seeds, steps, _parse_grid(a.grid), env_id=a.env, recipe_name=a.recipe)
+        out = a.out if a.out is not None else agents_folder(a.env, a.recipe)
+        rec = run_trials(trials, out, a.runs, a.address, a.retries, command, a.num_cpus)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

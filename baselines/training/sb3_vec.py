@@ -34,7 +34,7 @@ Episode statistics (``infos[i]["episode"]``, SB3's logging) come from wrapping i
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -56,6 +56,8 @@ class NativeVecEnv(VecEnv):
         num_envs: the number of arms ``K`` (>= 1).
         info_keys: the env's info keys each sub-env's dict carries (``None``: all of them, as
             ``DummyVecEnv``; ``()``: none beyond SB3's own).
+        on_reset: called with the vector env and the indices of the sub-envs about to start an
+            episode, before they do (domain randomisation, :mod:`baselines.training.randomise`).
         env_kwargs: the env's options (and ``max_episode_steps``).
     """
 
@@ -64,6 +66,7 @@ class NativeVecEnv(VecEnv):
         env_id: str = "RedundantPuma-v1",
         num_envs: int = 1,
         info_keys: Sequence[str] | None = None,
+        on_reset: Callable[[RedundantPumaVectorEnv, np.ndarray], None] | None = None,
         **env_kwargs: Any,
     ) -> None:
         if not isinstance(env_id, str) or not env_id.startswith("RedundantPuma-"):
@@ -83,6 +86,7 @@ class NativeVecEnv(VecEnv):
         if not isinstance(u, RedundantPumaVectorEnv):
             raise ValueError(f"{env_id} did not make a native vector env (got {type(u).__name__})")
         self._vec: RedundantPumaVectorEnv = u
+        self.on_reset = on_reset
         self._actions: np.ndarray | None = None
         self._started = False
         super().__init__(num_envs, u.single_observation_space, u.single_action_space)
@@ -102,6 +106,8 @@ class NativeVecEnv(VecEnv):
             if not all("task_seed" in o for o in self._options):
                 raise ValueError("reset options: every sub-env needs a 'task_seed' (the only option)")
             options = {"task_seeds": [o["task_seed"] for o in self._options]}
+        if self.on_reset is not None:
+            self.on_reset(self._vec, np.arange(self.num_envs))
         obs, info = self._vec.reset(seed=seeds, options=options)
         self.reset_infos = self._split(info)
         self._reset_seeds()
@@ -128,6 +134,8 @@ class NativeVecEnv(VecEnv):
             ended = np.flatnonzero(dones)
             for i in ended.tolist():
                 infos[i]["terminal_observation"] = obs[i].copy()
+            if self.on_reset is not None:
+                self.on_reset(self._vec, ended)
             first, rinfo = self._vec.reset_ended()
             obs = obs.copy()
             obs[ended] = first

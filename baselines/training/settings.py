@@ -16,18 +16,19 @@ from typing import Any
 
 import numpy as np
 
-from redundant_env.tasks.suite_v2 import SPLITS as V2_SPLITS
-
 from ..policies import SB3Policy
 from ..scoring.leaderboard import ENV_ID
 from ..scoring.metrics import iqm
 from ..scoring.rows import run_episodes
-from ..scoring.v1_scoring import V1_EVAL_SEEDS, V1_ID, rollout
-from ..scoring.v2_scoring import V2_ID
+from ..scoring.v1_scoring import EVAL_NOISE, V1_EVAL_SEEDS, V1_ID, rollout
+from ..scoring.v2_scoring import V2_EVAL_SEEDS, V2_ID
+from .randomise import RECIPES, Recipe, make_training_env
 
 __all__ = [
+    "EVAL_NOISE",
     "HYPERPARAMS",
     "HYPERPARAMS_V1",
+    "ROBUST_TIMESTEPS",
     "SEARCH_BASE_V1",
     "SETTINGS_BY_ENV",
     "TRAIN_SPECS",
@@ -35,6 +36,7 @@ __all__ = [
     "V1_TIMESTEPS",
     "V2_EVAL_SEEDS",
     "TrainSpec",
+    "agents_folder",
     "train_spec",
 ]
 
@@ -94,13 +96,12 @@ SETTINGS_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
 }
 #: Env-steps of each algorithm's v1 agents (``python -m baselines.training.ray_sweep run``).
 V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
+#: Env-steps of each algorithm's agents under a robust recipe (randomised sensing and plants:
+#: more to learn than the nominal task; ``python -m baselines.training.ray_sweep run --recipe robust``).
+ROBUST_TIMESTEPS = {"ppo": 2_000_000, "sac": 100_000, "td3": 100_000}
 #: Default number of training arms on v1 per algorithm (one compiled vector env).
 V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 
-
-#: The v2 train tasks an agent's training evaluation scores (the first 16 of v2's train split;
-#: v2's classical rows were tuned on its train tasks 0–31).
-V2_EVAL_SEEDS = tuple(range(V2_SPLITS["train"][0], V2_SPLITS["train"][0] + 16))
 
 #: Env-steps and training envs of v0's shipped agents (every algorithm).
 V0_TIMESTEPS, V0_NUM_ENVS = 50_000, 1
@@ -109,7 +110,7 @@ V0_TIMESTEPS, V0_NUM_ENVS = 50_000, 1
 _V1_TERMS = ("min_h_frac", "rms_error_mm", "limit", "effort")
 
 
-def _score_v0(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
+def _score_v0(env_id: str, env_kwargs: dict[str, Any], chosen: Recipe) -> Callable[[Any], dict[str, Any]]:
     """v0's evaluation: one episode of the task (reset with seed 0), the leaderboard's metrics."""
 
     def score_v0(model: Any) -> dict[str, Any]:
@@ -120,48 +121,57 @@ def _score_v0(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[s
     return score_v0
 
 
-def _suite_scorer(seeds: tuple[int, ...]) -> Callable[[str, dict[str, Any]], Callable[[Any], dict[str, Any]]]:
+Evaluator = Callable[[str, dict[str, Any], Recipe], Callable[[Any], dict[str, Any]]]
+
+
+def _suite_scorer(seeds: tuple[int, ...]) -> Evaluator:
     """A suite's evaluation (v1's, v2's): one episode on each train task of ``seeds`` in one
     vector env; the IQM of their returns, the mean return, the success fraction and the terms'
-    means."""
+    means. Under a recipe with ``eval_noisy`` the same tasks also run under :data:`EVAL_NOISE`,
+    and ``return`` is the mean of the two IQMs (``return_nominal``, ``return_noisy``)."""
 
-    def evaluator(env_id: str, env_kwargs: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
-        return functools.partial(_score_suite, seeds, env_id, env_kwargs)
+    def evaluator(env_id: str, env_kwargs: dict[str, Any], chosen: Recipe) -> Callable[[Any], dict[str, Any]]:
+        return functools.partial(_score_suite, seeds, env_id, env_kwargs, chosen)
 
     return evaluator
 
 
 def _score_suite(
-    seeds: tuple[int, ...], env_id: str, env_kwargs: dict[str, Any], model: Any
+    seeds: tuple[int, ...], env_id: str, env_kwargs: dict[str, Any], chosen: Recipe, model: Any
 ) -> dict[str, Any]:
-    eps = rollout(SB3Policy(model, "agent"), seeds, split="train", env_id=env_id, **env_kwargs)
+    policy = SB3Policy(model, "agent", frames=chosen.frames)
+    eps = rollout(policy, seeds, split="train", env_id=env_id, **env_kwargs)
     x = np.array([e["return"] for e in eps])
-    return {
+    row = {
         "return": float(iqm(x)),
         "return_mean": float(x.mean()),
         "success": float(np.mean([e["success"] for e in eps])),
         **{k: float(np.mean([e[k] for e in eps])) for k in _V1_TERMS},
     }
+    if chosen.eval_noisy:
+        noisy = rollout(policy, seeds, split="train", env_id=env_id, **{**env_kwargs, **EVAL_NOISE})
+        y = float(iqm(np.array([e["return"] for e in noisy])))
+        row.update(return_nominal=row["return"], return_noisy=y, **{"return": 0.5 * (row["return"] + y)})
+    return row
 
 
-def _vec_env_v0(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any]) -> Any:
-    """v0's training env: ``num_envs`` single envs (``make_vec_env``)."""
+def _vec_env_v0(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any], chosen: Recipe) -> Any:
+    """v0's training env: ``num_envs`` single envs (``make_vec_env``); the plain recipe only."""
     from stable_baselines3.common.env_util import make_vec_env
 
+    if chosen != RECIPES["plain"]:
+        raise ValueError(f"{env_id} trains with the plain recipe only, got recipe {chosen.name!r}")
     return make_vec_env(env_id, n_envs=num_envs, seed=seed, env_kwargs=env_kwargs)
 
 
-def _vec_env_v1(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any]) -> Any:
-    """v1's training env: the train split, ``num_envs`` arms of the native vector env."""
-    from stable_baselines3.common.vec_env import VecMonitor
-
+def _vec_env_v1(env_id: str, num_envs: int, seed: int, env_kwargs: dict[str, Any], chosen: Recipe) -> Any:
+    """v1's (and v2's) training env: the train split, ``num_envs`` arms of the native vector env
+    in the recipe's groups, randomised and stacked as it says
+    (:func:`baselines.training.randomise.make_training_env`; ``is_success``: SB3 logs it as the
+    success rate, ``rollout/success_rate``)."""
     from .sb3_vec import NativeVecEnv
 
-    # is_success: SB3 logs it as the success rate (rollout/success_rate)
-    opts = {"split": "train", **env_kwargs}
-    env = VecMonitor(NativeVecEnv(env_id, num_envs, info_keys=("is_success",), **opts))
-    env.seed(seed)
-    return env
+    return make_training_env(env_id, num_envs, seed, env_kwargs, chosen, NativeVecEnv)
 
 
 @dataclass(frozen=True)
@@ -173,8 +183,8 @@ class TrainSpec:
         hyperparams: SB3 keyword arguments per algorithm.
         timesteps, num_envs: the shipped agents' budget per algorithm.
         runs: the default runs folder of its agents (under ``runs/``).
-        make_env: ``(env_id, num_envs, seed, env_kwargs) -> VecEnv``.
-        evaluator: ``(env_id, env_kwargs) -> (model -> metrics)``, the callback's evaluation.
+        make_env: ``(env_id, num_envs, seed, env_kwargs, recipe) -> VecEnv``.
+        evaluator: ``(env_id, env_kwargs, recipe) -> (model -> metrics)``, the callback's evaluation.
         eval_record: what the evaluation ran on, for the run's config.
         cli: the flag ``python -m baselines.training.train`` needs for this env (``""``: the default).
     """
@@ -184,8 +194,8 @@ class TrainSpec:
     timesteps: Mapping[str, int]
     num_envs: Mapping[str, int]
     runs: Path
-    make_env: Callable[[str, int, int, dict[str, Any]], Any]
-    evaluator: Callable[[str, dict[str, Any]], Callable[[Any], dict[str, Any]]]
+    make_env: Callable[[str, int, int, dict[str, Any], Recipe], Any]
+    evaluator: Evaluator
     eval_record: Mapping[str, Any]
     cli: str = ""
 
@@ -227,6 +237,15 @@ TRAIN_SPECS: dict[str, TrainSpec] = {
         cli=f" --env {V2_ID}",
     ),
 }
+
+
+def agents_folder(env_id: str = V1_ID, recipe_name: str = "plain") -> Path:
+    """Where a sweep's agents go: ``leaderboards/agents/v1`` (v1, the plain recipe), else
+    ``leaderboards/agents/<v1|v2>-<recipe>`` (``v1-robust``: the boards' ``<algo>-robust`` rows)."""
+    from ..agents import AGENTS
+
+    runs = train_spec(env_id).runs
+    return AGENTS / (runs if recipe_name == "plain" else f"{runs}-{recipe_name}")
 
 
 def train_spec(env_id: str) -> TrainSpec:

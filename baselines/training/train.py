@@ -74,6 +74,8 @@ from ..scoring.curves import plot_learning_curves
 from ..scoring.leaderboard import ENV_ID
 from .callbacks import BEST_RECORD, make_callbacks
 from .checkpoints import KEEP, Checkpoints, Clock, forget_best_after
+from .randomise import RECIPES, Recipe
+from .randomise import recipe as get_recipe
 from .settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, train_spec
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
@@ -111,17 +113,19 @@ def train(
     env_kwargs: dict[str, Any] | None = None,
     command: str | None = None,
     on_eval: Callable[[dict[str, Any]], None] | None = None,
+    recipe: str | Recipe | None = None,
 ) -> dict[str, Any]:
     """Train (or resume) one agent on ``env_id`` (its :class:`~baselines.training.settings.TrainSpec`:
     the training env, settings, evaluation); returns its config (also written to ``run_dir``).
 
     ``hyperparams``: SB3 keyword arguments over the env's defaults; ``env_kwargs``: the env's
     options, for training and evaluation; ``on_eval``: called with each evaluation's row (a
-    sweep's report). A checkpoint is written every ``checkpoint_freq`` steps, at the end and on
-    :class:`KeyboardInterrupt` (re-raised); see the module docs for ``resume``."""
+    sweep's report); ``recipe``: how it trains (:mod:`baselines.training.randomise`; ``None``: the
+    plain one, v1's shipped agents'). A checkpoint is written every ``checkpoint_freq`` steps, at
+    the end and on :class:`KeyboardInterrupt` (re-raised); see the module docs for ``resume``."""
     import torch
 
-    cls, spec = _algo_class(algo), train_spec(env_id)
+    cls, spec, chosen = _algo_class(algo), train_spec(env_id), get_recipe(recipe)
     settings = {**copy.deepcopy(spec.hyperparams[algo]), **copy.deepcopy(hyperparams or {})}
     env_kwargs = dict(env_kwargs or {})
     _check_counts(
@@ -131,7 +135,7 @@ def train(
     run_dir = Path(run_dir or _default_run_dir(algo, seed, env_id))
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = Checkpoints(run_dir / "checkpoints")
-    env = spec.make_env(env_id, num_envs, seed, env_kwargs)
+    env = spec.make_env(env_id, num_envs, seed, env_kwargs, chosen)
     if resume:
         model, clock, history, forgot_best = _resumed(cls, env, run_dir, checkpoints, allow_empty_buffer)
     else:  # settings copied: SB3 writes into policy_kwargs (use_sde)
@@ -139,15 +143,16 @@ def train(
         model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run_dir / "tb"),
                     **copy.deepcopy(settings))  # fmt: skip
     eval_freq = _checked_budget(algo, timesteps, eval_freq, settings)
-    score = spec.evaluator(env_id, env_kwargs)
+    score = spec.evaluator(env_id, env_kwargs, chosen)
     callbacks = make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best,
                                score, on_eval)  # fmt: skip
     remaining = max(timesteps - int(model.num_timesteps), 0)
     _learn(model, env, remaining, callbacks, progress, resume, checkpoints, clock)
     _save_final(model, run_dir, checkpoints, clock)
     config = _config(algo, env_id, env_kwargs, seed, num_envs, settings, model, eval_freq, clock, history)
+    config.update(recipe=chosen.record(), observation={"frames": chosen.frames})
     cli = f"python -m baselines.training.train --algo {algo} --timesteps {timesteps} --seed {seed}"
-    cli += f" --num-envs {num_envs}"
+    cli += f" --num-envs {num_envs}" + (f" --recipe {chosen.name}" if chosen.name != "plain" else "")
     config.update(command=command or cli + spec.cli, git_commit=git_commit(), versions=versions())
     atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
     atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
@@ -284,6 +289,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--env", default=ENV_ID, choices=sorted(TRAIN_SPECS), help="the env id to train on")
     ap.add_argument(
+        "--recipe",
+        default="plain",
+        choices=sorted(RECIPES),
+        help="plain (nominal plants, the env's sensing) or robust (randomised sensing and plants; v1, v2); "
+        "robust-4frames, robust-8frames: with stacked observations (baselines/training/randomise.py)",
+    )
+    ap.add_argument(
         "--num-envs", type=int, default=None, help=f"training envs (default: 1 on v0, {V1_NUM_ENVS} on v1)"
     )
     ap.add_argument("--run-dir", type=Path, default=None, help="default: runs/<algo>-seed<S>")
@@ -339,6 +351,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             not args.no_progress,
             args.allow_empty_buffer,
             env_id=args.env,
+            recipe=args.recipe,
         )
     except FileNotFoundError as exc:
         if not args.resume:

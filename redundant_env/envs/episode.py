@@ -183,6 +183,10 @@ class EpisodeCore:
             cfg.clearance_margin,
         )
         self.noisy = cfg.obs_noise_q > 0.0 or cfg.obs_noise_qd > 0.0
+        #: each arm's noise stds ``(n, 2)`` (rad, rad/s) where set per arm
+        #: (:meth:`~redundant_env.envs.vector_env.RedundantPumaVectorEnv.set_noise`), else ``None``
+        #: (every arm at the options' ``obs_noise_q``, ``obs_noise_qd``)
+        self.noise_std: np.ndarray | None = None
         #: the sensors the observation is measured through (``None``: the exact state)
         self.sensors = cfg.sensors()
         #: the episode's ``min h`` (m²) that success needs (the spec's ``success_min_h_fraction``)
@@ -272,10 +276,19 @@ class EpisodeCore:
             cs = self.engine.cstate
             info_[key] = cs[arm, f].copy() if arm is not None else cs[:, f].copy()
 
-    def noise(self, rngs: list[np.random.Generator]) -> np.ndarray | None:
-        """Measurement noise ``(n, 6)`` (rad, rad/s) drawn from each arm's generator, or ``None``."""
+    def noise(self, rngs: list[np.random.Generator], arms: Any = None) -> np.ndarray | None:
+        """Measurement noise ``(n, 6)`` (rad, rad/s) drawn from each arm's generator, or ``None``
+        (``arms``: the arms of ``rngs``, where they are not all of them in order)."""
         if not self.noisy:
             return None
+        if self.noise_std is not None:  # per-arm levels: both blocks drawn for every arm
+            z = np.zeros((len(rngs), 6))
+            for i, r in enumerate(rngs):
+                r.standard_normal(out=z[i])
+            std = self.noise_std if arms is None else self.noise_std[arms]
+            z[:, :3] *= std[:, :1]
+            z[:, 3:] *= std[:, 1:]
+            return z
         nq, nqd = self.cfg.obs_noise_q, self.cfg.obs_noise_qd
         # each arm's standard normals, in the order its generator would give r.normal(0, σ, 3)
         # for the angles then the velocities (normal(0, σ) is σ · standard_normal()), scaled after

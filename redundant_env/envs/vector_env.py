@@ -172,7 +172,7 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         self.prev_done[idx] = False
         noise = np.zeros((self.num_envs, 6))
         if core.noisy and idx.size:
-            noise[idx] = core.noise([self._rngs[i] for i in idx.tolist()])
+            noise[idx] = core.noise([self._rngs[i] for i in idx.tolist()], idx)
         obs = core.engine.observe(noise)[idx, : core.n_obs].astype(np.float32)
         info_: dict[str, Any] = {"t": np.zeros(idx.size)}
         core.reset_info(info_, idx)
@@ -180,6 +180,26 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
             key, f = core.state_info
             info_[key] = core.engine.cstate[idx, f].copy()
         return obs, info_
+
+    def set_noise(self, q_std: Any, qd_std: Any, arms: Any = None) -> None:
+        """Set the measurement noise of ``arms`` (an index array; ``None``: every arm) from the
+        next observation on: Gaussian, std ``q_std`` (rad) on the angles and ``qd_std`` (rad/s)
+        on the velocities, each a number or one per arm of ``arms``, within the options'
+        ranges (``obs_noise_q`` in [0, 0.1], ``obs_noise_qd`` in [0, 1]). Domain randomisation
+        sets it per episode (:mod:`baselines.training.randomise`); the options' levels hold
+        until it is first called. Once called, each arm draws six normals per observation."""
+        core = self._core
+        idx = np.arange(self.num_envs) if arms is None else np.asarray(arms, dtype=np.int64).reshape(-1)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.num_envs):
+            raise ValueError(f"arms must be indices in [0, {self.num_envs}), got {arms!r}")
+        levels = [
+            _levels(name, v, hi, idx.shape)
+            for name, v, hi in (("q_std", q_std, 0.1), ("qd_std", qd_std, 1.0))
+        ]
+        if core.noise_std is None:
+            core.noise_std = np.tile([self.config.obs_noise_q, self.config.obs_noise_qd], (self.num_envs, 1))
+            core.noisy = True
+        core.noise_std[idx, 0], core.noise_std[idx, 1] = levels
 
     def render(self):
         if self.render_mode is None:
@@ -227,3 +247,18 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _levels(name: str, v: Any, hi: float, shape: tuple[int, ...]) -> np.ndarray:
+    """``v`` (a number or one per arm) as floats of ``shape`` in [0, ``hi``] (else ``ValueError``)."""
+    try:
+        a = (
+            np.broadcast_to(np.asarray(v, dtype=np.float64), shape)
+            if np.ndim(v) == 0
+            else np.asarray(v, float)
+        )
+    except (TypeError, ValueError):
+        a = np.full(0, np.nan)
+    if a.shape != shape or not np.all(np.isfinite(a)) or a.min(initial=0.0) < 0 or a.max(initial=0.0) > hi:
+        raise ValueError(f"{name} must be a number or {shape[0]} numbers in [0, {hi}], got {v!r}")
+    return a

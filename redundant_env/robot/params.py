@@ -135,7 +135,7 @@ def planar_bodies_from_links(
     masses, coms, inertias = [], [], []
     for j in (1, 2, 3):
         m = sum(p[0] for p in parts[j])
-        c = sum(p[0] * p[1] for p in parts[j]) / m
+        c: np.ndarray = np.sum([p[0] * p[1] for p in parts[j]], axis=0) / m
         # parallel-axis theorem: each part's inertia moved to the combined centre of mass
         inertia = sum(p[2] + p[0] * float(np.sum((p[1] - c) ** 2)) for p in parts[j])
         masses.append(float(m))
