@@ -144,3 +144,13 @@ def test_a_robust_agent_ships_with_its_stack_and_the_evaluator_rebuilds_it(tmp_p
     (tmp_path / "a" / "ppo-seed0" / "config.json").write_text(json.dumps(cfg))
     with pytest.raises(ValueError, match="observation"):
         load_agent(tmp_path / "a" / "ppo-seed0", tmp_path / "a", "RedundantPuma-v1", "ppo")
+
+
+def test_a_decaying_rate_is_a_schedule_and_older_recipes_keep_their_keys():
+    import pickle
+
+    decayed = RECIPES["robust-lrdecay"].model_settings({"learning_rate": 1e-3, "gamma": 0.99})
+    schedule = pickle.loads(pickle.dumps(decayed["learning_rate"]))  # a checkpoint pickles it
+    assert schedule(1.0) == 1e-3 and schedule(0.5) == 5e-4 and decayed["gamma"] == 0.99
+    assert RECIPES["robust"].model_settings({"learning_rate": 1e-3}) == {"learning_rate": 1e-3}
+    assert "lr_decay" not in RECIPES["robust"].record() and RECIPES["robust-lrdecay"].record()["lr_decay"]

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-__all__ = ["RECIPES", "MixedVecEnv", "Recipe", "SensingRange", "recipe"]
+__all__ = ["RECIPES", "LinearDecay", "MixedVecEnv", "Recipe", "SensingRange", "recipe"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,8 @@ class Recipe:
     whole arms), the observation stack (``frames``, 1: none) and whether the training evaluation
     also scores the train tasks under encoder-level noise (``eval_noisy``: the best model is
     then the best mean of the nominal and the noisy IQM, so that selection does not pick a
-    checkpoint that only works on exact sensing)."""
+    checkpoint that only works on exact sensing); ``lr_decay``: the learning rate falls linearly
+    from its setting to 0 over the run (:class:`LinearDecay`) instead of staying constant."""
 
     name: str
     sensing: SensingRange | None = None
@@ -82,6 +83,7 @@ class Recipe:
     frames: int = 1
     eval_noisy: bool = False
     notes: str = ""
+    lr_decay: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.perturbed_share < 1.0:
@@ -90,8 +92,19 @@ class Recipe:
             raise ValueError(f"frames must be an int in [1, 16], got {self.frames!r}")
 
     def record(self) -> dict[str, Any]:
-        """The recipe as plain JSON (a run's ``config.json`` and a trial's key hold it)."""
-        return asdict(self)
+        """The recipe as plain JSON (a run's ``config.json`` and a trial's key hold it; the
+        keys at their defaults that older recipes lacked are left out, so their keys stay)."""
+        rec = asdict(self)
+        if not self.lr_decay:
+            del rec["lr_decay"]
+        return rec
+
+    def model_settings(self, settings: dict[str, Any]) -> dict[str, Any]:
+        """The SB3 arguments the model is built with: ``settings`` with the learning rate as a
+        schedule where the recipe decays it (the config keeps the number)."""
+        if not self.lr_decay:
+            return settings
+        return {**settings, "learning_rate": LinearDecay(float(settings["learning_rate"]))}
 
     def groups(self, num_envs: int) -> list[tuple[int, dict[str, Any]]]:
         """The arm groups ``[(arms, extra env options), ...]``: nominal first."""
@@ -100,6 +113,17 @@ class Recipe:
         if perturbed:
             out.append((perturbed, {"perturbed": True, "controller": "adaptive"}))
         return out
+
+
+@dataclass(frozen=True)
+class LinearDecay:
+    """SB3's learning-rate schedule ``lr · progress_remaining`` (1 at the start, 0 at the end);
+    a class, so that a checkpoint pickles it."""
+
+    lr: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.lr * progress_remaining
 
 
 #: The recipes by name: ``plain`` (v1's shipped agents: nominal plants, the env's sensing),
@@ -115,6 +139,9 @@ RECIPES: dict[str, Recipe] = {
         ),
         Recipe("robust-4frames", SensingRange(), 0.25, 4, True, "as robust, 4 stacked observations"),
         Recipe("robust-8frames", SensingRange(), 0.25, 8, True, "as robust, 8 stacked observations"),
+        Recipe(
+            "robust-lrdecay", SensingRange(), 0.25, 1, True, "as robust, the learning rate decayed to 0", True
+        ),
     )
 }
 

@@ -141,7 +141,7 @@ def train(
     else:  # settings copied: SB3 writes into policy_kwargs (use_sde)
         history, clock, forgot_best = [], Clock(), False
         model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run_dir / "tb"),
-                    **copy.deepcopy(settings))  # fmt: skip
+                    **chosen.model_settings(copy.deepcopy(settings)))  # fmt: skip
     eval_freq = _checked_budget(algo, timesteps, eval_freq, settings)
     score = spec.evaluator(env_id, env_kwargs, chosen)
     callbacks = make_callbacks(run_dir, eval_freq, checkpoint_freq, history, clock, checkpoints, forgot_best,
