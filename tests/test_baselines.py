@@ -323,7 +323,7 @@ def test_readme_tables_match_the_leaderboards(tmp_path):
 
     copy = tmp_path / "README.md"
     copy.write_text((ROOT / "README.md").read_text())
-    assert update(copy, ROOT / "leaderboards") == 26
+    assert update(copy, ROOT / "leaderboards") == 28
     assert copy.read_text() == (ROOT / "README.md").read_text()
 
 

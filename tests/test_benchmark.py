@@ -130,7 +130,7 @@ def test_committed_v1_leaderboard_best_agent_beats_the_paper_method():
     with disjoint 95 % CIs, and both seed sets agree; every agent row has 5 seeds × 60 tasks."""
     data = json.loads((ROOT / "leaderboards" / f"{V1_ID}.json").read_text())
     agents = data["agents"]
-    assert sorted(agents) == ["ppo", "sac", "td3"] and all(len(s) >= 5 for s in agents.values())
+    assert {"ppo", "sac", "td3", "ppo-robust"} <= set(agents) and all(len(s) >= 5 for s in agents.values())
     rows = data["rows"]
     for algo, seeds in agents.items():
         assert rows[algo]["episodes"] == 60 * len(seeds)
@@ -148,6 +148,21 @@ def test_committed_v1_leaderboard_best_agent_beats_the_paper_method():
     assert plo < 0.5 < phi
     assert claims[("sac", "multi-criterion")]["iqm_diff_ci"][1] < 0.0
     assert sorted(rows["ppo"]["seed_iqms"]) == [str(s) for s in agents["ppo"]]
+
+
+def test_committed_v1_robust_agents_keep_their_lead_under_noise():
+    """The README's claims of the robust agents: under encoder-level velocity noise PPO's robust
+    row keeps its nominal return (within 10 of it, where v1's PPO lost more than 400) and its
+    worst seed stays above the analytic gradient's CI, nominal and under noise."""
+    data = json.loads((ROOT / "leaderboards" / f"{V1_ID}.json").read_text())
+    nominal, noisy = data["rows"], data["variants"]["noise-qd"]["rows"]
+    ag = "analytic-gradient"
+    for rows in (nominal, noisy):
+        assert min(rows["ppo-robust"]["seed_iqms"].values()) > rows[ag]["return_ci"][1]
+    assert abs(nominal["ppo-robust"]["return_iqm"] - noisy["ppo-robust"]["return_iqm"]) < 10.0
+    assert nominal["ppo"]["return_iqm"] - noisy["ppo"]["return_iqm"] > 400.0
+    claims = {(c["row"], c["against"]): c for c in data["claims"]}
+    assert claims[("ppo-robust", ag)]["iqm_diff_ci"][0] > 0.0
 
 
 # ------------------------------------------------------------------ faults stay in their rows

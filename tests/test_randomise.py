@@ -154,3 +154,16 @@ def test_a_decaying_rate_is_a_schedule_and_older_recipes_keep_their_keys():
     assert schedule(1.0) == 1e-3 and schedule(0.5) == 5e-4 and decayed["gamma"] == 0.99
     assert RECIPES["robust"].model_settings({"learning_rate": 1e-3}) == {"learning_rate": 1e-3}
     assert "lr_decay" not in RECIPES["robust"].record() and RECIPES["robust-lrdecay"].record()["lr_decay"]
+
+
+def test_the_committed_v2_board_s_agent_claims_follow_from_its_rows():
+    from pathlib import Path
+
+    from baselines.scoring.v2_benchmark import agent_claims
+
+    data = json.loads(
+        (Path(__file__).resolve().parents[1] / "leaderboards" / "RedundantPuma-v2.json").read_text()
+    )
+    assert agent_claims(data["rows"]) == data["agent_claims"]
+    robust = data["rows"]["ppo-robust"]
+    assert len(robust["seed_iqms"]) == 5 and robust["episodes"] == 300

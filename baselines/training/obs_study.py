@@ -8,7 +8,7 @@ through :func:`baselines.training.ray_sweep.run_trials` (``runs/obs-study/<recip
 each agent's best policy on 32 train tasks that neither its training evaluation nor the
 classical rows' tuning used (train tasks 32–63), under exact sensing and under v1's two
 encoder-level noise variants (0.002 rad on the angles, 0.02 rad/s on the velocities). Writes
-``leaderboards/agents/obs-study.{json,md}``. The test split is never touched.
+``leaderboards/agents/obs-study.md`` (and ``.json``). The test split is never touched.
 """
 
 from __future__ import annotations
