@@ -14,9 +14,11 @@ from gymnasium.vector.utils import batch_space
 
 from ..engine import Engine
 from ..layout import STEP
+from ..options import Interval
 from ..tasks.circle import TaskSetup
 from .config import EnvConfig
 from .episode import CopyableEnv, EpisodeCore, infos, obs_space, vector_actions
+from .option_docs import RANGES
 from .spec import V0, EnvSpec
 
 __all__ = ["RedundantPumaVectorEnv"]
@@ -193,8 +195,8 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
         if idx.size and (idx.min() < 0 or idx.max() >= self.num_envs):
             raise ValueError(f"arms must be indices in [0, {self.num_envs}), got {arms!r}")
         levels = [
-            _levels(name, v, hi, idx.shape)
-            for name, v, hi in (("q_std", q_std, 0.1), ("qd_std", qd_std, 1.0))
+            _levels(name, v, RANGES[option], idx.shape)
+            for name, v, option in (("q_std", q_std, "obs_noise_q"), ("qd_std", qd_std, "obs_noise_qd"))
         ]
         if core.noise_std is None:
             core.noise_std = np.tile([self.config.obs_noise_q, self.config.obs_noise_qd], (self.num_envs, 1))
@@ -249,16 +251,14 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
             self._renderer = None
 
 
-def _levels(name: str, v: Any, hi: float, shape: tuple[int, ...]) -> np.ndarray:
-    """``v`` (a number or one per arm) as floats of ``shape`` in [0, ``hi``] (else ``ValueError``)."""
+def _levels(name: str, v: Any, allowed: Interval, shape: tuple[int, ...]) -> np.ndarray:
+    """``v`` (a number or one per arm) as floats of ``shape``, each within ``allowed`` (the
+    option's range); ``ValueError`` naming ``name`` and the range otherwise."""
+    values = [v] * shape[0] if np.ndim(v) == 0 else v
     try:
-        a = (
-            np.broadcast_to(np.asarray(v, dtype=np.float64), shape)
-            if np.ndim(v) == 0
-            else np.asarray(v, float)
-        )
+        out = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError):
-        a = np.full(0, np.nan)
-    if a.shape != shape or not np.all(np.isfinite(a)) or a.min(initial=0.0) < 0 or a.max(initial=0.0) > hi:
-        raise ValueError(f"{name} must be a number or {shape[0]} numbers in [0, {hi}], got {v!r}")
-    return a
+        out = np.full(0, np.nan)
+    if out.shape != shape:
+        raise ValueError(f"{name} must be a number or {shape[0]} numbers in {allowed.text()}, got {v!r}")
+    return np.array([allowed.check(name, float(x)) for x in out])
