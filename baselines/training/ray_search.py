@@ -23,9 +23,10 @@ from redundant_env.files import atomic_write_group
 from redundant_env.provenance import git_commit, versions
 
 from ..agents import AGENTS
-from ..scoring.v1_scoring import V1_ID
+from ..scoring.v1_scoring import EVAL_NOISE, V1_ID
+from ..scoring.v2_scoring import V2_ID
 
-__all__ = ["SEARCHES", "SPACES", "search", "split_setting", "tuned"]
+__all__ = ["SEARCHES", "SPACES", "search", "searches_folder", "split_setting", "tuned"]
 
 #: Where the search results go.
 SEARCHES = AGENTS.parent / "searches"
@@ -126,6 +127,7 @@ def _search_trainable(config: dict[str, Any]) -> None:
     hyper, num_envs = split_setting(_decode(algo, config), algo)
     hyper = {**SEARCH_BASE_V1[algo], **hyper}  # the search's own starting point, not the shipped one
     run_dir = Path(tune.get_context().get_trial_dir()) / "run"
+    env_id = config.get("env_id", V1_ID)
 
     def report(row: dict[str, Any]) -> None:
         tune.report({"score": row["return"], "timesteps": row["timesteps"], **row})
@@ -139,17 +141,27 @@ def _search_trainable(config: dict[str, Any]) -> None:
         config["eval_freq"],
         checkpoint_freq=config["timesteps"],
         progress=False,
-        env_id=V1_ID,
+        env_id=env_id,
         hyperparams=hyper,
         on_eval=report,
+        recipe=config.get("recipe", "plain"),
     )
+
+
+def searches_folder(env_id: str = V1_ID, recipe_name: str = "plain") -> Path:
+    """Where a search's record goes: ``leaderboards/searches`` (v1, the plain recipe: the
+    shipped settings' searches), else ``leaderboards/searches/<v1|v2>-<recipe>``."""
+    from .settings import train_spec
+
+    runs = train_spec(env_id).runs
+    return SEARCHES if env_id == V1_ID and recipe_name == "plain" else SEARCHES / f"{runs}-{recipe_name}"
 
 
 def search(
     algo: str,
     samples: int,
     timesteps: int,
-    out: Path = SEARCHES,
+    out: Path | None = None,
     storage: Path = Path("runs") / "tune",
     searcher: str = "optuna",
     scheduler: str = "asha",
@@ -158,10 +170,20 @@ def search(
     num_cpus: int | None = None,
     eval_freq: int | None = None,
     command: str = "python -m baselines.training.ray_sweep search",
+    env_id: str = V1_ID,
+    recipe_name: str = "plain",
 ) -> dict[str, Any]:
-    """Tune ``algo`` on the v1 train split; write ``out/<algo>.json`` and ``.md``; return the record."""
+    """Tune ``algo`` on the train split of ``env_id`` under the recipe ``recipe_name``
+    (:mod:`baselines.training.randomise`: its training env and its evaluation, the mean of the
+    nominal and the noisy IQM where it has ``eval_noisy``); write ``out/<algo>.json`` and ``.md``
+    (``out``: :func:`searches_folder`); return the record."""
+    from .randomise import recipe
+    from .settings import train_spec
+
     ray = _ray()
     _check_search(algo, samples, timesteps, searcher, scheduler)
+    spec, chosen = train_spec(env_id), recipe(recipe_name)
+    out = searches_folder(env_id, recipe_name) if out is None else out
     eval_freq = int(eval_freq or max(timesteps // 10, 1))
     if not ray.is_initialized():
         ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
@@ -171,16 +193,24 @@ def search(
         "seed": seed,
         "timesteps": timesteps,
         "eval_freq": eval_freq,
+        **({} if env_id == V1_ID else {"env_id": env_id}),
+        **({} if recipe_name == "plain" else {"recipe": recipe_name}),
     }
-    name = f"{algo}-{searcher}-{scheduler}-{samples}x{timesteps}-seed{seed}"
+    prefix = "" if env_id == V1_ID and recipe_name == "plain" else f"{spec.runs}-{recipe_name}-"
+    name = f"{prefix}{algo}-{searcher}-{scheduler}-{samples}x{timesteps}-seed{seed}"
     t0 = time.perf_counter()
     tuner = _tuner(Path(storage).resolve(), name, space, samples, timesteps, searcher, scheduler, seed)
     trials = _trials_of(algo, tuner.fit())
     done = [t for t in trials if t["score_last"] is not None and int(t["timesteps"]) >= timesteps]
     best = max(done, key=lambda t: float(t["score_last"])) if done else None
+    tasks = "v2_scoring.V2_EVAL_SEEDS" if env_id == V2_ID else "v1_scoring.V1_EVAL_SEEDS"
+    metric = f"IQM of the returns on the train tasks of baselines.scoring.{tasks}"
+    if chosen.eval_noisy:
+        metric = f"mean of the nominal and the noisy ({EVAL_NOISE}) {metric}"
     record = {
-        "env": V1_ID,
+        "env": env_id,
         "split": "train",
+        **({} if recipe_name == "plain" else {"recipe": chosen.record()}),
         "algo": algo,
         "searcher": searcher,
         "scheduler": scheduler,
@@ -188,8 +218,7 @@ def search(
         "timesteps": timesteps,
         "seed": seed,
         "space": {k: list(v) for k, v in SPACES[algo].items()},
-        "metric": "IQM of the returns on the train tasks of baselines.scoring.v1_scoring.V1_EVAL_SEEDS, "
-        "last evaluation",
+        "metric": metric + ", last evaluation",
         "best": None if best is None else best["setting"],
         "trials": trials,
         "wall_seconds": time.perf_counter() - t0,
@@ -283,7 +312,8 @@ def _trials_of(algo: str, grid: Any) -> list[dict[str, Any]]:
 
 def _write_search(out: Path, algo: str, record: dict[str, Any]) -> None:
     md = [
-        f"# {V1_ID}: {algo.upper()} hyperparameter search on the train split",
+        f"# {record['env']}: {algo.upper()} hyperparameter search on the train split"
+        + (f" (recipe {record['recipe']['name']})" if "recipe" in record else ""),
         "",
         f"Generated by `{record['command']}`: {record['samples']} trials of up to "
         f"{record['timesteps']} steps, "

@@ -305,7 +305,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", choices=["asha", "fifo"], default="asha")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--eval-freq", type=int, default=None)
-    s.add_argument("--out", type=Path, default=SEARCHES)
+    s.add_argument("--env", default=V1_ID, choices=[V1_ID, V2_ID], help="the env id to tune on")
+    s.add_argument("--recipe", default="plain", choices=sorted(RECIPES), help="the training recipe")
+    s.add_argument("--out", type=Path, default=None, help=f"default: {SEARCHES}[/<v1|v2>-<recipe>]")
     s.add_argument("--storage", type=Path, default=Path("runs") / "tune")
     for p in (r, s):
         p.add_argument("--address", default=None, help="Ray cluster (auto, ray://host:10001); default: local")
@@ -353,6 +355,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             a.num_cpus,
             a.eval_freq,
             command,
+            a.env,
+            a.recipe,
         )
         print(f"best setting: {rec['best']}")
         return 0
