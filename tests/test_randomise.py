@@ -99,6 +99,28 @@ def test_the_robust_training_env_mixes_plants_randomises_sensing_and_stacks():
         Recipe("x", frames=0)
     with pytest.raises(ValueError, match="qd_max"):
         SensingRange(qd_max=2.0)
+    with pytest.raises(ValueError, match="num_envs must be >= 4"):
+        RECIPES["robust"].groups(3)  # a quarter of 3 arms is no arm
+
+
+def test_recipe_settings_are_their_searches_best_and_give_every_recipe_its_perturbed_arms():
+    """Every entry of RECIPE_SETTINGS that a search chose is that search's best; every
+    (env, recipe, algorithm) trains with arms enough for the recipe's perturbed share."""
+    from baselines.training.randomise import recipe
+    from baselines.training.ray_search import SPACES, searches_folder, tuned
+    from baselines.training.settings import HYPERPARAMS_V1, RECIPE_SETTINGS, recipe_settings
+
+    for (env_id, name, algo), (hyper, num_envs) in RECIPE_SETTINGS.items():
+        path = searches_folder(env_id, name) / f"{algo}.json"
+        if path.is_file():
+            record = json.loads(path.read_text())
+            assert record["env"] == env_id and record["recipe"]["name"] == name
+            assert record["space"] == {k: list(v) for k, v in SPACES[algo].items()}
+            assert tuned(record) == (hyper, num_envs), f"{env_id} {name} {algo}: not its search's best"
+    for env_id in ("RedundantPuma-v1", "RedundantPuma-v2"):
+        for name in RECIPES:
+            for algo in HYPERPARAMS_V1:
+                recipe(name).groups(recipe_settings(algo, env_id, name)[1])  # raises on no perturbed arm
 
 
 def test_the_evaluators_stack_is_the_training_stack():

@@ -90,6 +90,10 @@ def test_plan_grid_and_settings():
     with pytest.raises(ValueError, match="algo"):
         plan(["dqn"], [0], {"dqn": 10})
     assert set(SPACES) == set(HYPERPARAMS_V1)
+    (sac,) = plan(["sac"], [0], {"sac": 10}, recipe_name="robust")
+    assert sac["num_envs"] == 4  # SAC's one arm is four under a recipe with a perturbed quarter
+    with pytest.raises(ValueError, match="num_envs must be >= 4"):
+        plan(["sac"], [0], {"sac": 10}, grid=[{"num_envs": 1}], recipe_name="robust")
 
 
 def test_a_retried_trial_resumes_from_its_own_checkpoint(tmp_path):

@@ -213,8 +213,7 @@ def test_rerunning_the_agents_sweep_retrains_nothing_until_the_settings_change(m
 
     trials = plan(["ppo", "sac", "td3"], [0, 1, 2, 3, 4], V1_TIMESTEPS)
     assert all(_finished(V1_AGENTS, t) for t in trials)
-    changed = {**train_mod.HYPERPARAMS_V1, "sac": {**train_mod.HYPERPARAMS_V1["sac"], "gamma": 0.99}}
-    monkeypatch.setattr(train_mod, "HYPERPARAMS_V1", changed)
+    monkeypatch.setitem(train_mod.HYPERPARAMS_V1, "sac", {**train_mod.HYPERPARAMS_V1["sac"], "gamma": 0.99})
     (sac0,) = plan(["sac"], [0], V1_TIMESTEPS)
     with pytest.raises(ValueError, match="holds another trial"):
         _finished(V1_AGENTS, sac0)

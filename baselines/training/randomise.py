@@ -106,9 +106,19 @@ class Recipe:
             return settings
         return {**settings, "learning_rate": LinearDecay(float(settings["learning_rate"]))}
 
+    @property
+    def min_envs(self) -> int:
+        """The fewest arms whose perturbed share is at least one arm (1 without a share)."""
+        return int(np.ceil(1.0 / self.perturbed_share - 1e-9)) if self.perturbed_share else 1
+
     def groups(self, num_envs: int) -> list[tuple[int, dict[str, Any]]]:
         """The arm groups ``[(arms, extra env options), ...]``: nominal first."""
         perturbed = int(self.perturbed_share * num_envs)
+        if self.perturbed_share and not perturbed:
+            raise ValueError(
+                f"num_envs must be >= {self.min_envs} under the recipe "
+                f"{self.name!r} (a perturbed share of {self.perturbed_share} of {num_envs} arms is no arm)"
+            )
         out: list[tuple[int, dict[str, Any]]] = [(num_envs - perturbed, {})]
         if perturbed:
             out.append((perturbed, {"perturbed": True, "controller": "adaptive"}))

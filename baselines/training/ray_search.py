@@ -79,15 +79,18 @@ def tuned(record: dict[str, Any]) -> tuple[dict[str, Any], int]:
     return {**SEARCH_BASE_V1[record["algo"]], **hyper}, num_envs
 
 
-def split_setting(setting: dict[str, Any], algo: str) -> tuple[dict[str, Any], int]:
+def split_setting(
+    setting: dict[str, Any], algo: str, default_envs: int | None = None
+) -> tuple[dict[str, Any], int]:
     """``(SB3 keyword arguments, num_envs)`` of a sweep setting (``net_arch`` into
-    ``policy_kwargs``, ``num_envs`` apart; the rest as SB3 arguments)."""
+    ``policy_kwargs``, ``num_envs`` apart, ``default_envs`` or v1's where it has none; the rest
+    as SB3 arguments)."""
     from .settings import V1_NUM_ENVS
 
     kw = {k: v for k, v in setting.items() if k not in _NOT_SB3}
     if "net_arch" in setting:
         kw["policy_kwargs"] = {"net_arch": list(setting["net_arch"])}
-    return kw, int(setting.get("num_envs", V1_NUM_ENVS[algo]))
+    return kw, int(setting.get("num_envs", V1_NUM_ENVS[algo] if default_envs is None else default_envs))
 
 
 # --------------------------------------------------------------------------------------- search

@@ -10,11 +10,12 @@ Needs the ``tune`` extra (``pip install "redundant-puma[tune]"``: ``ray[tune]`` 
 **run** trains every trial as :func:`baselines.training.train.train` does, on the v1 train split, one CPU
 per trial, as Ray tasks: on a local Ray instance (``ray.init()``, one trial per core) by default,
 on a cluster with ``--address`` (``auto`` or ``ray://host:10001``). A trial's setting is the
-algorithm's shipped one (:data:`baselines.training.settings.HYPERPARAMS_V1`) or, with ``--grid``, each point
-of the grid over it. Each finished trial returns its artefacts to the driver (the best policy in
-the safe format, ``config.json``, ``history.json``: the files of :mod:`baselines.agents`, so no
-file system is shared with the workers), which writes them, one folder at a time (a temporary
-folder, then a rename), to ``<out>/<algo>-seed<S>/`` (``--grid``:
+algorithm's shipped one for the env and the recipe (:func:`baselines.training.settings.recipe_settings`:
+:data:`~baselines.training.settings.HYPERPARAMS_V1` unless the recipe's own search chose others)
+or, with ``--grid``, each point of the grid over it. Each finished trial returns its artefacts to
+the driver (the best policy in the safe format, ``config.json``, ``history.json``: the files of
+:mod:`baselines.agents`, so no file system is shared with the workers), which writes them, one
+folder at a time (a temporary folder, then a rename), to ``<out>/<algo>-seed<S>/`` (``--grid``:
 ``<out>/<algo>-<setting>/<algo>-seed<S>/``); ``<out>`` defaults to ``leaderboards/agents/v1``,
 where ``python -m baselines.scoring.benchmark evaluate`` finds them. ``sweep.json`` in ``<out>`` records
 every trial's status.
@@ -128,23 +129,23 @@ def plan(
 ) -> list[Trial]:
     """The trials of a run: every algorithm × grid point (or the shipped setting) × seed, on
     ``env_id`` (v1 or v2) with the recipe ``recipe_name`` (:mod:`baselines.training.randomise`)."""
-    from .settings import HYPERPARAMS_V1, train_spec
+    from .settings import recipe_settings, train_spec
 
     train_spec(env_id)
-    recipe(recipe_name)
+    chosen = recipe(recipe_name)
 
     out: list[Trial] = []
     for algo in algos:
-        if algo not in HYPERPARAMS_V1:
-            raise ValueError(f"algo must be one of {sorted(HYPERPARAMS_V1)}, got {algo!r}")
+        base, base_envs = recipe_settings(algo, env_id, recipe_name)
         steps = int(timesteps[algo])
         if steps < 1:
             raise ValueError(f"timesteps of {algo} must be >= 1, got {steps}")
         for point in grid or [{}]:
-            over, num_envs = split_setting(point, algo)
-            # the settings in full (the shipped ones with the point over them), so that the trial
-            # key changes when the shipped settings do
-            hyper = {**copy.deepcopy(HYPERPARAMS_V1[algo]), **over}
+            over, num_envs = split_setting(point, algo, base_envs)
+            chosen.groups(num_envs)  # a ValueError now, not on a worker, where no arm is perturbed
+            # the settings in full (the recipe's with the point over them), so that the trial
+            # key changes when they do
+            hyper = {**copy.deepcopy(base), **over}
             for seed in seeds:
                 folder = f"{algo}-seed{seed}" if not point else f"{algo}-{_slug(point)}/{algo}-seed{seed}"
                 out.append(

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ from ..scoring.metrics import iqm
 from ..scoring.rows import run_episodes
 from ..scoring.v1_scoring import EVAL_NOISE, V1_EVAL_SEEDS, V1_ID, rollout
 from ..scoring.v2_scoring import V2_EVAL_SEEDS, V2_ID
-from .randomise import RECIPES, Recipe, make_training_env
+from .randomise import RECIPES, Recipe, make_training_env, recipe
 
 __all__ = [
     "EVAL_NOISE",
@@ -37,6 +38,7 @@ __all__ = [
     "V2_EVAL_SEEDS",
     "TrainSpec",
     "agents_folder",
+    "recipe_settings",
     "train_spec",
 ]
 
@@ -101,6 +103,25 @@ V1_TIMESTEPS = {"ppo": 500_000, "sac": 50_000, "td3": 50_000}
 ROBUST_TIMESTEPS = {"ppo": 2_000_000, "sac": 100_000, "td3": 100_000}
 #: Default number of training arms on v1 per algorithm (one compiled vector env).
 V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
+#: The settings of ``(env id, recipe, algorithm)`` where they are not v1's shipped ones
+#: (:data:`HYPERPARAMS_V1`, :data:`V1_NUM_ENVS`), as ``(SB3 settings, num_envs)``: the best of the
+#: recipe's own search (``python -m baselines.training.ray_sweep search --env E --recipe R``,
+#: ``leaderboards/searches/<v1|v2>-<recipe>/<algo>.json``; a test checks that they agree).
+RECIPE_SETTINGS: dict[tuple[str, str, str], tuple[dict[str, Any], int]] = {}
+
+
+def recipe_settings(algo: str, env_id: str = V1_ID, recipe_name: str = "plain") -> tuple[dict[str, Any], int]:
+    """``(SB3 settings, num_envs)`` that ``algo`` trains with on ``env_id`` under the recipe
+    ``recipe_name`` (a copy): :data:`RECIPE_SETTINGS` where it has them, else the env's
+    (:class:`TrainSpec`: :data:`HYPERPARAMS_V1` and :data:`V1_NUM_ENVS` on v1 and v2); never fewer
+    arms than the recipe's perturbed share needs (:attr:`Recipe.min_envs`: SAC's one arm is four
+    under ``robust``, one of them perturbed)."""
+    spec = train_spec(env_id)
+    if algo not in spec.hyperparams:
+        raise ValueError(f"algo must be one of {sorted(spec.hyperparams)}, got {algo!r}")
+    default = (spec.hyperparams[algo], spec.num_envs[algo])
+    hyper, num_envs = RECIPE_SETTINGS.get((env_id, recipe_name, algo), default)
+    return copy.deepcopy(hyper), max(int(num_envs), recipe(recipe_name).min_envs)
 
 
 #: Env-steps and training envs of v0's shipped agents (every algorithm).

@@ -76,7 +76,7 @@ from .callbacks import BEST_RECORD, make_callbacks
 from .checkpoints import KEEP, Checkpoints, Clock, forget_best_after
 from .randomise import RECIPES, Recipe
 from .randomise import recipe as get_recipe
-from .settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, train_spec
+from .settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, recipe_settings, train_spec
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 
@@ -126,7 +126,7 @@ def train(
     import torch
 
     cls, spec, chosen = _algo_class(algo), train_spec(env_id), get_recipe(recipe)
-    settings = {**copy.deepcopy(spec.hyperparams[algo]), **copy.deepcopy(hyperparams or {})}
+    settings = {**recipe_settings(algo, env_id, chosen.name)[0], **copy.deepcopy(hyperparams or {})}
     env_kwargs = dict(env_kwargs or {})
     _check_counts(
         timesteps=timesteps, num_envs=num_envs, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq
@@ -335,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"figure: {plot_learning_curves()}")
         return 0
     if args.num_envs is None:
-        args.num_envs = train_spec(args.env).num_envs[args.algo]
+        args.num_envs = recipe_settings(args.algo, args.env, args.recipe)[1]
     if args.timesteps < 1 or args.num_envs < 1:
         ap.error("--timesteps and --num-envs must be >= 1")
     try:
