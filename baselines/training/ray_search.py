@@ -186,19 +186,12 @@ def search(
     ray = _ray()
     _check_search(algo, samples, timesteps, searcher, scheduler)
     spec, chosen = train_spec(env_id), recipe(recipe_name)
-    out = searches_folder(env_id, recipe_name) if out is None else out
-    eval_freq = int(eval_freq or max(timesteps // 10, 1))
+    out, eval_freq = out or searches_folder(env_id, recipe_name), int(eval_freq or max(timesteps // 10, 1))
     if not ray.is_initialized():
         ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
-    space = {
-        **_tune_space(algo, searcher),
-        "algo": algo,
-        "seed": seed,
-        "timesteps": timesteps,
-        "eval_freq": eval_freq,
-        **({} if env_id == V1_ID else {"env_id": env_id}),
-        **({} if recipe_name == "plain" else {"recipe": recipe_name}),
-    }
+    space = {**_tune_space(algo, searcher), "algo": algo, "seed": seed, "timesteps": timesteps}
+    space.update({"eval_freq": eval_freq, **({} if env_id == V1_ID else {"env_id": env_id})})
+    space.update({} if recipe_name == "plain" else {"recipe": recipe_name})
     prefix = "" if env_id == V1_ID and recipe_name == "plain" else f"{spec.runs}-{recipe_name}-"
     name = f"{prefix}{algo}-{searcher}-{scheduler}-{samples}x{timesteps}-seed{seed}"
     t0 = time.perf_counter()
@@ -206,10 +199,6 @@ def search(
     trials = _trials_of(algo, tuner.fit())
     done = [t for t in trials if t["score_last"] is not None and int(t["timesteps"]) >= timesteps]
     best = max(done, key=lambda t: float(t["score_last"])) if done else None
-    tasks = "v2_scoring.V2_EVAL_SEEDS" if env_id == V2_ID else "v1_scoring.V1_EVAL_SEEDS"
-    metric = f"IQM of the returns on the train tasks of baselines.scoring.{tasks}"
-    if chosen.eval_noisy:
-        metric = f"mean of the nominal and the noisy ({EVAL_NOISE}) {metric}"
     record = {
         "env": env_id,
         "split": "train",
@@ -221,7 +210,7 @@ def search(
         "timesteps": timesteps,
         "seed": seed,
         "space": {k: list(v) for k, v in SPACES[algo].items()},
-        "metric": metric + ", last evaluation",
+        "metric": _metric(env_id, chosen.eval_noisy),
         "best": None if best is None else best["setting"],
         "trials": trials,
         "wall_seconds": time.perf_counter() - t0,
@@ -231,6 +220,15 @@ def search(
     }
     _write_search(out, algo, record)
     return record
+
+
+def _metric(env_id: str, noisy: bool) -> str:
+    """What a search's trials are scored on."""
+    tasks = "v2_scoring.V2_EVAL_SEEDS" if env_id == V2_ID else "v1_scoring.V1_EVAL_SEEDS"
+    metric = f"IQM of the returns on the train tasks of baselines.scoring.{tasks}"
+    if noisy:
+        metric = f"mean of the nominal and the noisy ({EVAL_NOISE}) {metric}"
+    return metric + ", last evaluation"
 
 
 def _check_search(algo: str, samples: int, timesteps: int, searcher: str, scheduler: str) -> None:
