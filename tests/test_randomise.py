@@ -117,6 +117,8 @@ def test_recipe_settings_are_their_searches_best_and_give_every_recipe_its_pertu
             assert record["env"] == env_id and record["recipe"]["name"] == name
             assert record["space"] == {k: list(v) for k, v in SPACES[algo].items()}
             assert tuned(record) == (hyper, num_envs), f"{env_id} {name} {algo}: not its search's best"
+        else:  # an env without a search of its own takes v1's
+            assert RECIPE_SETTINGS[("RedundantPuma-v1", name, algo)] == (hyper, num_envs)
     for env_id in ("RedundantPuma-v1", "RedundantPuma-v2"):
         for name in RECIPES:
             for algo in HYPERPARAMS_V1:
