@@ -191,3 +191,36 @@ def test_the_committed_v2_board_s_agent_claims_follow_from_its_rows():
     assert agent_claims(data["rows"]) == data["agent_claims"]
     robust = data["rows"]["ppo-robust"]
     assert len(robust["seed_iqms"]) == 5 and robust["episodes"] == 300
+
+
+@pytest.mark.parametrize("env_id", ["RedundantPuma-v1", "RedundantPuma-v2"])
+def test_the_shipped_robust_agents_are_the_trials_the_documented_command_plans(env_id):
+    """``python -m baselines.training.ray_sweep run --env E --recipe robust`` finds every shipped
+    robust agent finished: its folder holds the trial that the current settings plan."""
+    from baselines.training.ray_sweep import _finished, plan
+    from baselines.training.settings import ROBUST_TIMESTEPS, agents_folder
+
+    out = agents_folder(env_id, "robust")
+    algos = sorted({p.name.split("-seed")[0] for p in out.glob("*-seed*")})
+    assert "ppo" in algos
+    trials = plan(algos, [0, 1, 2, 3, 4], ROBUST_TIMESTEPS, env_id=env_id, recipe_name="robust")
+    assert all(_finished(out, t) for t in trials)
+
+
+def test_the_robust_search_s_best_was_run_at_five_seeds_as_its_folder_says():
+    """The robust search's best is not shipped as a row (it did worse over five seeds on the
+    train tasks): its five agents are the trials of the grid command its ``sweep.json`` names."""
+    import shlex
+
+    from baselines.agents import AGENTS
+    from baselines.training.ray_search import searches_folder, tuned
+    from baselines.training.ray_sweep import _finished, _parse_grid, plan
+    from baselines.training.settings import HYPERPARAMS_V1, ROBUST_TIMESTEPS
+
+    record = json.loads((searches_folder("RedundantPuma-v1", "robust") / "ppo.json").read_text())
+    out = AGENTS / "v1-robust-searched"
+    argv = shlex.split(json.loads((out / "sweep.json").read_text())["command"])
+    grid = _parse_grid(argv[argv.index("--grid") + 1 : argv.index("--out")])
+    trials = plan(["ppo"], [0, 1, 2, 3, 4], ROBUST_TIMESTEPS, grid=grid, recipe_name="robust")
+    assert all(_finished(out, t) for t in trials)
+    assert {**HYPERPARAMS_V1["ppo"], **grid[0]} == tuned(record)[0]  # the point is the search's best

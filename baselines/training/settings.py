@@ -107,24 +107,10 @@ V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 #: (:data:`HYPERPARAMS_V1`, :data:`V1_NUM_ENVS`), as ``(SB3 settings, num_envs)``: the best of the
 #: recipe's own search (``python -m baselines.training.ray_sweep search --env E --recipe R``,
 #: ``leaderboards/searches/<v1|v2>-<recipe>/<algo>.json``; a test checks that they agree).
-#: v2 has no search of its own: its robust PPO trains with v1's robust search's best.
-_PPO_ROBUST: tuple[dict[str, Any], int] = (
-    {
-        "learning_rate": 0.0009024259609301733,
-        "n_steps": 256,
-        "batch_size": 256,
-        "n_epochs": 10,
-        "gamma": 0.99,
-        "gae_lambda": 0.95,
-        "ent_coef": 0.001,
-        "policy_kwargs": {"net_arch": [128, 128]},
-    },
-    16,
-)
-RECIPE_SETTINGS: dict[tuple[str, str, str], tuple[dict[str, Any], int]] = {
-    (V1_ID, "robust", "ppo"): _PPO_ROBUST,
-    (V2_ID, "robust", "ppo"): _PPO_ROBUST,
-}
+#: Empty: v1's robust search's best (``leaderboards/searches/v1-robust/ppo.json``, 1020.3 at
+#: seed 0) did worse over five seeds on the train tasks than v1's shipped settings (the README's
+#: robust section), so the robust agents keep those.
+RECIPE_SETTINGS: dict[tuple[str, str, str], tuple[dict[str, Any], int]] = {}
 
 
 def recipe_settings(algo: str, env_id: str = V1_ID, recipe_name: str = "plain") -> tuple[dict[str, Any], int]:
