@@ -24,7 +24,6 @@ from redundant_env.provenance import git_commit, versions
 
 from ..agents import AGENTS
 from ..scoring.v1_scoring import EVAL_NOISE, V1_ID
-from ..scoring.v2_scoring import V2_ID
 
 __all__ = ["SEARCHES", "SPACES", "search", "searches_folder", "split_setting", "tuned"]
 
@@ -156,8 +155,8 @@ def searches_folder(env_id: str = V1_ID, recipe_name: str = "plain") -> Path:
     shipped settings' searches), else ``leaderboards/searches/<v1|v2>-<recipe>``."""
     from .settings import train_spec
 
-    runs = train_spec(env_id).runs
-    return SEARCHES if env_id == V1_ID and recipe_name == "plain" else SEARCHES / f"{runs}-{recipe_name}"
+    spec = train_spec(env_id)
+    return SEARCHES / (spec.searches if recipe_name == "plain" else f"{spec.runs}-{recipe_name}")
 
 
 def search(
@@ -185,14 +184,14 @@ def search(
 
     ray = _ray()
     _check_search(algo, samples, timesteps, searcher, scheduler)
-    spec, chosen = train_spec(env_id), recipe(recipe_name)
+    chosen, _ = recipe(recipe_name), train_spec(env_id)  # a ValueError naming the known ones
     out, eval_freq = out or searches_folder(env_id, recipe_name), int(eval_freq or max(timesteps // 10, 1))
     if not ray.is_initialized():
         ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
     space = {**_tune_space(algo, searcher), "algo": algo, "seed": seed, "timesteps": timesteps}
-    space.update({"eval_freq": eval_freq, **({} if env_id == V1_ID else {"env_id": env_id})})
-    space.update({} if recipe_name == "plain" else {"recipe": recipe_name})
-    prefix = "" if env_id == V1_ID and recipe_name == "plain" else f"{spec.runs}-{recipe_name}-"
+    space.update({"eval_freq": eval_freq, "env_id": env_id, "recipe": recipe_name})
+    where = searches_folder(env_id, recipe_name).relative_to(SEARCHES)
+    prefix = f"{str(where).replace('/', '-')}-" if str(where) != "." else ""
     name = f"{prefix}{algo}-{searcher}-{scheduler}-{samples}x{timesteps}-seed{seed}"
     t0 = time.perf_counter()
     tuner = _tuner(Path(storage).resolve(), name, space, samples, timesteps, searcher, scheduler, seed)
@@ -224,8 +223,10 @@ def search(
 
 def _metric(env_id: str, noisy: bool) -> str:
     """What a search's trials are scored on."""
-    tasks = "v2_scoring.V2_EVAL_SEEDS" if env_id == V2_ID else "v1_scoring.V1_EVAL_SEEDS"
-    metric = f"IQM of the returns on the train tasks of baselines.scoring.{tasks}"
+    from .settings import train_spec
+
+    seeds = train_spec(env_id).eval_record["eval_task_seeds"]
+    metric = f"IQM of the returns on the train tasks {seeds[0]}–{seeds[-1]} (the env's training evaluation)"
     if noisy:
         metric = f"mean of the nominal and the noisy ({EVAL_NOISE}) {metric}"
     return metric + ", last evaluation"

@@ -211,6 +211,8 @@ class TrainSpec:
         evaluator: ``(env_id, env_kwargs, recipe) -> (model -> metrics)``, the callback's evaluation.
         eval_record: what the evaluation ran on, for the run's config.
         cli: the flag ``python -m baselines.training.train`` needs for this env (``""``: the default).
+        searches: the folder of its plain-recipe searches under ``leaderboards/searches`` (``""``:
+            that folder itself, v1's shipped searches).
     """
 
     env_id: str
@@ -222,6 +224,7 @@ class TrainSpec:
     evaluator: Evaluator
     eval_record: Mapping[str, Any]
     cli: str = ""
+    searches: str = ""
 
 
 #: The training of each env id.
@@ -259,6 +262,7 @@ TRAIN_SPECS: dict[str, TrainSpec] = {
         _suite_scorer(V2_EVAL_SEEDS),
         {"eval_task_seeds": list(V2_EVAL_SEEDS), "split": "train"},
         cli=f" --env {V2_ID}",
+        searches="v2",
     ),
 }
 
