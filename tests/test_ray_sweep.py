@@ -94,6 +94,11 @@ def test_plan_grid_and_settings():
     assert sac["num_envs"] == 4  # SAC's one arm is four under a recipe with a perturbed quarter
     with pytest.raises(ValueError, match="num_envs must be >= 4"):
         plan(["sac"], [0], {"sac": 10}, grid=[{"num_envs": 1}], recipe_name="robust")
+    from baselines.training.ray_search import _check_search
+
+    with pytest.raises(ValueError, match=r"sac space samples num_envs \[1\]"):
+        _check_search("sac", 1, 1, "optuna", "asha", min_envs=4)  # a robust SAC search
+    _check_search("ppo", 1, 1, "optuna", "asha", min_envs=4)
 
 
 def test_a_retried_trial_resumes_from_its_own_checkpoint(tmp_path):

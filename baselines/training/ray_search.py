@@ -183,8 +183,8 @@ def search(
     from .settings import train_spec
 
     ray = _ray()
-    _check_search(algo, samples, timesteps, searcher, scheduler)
     chosen, _ = recipe(recipe_name), train_spec(env_id)  # a ValueError naming the known ones
+    _check_search(algo, samples, timesteps, searcher, scheduler, chosen.min_envs)
     out, eval_freq = out or searches_folder(env_id, recipe_name), int(eval_freq or max(timesteps // 10, 1))
     if not ray.is_initialized():
         ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
@@ -232,9 +232,14 @@ def _metric(env_id: str, noisy: bool) -> str:
     return metric + ", last evaluation"
 
 
-def _check_search(algo: str, samples: int, timesteps: int, searcher: str, scheduler: str) -> None:
+def _check_search(
+    algo: str, samples: int, timesteps: int, searcher: str, scheduler: str, min_envs: int = 1
+) -> None:
     if algo not in SPACES:
         raise ValueError(f"algo must be one of {sorted(SPACES)}, got {algo!r}")
+    few = [n for n in SPACES[algo].get("num_envs", ("choice", []))[1] if n < min_envs]
+    if few:  # a trial with them would have no perturbed arm (Recipe.groups refuses it)
+        raise ValueError(f"the {algo} space samples num_envs {few}, fewer than the recipe's {min_envs} arms")
     if searcher not in ("optuna", "random"):
         raise ValueError(f"searcher must be 'optuna' or 'random', got {searcher!r}")
     if scheduler not in ("asha", "fifo"):
