@@ -13,7 +13,7 @@ shape ``(B,)`` to membership degrees ``(B, n)``. Float64 throughout; gradients b
 ``pimf``'s rise is ``2((x-a)/(b-a))²`` up to ``(a+b)/2`` and ``1 - 2((x-b)/(b-a))²`` up to
 ``b``; its fall mirrors it on ``[c, d]``.
 
-Grid-partition initialisation (:meth:`init_grid`) follows MATLAB's ``genfis`` (grid
+Grid-partition initialisation (:meth:`MembershipFunction.init_grid`) follows MATLAB's ``genfis`` (grid
 partition): ``n`` centres evenly spread over the input range ``[lo, hi]`` with spacing
 ``s = (hi - lo)/(n - 1)``; bell sets get ``a = s/2`` and ``b = 2`` and Gaussians
 ``σ = (s/2)/sqrt(2 ln 2)``, so neighbouring sets cross at 0.5 half-way between centres. For the

@@ -35,7 +35,7 @@ torque, ``pinv``); ``pid`` and ``adaptive`` write ``RedundantPuma-v0-<task>-<con
 * ``<out>/RedundantPuma-v0[-<task>][-<controller>].json`` — every episode's raw metrics, the
   command and the settings;
 * ``<out>/figures/<task>/<policy>.png`` — the paper's figure set for the first episode, and
-  ``<out>/figures/<task>/comparison.png`` — all policies' h(t) and |τ|(t);
+  ``<out>/figures/<task>/comparison.png`` — all policies' h(t) and ``|τ|(t)``;
 * ``<out>/RedundantPuma-v0[-<task>][-<controller>].run.json`` — what depends on the machine and
   the moment: the commit, the date, the package versions, the wall time and each policy's time
   per call (also printed). Git ignores it; the other files are a pure function of the code and

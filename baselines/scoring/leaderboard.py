@@ -53,7 +53,7 @@ def _fmt(v: tuple[float, float, float] | list[float], digits: int) -> str:
     return f"{point:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
-COLUMNS = [  # (metric, header, digits, scale): the reproducible table, the one the README copies
+COLUMNS = [  # (metric, header, digits, scale): the reproducible table, the one the README and the docs copy
     ("return", "score (return)", 1, 1.0),
     ("success", "success rate", 2, 1.0),
     ("mean_abs_tau_1", "mean abs τ1 (N·m)", 2, 1.0),
@@ -176,7 +176,7 @@ def read_leaderboard(path: Path) -> dict[str, Any]:
 def render_figures(
     traces: Mapping[str, RunTrace], setups: Mapping[str, Any], folder: str
 ) -> dict[str, bytes]:
-    """Per policy the demo's figure set, plus the comparison of h(t) and |τ|(t): PNG bytes by
+    """Per policy the demo's figure set, plus the comparison of h(t) and ``|τ|(t)``: PNG bytes by
     path ``<folder>/<name>.png``."""
     import matplotlib
 

@@ -6,8 +6,8 @@ every 1 kHz control step, turned into means once by :func:`redundant_env.engine.
 the rewards and how the episode ended:
 
 * ``return``: the sum of the env's rewards (the leaderboard's primary score);
-* ``mean_abs_tau_{1,2,3}`` (N·m): mean applied |τ_j| — the paper's "average torques";
-* ``peak_abs_tau_cmd`` (N·m): the largest commanded |τ| of any joint, before saturation;
+* ``mean_abs_tau_{1,2,3}`` (N·m): mean applied ``|τ_j|`` — the paper's "average torques";
+* ``peak_abs_tau_cmd`` (N·m): the largest commanded ``|τ|`` of any joint, before saturation;
 * ``mean_abs_ex_mm``, ``mean_abs_ez_mm``, ``rms_error_mm``, ``max_error_mm`` (mm);
 * ``min_h_m2`` (m²) and ``min_h_frac`` (min h / h_max);
 * ``success`` (1 if the episode ran to its time limit without terminating), ``termination``;

@@ -1,5 +1,5 @@
-"""The v2 leaderboard's Markdown (:func:`markdown`): the rows ranked by class, the ceiling's share
-of each row, the sets, the decision and the rules."""
+"""The v2 leaderboard's Markdown (:func:`~baselines.scoring.v2_tables.markdown`): the rows ranked
+by class, the ceiling's share of each row, the sets, the decision and the rules."""
 
 from __future__ import annotations
 

@@ -85,7 +85,7 @@ class Checkpoints:
         return zip_path
 
     def prune(self) -> list[int]:
-        """Delete the complete checkpoints beyond the :attr:`keep` newest (the record first, so
+        """Delete the complete checkpoints beyond the ``keep`` newest (the record first, so
         a kill midway leaves an incomplete checkpoint, which is ignored); returns their steps.
         Checkpoints without a record that are older than the newest complete one go too."""
         complete = self.newest_first()

@@ -108,8 +108,8 @@ V1_NUM_ENVS = {"sac": 1, "td3": 4, "ppo": 16}
 #: recipe's own search (``python -m baselines.training.ray_sweep search --env E --recipe R``,
 #: ``leaderboards/searches/<v1|v2>-<recipe>/<algo>.json``; a test checks that they agree).
 #: Empty: v1's robust search's best (``leaderboards/searches/v1-robust/ppo.json``, 1020.3 at
-#: seed 0) did worse over five seeds on the train tasks than v1's shipped settings (the README's
-#: robust section), so the robust agents keep those.
+#: seed 0) did worse over five seeds on the train tasks than v1's shipped settings (`docs/agents.md`,
+#: the robust section), so the robust agents keep those.
 RECIPE_SETTINGS: dict[tuple[str, str, str], tuple[dict[str, Any], int]] = {}
 
 

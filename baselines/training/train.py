@@ -21,7 +21,7 @@ A run writes to ``--run-dir``: TensorBoard logs (``tb/``), checkpoints (``checkp
 ``best_policy.safetensors`` and ``best_model.zip`` (the best by the leaderboard's primary
 score), ``config.json`` and ``history.json``. Every ``--eval-freq`` steps an evaluation callback
 plays the default task on a separate env with the leaderboard's own episode metrics
-(:func:`baselines.scoring.rows.run_episode`), logs them and keeps the best model. ``--ship`` copies
+(:func:`baselines.scoring.rows.run_episodes`), logs them and keeps the best model. ``--ship`` copies
 the best policy's weights, ``config.json`` (algo, settings, the policy's constructor settings,
 seeds, steps, wall time, versions, git commit) and ``history.json`` to
 ``<ship>/<algo>-seed<S>/`` in the format of :mod:`baselines.agents` (no pickle), where

@@ -314,7 +314,7 @@ class Engine:
         """Advance the ``active`` arms (default all) by ``n_sub`` control steps with the null-space
         speeds ``speed`` (rad/s, one per arm).
 
-        Returns :attr:`out`, the :data:`STEP` rows (a new array at every call, so views of it stay
+        Returns ``out``, the :data:`STEP` rows (a new array at every call, so views of it stay
         valid; inactive arms get zeros and their time), and fills :attr:`obs` for every arm at
         the measured state ``(q, q̇) + noise`` (``noise``: ``(n, 6)`` rad, rad/s; default none).
         A non-finite speed ends that arm's call with ``Status.NONFINITE`` and keeps its state.

@@ -64,7 +64,7 @@ def evaluate(row: ArrayLike, t: ArrayLike) -> tuple[Array, Array, Array]:
 
 class Path:
     """A desired tool path: subclasses set :attr:`row` (the packed coefficients) and
-    :attr:`period` (s, one lap); :meth:`desired` evaluates it."""
+    ``period`` (s, one lap); :meth:`desired` evaluates it."""
 
     row: Array  #: (PATH.size,) the packed Fourier coefficients
     period: float  #: s

@@ -1,9 +1,9 @@
 """The Gymnasium environments: one env class and one vector env class, configured by an env
-spec (:mod:`~.spec`: ``RedundantPuma-v0``, the paper's task; ``RedundantPuma-v1``, the benchmark
-suite).
+spec (:mod:`~redundant_env.envs.spec`: ``RedundantPuma-v0``, the paper's task;
+``RedundantPuma-v1``, the benchmark suite).
 
-:mod:`~.spec` (the versions; ``RedundantPuma-v2``, the branch suite under real sensing, in
-:mod:`~.env_v2`), :mod:`~.config` (the validated options), :mod:`~.episode` (what
+:mod:`~redundant_env.envs.spec` (the versions; ``RedundantPuma-v2``, the branch suite under real
+sensing, in :mod:`~.env_v2`), :mod:`~.config` (the validated options), :mod:`~.episode` (what
 the single and the vector env share), :mod:`~.env`, :mod:`~.vector_env`, :mod:`~.env_v1` (v1's
 documentation and classes) and :mod:`~.render`. The env classes are imported on first use, so
 that the specs and the options work without Gymnasium.

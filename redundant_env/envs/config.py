@@ -43,7 +43,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """Options of the environment (SI units). See the README's argument table."""
+    """Options of the environment (SI units). See the env pages' argument tables (`docs/envs/`)."""
 
     task: str = "default"
     radius: float = 0.1
@@ -91,7 +91,7 @@ class EnvConfig:
     clearance_margin: float = CLEARANCE_START
     version: int = 0
     #: the registered laws' own options (:func:`redundant_env.control.laws.law_options`) as
-    #: ``(name, value)`` pairs; read them as attributes (``config.ki``) or by :meth:`law_values`
+    #: ``(name, value)`` pairs; read them as attributes (``config.ki``) or by :meth:`option_values`
     law_options: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -302,7 +302,7 @@ def _doc_row(name: str, version: int) -> tuple[object, str, str, str]:
 
 
 def arguments_markdown(version: int = 0) -> str:
-    """The argument table of the docs (README, env docstring): one row per option, with its
+    """The argument table of the docs (the env pages, from the env docstring): one row per option, with its
     default (from :class:`EnvConfig` or the tracking law's :class:`~redundant_env.options.Option`),
     its range (from :data:`RANGES`, the laws' options and the checks above) and its meaning
     (:data:`DOCS`)."""

@@ -166,7 +166,7 @@ class RedundantPumaEnv(CopyableEnv, gym.Env[np.ndarray, np.ndarray]):
     #: ``render_fps`` is the agent rate, ``round(1 / (frame_skip · control_dt))`` (100 by default),
     #: set per instance so that a video of one frame per step plays in real time.
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
-    #: The env version whose options, task and score this class runs (:mod:`.spec`).
+    #: The env version whose options, task and score this class runs (:mod:`~redundant_env.envs.spec`).
     SPEC: EnvSpec = V0
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:

@@ -62,7 +62,7 @@ task is that of a seed of the split (`split="train"`: seeds {train}; `"test"`: {
 `info["task_seed"]` reports it. With `perturbed=True` the plant's masses and inertias are ×
 U(0.9, 1.1) and it carries an unknown payload U(0, 1) kg, drawn from the same seed. The
 controller's model stays nominal; `controller="adaptive"` or `"pid"` track the perturbed plant
-to what the nominal one gets (README: Control).
+to what the nominal one gets (`docs/control-laws.md`).
 
 ## Episode End
 * **Terminated** as on v0 — a commanded torque beyond `torque_limit_factor` (5) times its limit,

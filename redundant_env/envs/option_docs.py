@@ -80,7 +80,7 @@ DOCS: dict[str, tuple[str, str, str]] = {
     "model_params": ("", "`PumaParams` or None", "the controller's model (None: AKB 1986)"),
     "obs_noise_q": ("rad", "", "std of the joint-angle noise in the observation"),
     "obs_noise_qd": ("rad/s", "", "std of the joint-velocity noise in the observation"),
-    "controller": ("", "", "the tracking law (`redundant_env.control.laws`; README: Control)"),
+    "controller": ("", "", "the tracking law (`redundant_env.control.laws`; docs: Control)"),
     "kp": ("s⁻²", "", "task-space position gain"),
     "kv": ("s⁻¹", "", "task-space velocity gain"),
     "null_space_gain": ("s⁻¹", "", "gain `K_n` of the null-space velocity servo"),

@@ -35,7 +35,7 @@ class RedundantPumaVectorEnv(CopyableEnv, VectorEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
-    #: The env version whose options, task and score this class runs (:mod:`.spec`).
+    #: The env version whose options, task and score this class runs (:mod:`~redundant_env.envs.spec`).
     SPEC: EnvSpec = V0
 
     def __init__(

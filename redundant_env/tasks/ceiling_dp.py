@@ -112,7 +112,7 @@ def dp_plan(
     ``agent_dt`` s apart) from ``q_start``: its value and its configurations ``(T + 1, 3)``
     (rad, ``θ5`` in its range), the first ``q_start``'s cell (compiled; numba needed).
     ``folds``: the plan may change elbow branch where the branches meet (the fold, elbow
-    straight; :func:`._ceiling_kernel.viterbi`); otherwise it keeps ``q_start``'s. ``discs``:
+    straight; ``_ceiling_kernel.viterbi``); otherwise it keeps ``q_start``'s. ``discs``:
     obstacles (:func:`obstacle_values`); the value is ``-inf`` where no collision-free plan
     exists (the plan is then meaningless)."""
     q0 = np.asarray(q_start, float)

@@ -80,7 +80,7 @@ def check_limits(setup: TaskSetup, plant: PumaParams) -> None:
 
 
 class TaskSource:
-    """Where the episodes come from: :meth:`draw` gives the next episode's task.
+    """Where the episodes come from: :meth:`TaskSource.draw` gives the next episode's task.
 
     Args:
         model: the controller's model (tasks are built with it: the start is traced back with
