@@ -196,3 +196,21 @@ def test_set_state_refuses_a_malformed_state():
     for q, qd in ((np.zeros(2), np.zeros(3)), (np.full(3, np.nan), np.zeros(3)), (np.zeros(3), "x")):
         with pytest.raises(ValueError):
             env.set_state(q, qd)
+
+
+def test_the_phenomenon_animation(tmp_path):
+    """``python -m redundant_env.animation``: no avoidance ends at the torque bound before the
+    lap is over, the gradient law completes it; the GIF holds both side by side."""
+    from PIL import Image
+
+    from redundant_env.animation import episode_frames, phenomenon_gif
+
+    n = phenomenon_gif(tmp_path / "a.gif", every=50, size=64)
+    with Image.open(tmp_path / "a.gif") as gif:
+        assert gif.n_frames == n and gif.size == (128, 64)
+    stop = episode_frames(lambda o: 0.0 * o[:, :1], "none", 50, 64)
+    assert 1 < len(stop) < n  # ended early (the GIF's length is the gradient law's lap)
+    for bad in ({"every": 0}, {"size": 10}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            phenomenon_gif(tmp_path / "b.gif", **bad)
+    assert not (tmp_path / "b.gif").exists()
