@@ -318,13 +318,19 @@ def test_committed_leaderboard_shows_the_paper_contrast():
 
 
 def test_readme_tables_match_the_leaderboards(tmp_path):
-    """The README embeds the generated tables verbatim (``python -m baselines.scoring.readme_tables``)."""
-    from baselines.scoring.readme_tables import update
+    """The README and the documentation's pages embed the generated tables verbatim
+    (``python -m baselines.scoring.readme_tables``)."""
+    from baselines.scoring.readme_tables import pages, update
 
-    copy = tmp_path / "README.md"
-    copy.write_text((ROOT / "README.md").read_text())
-    assert update(copy, ROOT / "leaderboards") == 28
-    assert copy.read_text() == (ROOT / "README.md").read_text()
+    counts = {}
+    for page in pages(ROOT):
+        copy = tmp_path / page.relative_to(ROOT)
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        copy.write_text(page.read_text())
+        counts[copy.relative_to(tmp_path).as_posix()] = update(copy, ROOT / "leaderboards")
+        assert copy.read_text() == page.read_text(), page
+    assert counts["README.md"] == 2 and counts["docs/benchmark.md"] == 14
+    assert sum(counts.values()) == 30
 
 
 _KILL = """

@@ -1,15 +1,17 @@
-"""Copy the generated leaderboard tables into the README: ``python -m baselines.scoring.readme_tables``.
+"""Copy the generated leaderboard tables into the README and the documentation's pages:
+``python -m baselines.scoring.readme_tables``.
 
-The README embeds each table between ``<!-- table:FILE -->`` and ``<!-- /table -->`` markers,
-``FILE`` being a Markdown file under ``leaderboards/`` (``FILE#Section``: its section
-``## Section``); this command replaces what stands between the markers with the first table of
-that file or section, so that the README shows exactly what the evaluator wrote. Two more
+The README and each page under ``docs/`` (:func:`pages`) embed each table between
+``<!-- table:FILE -->`` and ``<!-- /table -->`` markers, ``FILE`` being a Markdown file under
+``leaderboards/`` (``FILE#Section``: its section ``## Section``; ``FILE#Section rows=N``: the
+table's first N rows); this command replaces what stands between the markers with the first
+table of that file or section, so that a page shows exactly what the evaluator wrote. Two more
 generated blocks reproduce the paper's tables: ``paper-table1.md`` (the ANFIS nets, from the
 metadata that ``python -m anfis.train`` stores in ``anfis/models/*.json``) and
 ``paper-table2.md`` (analytic vs ANFIS, from ``leaderboards/RedundantPuma-v0.json``);
 ``env-docstring`` is the env's docstring (its spec: description, spaces, rewards, episode end,
 arguments — generated from the validation —, rendering and version history), the one source of
-the README's env section.
+the env's page (``env-v1-docstring``, ``env-v2-docstring``: v1's and v2's).
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from pathlib import Path
 from redundant_env.files import atomic_write_text, read_consistent
 
 _BLOCK = re.compile(
-    r"(<!-- table:(?P<file>[\w.\-/]+)(?:#(?P<section>[^>]*?))? -->\n)(?P<body>.*?)(<!-- /table -->)", re.S
+    r"(<!-- table:(?P<file>[\w.\-/]+)(?:#(?P<section>[^>]*?))?(?: rows=(?P<rows>\d+))? -->\n)"
+    r"(?P<body>.*?)(?P<end><!-- /table -->)",
+    re.S,
 )
 
 
@@ -78,17 +82,21 @@ def paper_table2(leaderboard_json: Path) -> str:
 
 
 def env_docs(version: int = 0) -> str:
-    """The env's docstring from its first section on (the spec, as Gymnasium's envs keep it), with
-    its headings one level down to sit under the README's env heading."""
+    """The env's docstring from its first section on (the spec, as Gymnasium's envs keep it; its
+    sections are level-2 headings under the env page's title)."""
     from redundant_env.envs.spec import spec
 
     doc = spec(version).env_class().__doc__ or ""
-    body = doc[doc.index("## Description") :].rstrip()
-    return re.sub(r"^## ", "### ", body, flags=re.M)
+    return doc[doc.index("## Description") :].rstrip()
+
+
+def pages(root: Path) -> list[Path]:
+    """The files that embed generated blocks: the README and every page under ``docs/``."""
+    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
 
 
 def update(readme: Path, leaderboards: Path) -> int:
-    """Rewrite the marked tables of ``readme``; returns how many were replaced."""
+    """Rewrite the marked tables of ``readme`` (a Markdown file); returns how many were replaced."""
     text = readme.read_text(encoding="utf-8")
     count = 0
 
@@ -96,14 +104,14 @@ def update(readme: Path, leaderboards: Path) -> int:
         nonlocal count
         if m.group("file") == "paper-table1.md":
             count += 1
-            return f"{m.group(1)}{paper_table1(leaderboards.parent / 'anfis' / 'models')}\n{m.group(5)}"
+            return f"{m.group(1)}{paper_table1(leaderboards.parent / 'anfis' / 'models')}\n{m.group('end')}"
         if m.group("file") == "paper-table2.md":
             count += 1
-            return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group(5)}"
+            return f"{m.group(1)}{paper_table2(leaderboards / 'RedundantPuma-v0.json')}\n{m.group('end')}"
         docs = {"env-docstring": 0, "env-v1-docstring": 1, "env-v2-docstring": 2}
         if m.group("file") in docs:
             count += 1
-            return f"{m.group(1)}{env_docs(docs[m.group('file')])}\n{m.group(5)}"
+            return f"{m.group(1)}{env_docs(docs[m.group('file')])}\n{m.group('end')}"
         source = read_consistent(leaderboards / m.group("file"))
         if m.group("section"):  # the table under the heading "## <section>"
             head = source.find(f"## {m.group('section')}")
@@ -116,7 +124,9 @@ def update(readme: Path, leaderboards: Path) -> int:
         i = first.start()
         count += 1
         table = source[i:].split("\n\n")[0].strip()
-        return f"{m.group(1)}{table}\n{m.group(5)}"
+        if m.group("rows"):  # the header, its rule and the first N rows
+            table = "\n".join(table.split("\n")[: 2 + int(m.group("rows"))])
+        return f"{m.group(1)}{table}\n{m.group('end')}"
 
     new = _BLOCK.sub(repl, text)
     if new != text:
@@ -124,9 +134,18 @@ def update(readme: Path, leaderboards: Path) -> int:
     return count
 
 
+def update_all(root: Path) -> dict[str, int]:
+    """Rewrite the marked tables of every page under ``root`` (:func:`pages`); the count per page
+    that has any."""
+    counts = {str(p.relative_to(root)): update(p, root / "leaderboards") for p in pages(root)}
+    return {k: n for k, n in counts.items() if n}
+
+
 def main() -> int:
-    n = update(Path("README.md"), Path("leaderboards"))
-    print(f"README.md: {n} tables updated")
+    counts = update_all(Path("."))
+    for page, n in counts.items():
+        print(f"{page}: {n} tables updated")
+    print(f"{sum(counts.values())} tables in {len(counts)} files")
     return 0
 
 
