@@ -26,10 +26,21 @@ def _register() -> None:
         import gymnasium.envs.registration  # noqa: F401
     except ImportError:  # pragma: no cover - gymnasium is a dependency of the env only
         return
+    import warnings
+
     from .envs.spec import SPECS
 
     for s in SPECS.values():
         s.register()
+    # Gymnasium calls an id "out of date" when a higher version of its name is registered; here
+    # the versions are different tasks, all maintained (v0 the paper's, v1 the benchmark, v2
+    # the one with headroom), so that advice would mislead. Only this warning is filtered.
+    names = "|".join(str(s.version) for s in SPECS.values())
+    warnings.filterwarnings(
+        "ignore",
+        message=rf".*The environment RedundantPuma-v({names}) is out of date",
+        category=DeprecationWarning,
+    )
 
 
 _register()

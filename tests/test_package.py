@@ -79,3 +79,22 @@ def test_every_file_the_packages_cite_is_in_the_repository():
                 if ref != "baselines/leaderboards" and not (ROOT / ref).exists():  # the wheel's copy
                     missing.append(f"{f.relative_to(ROOT)}: {ref}")
     assert not missing, missing
+
+
+def test_no_out_of_date_advice_for_a_maintained_version():
+    """Gymnasium calls ``RedundantPuma-v1`` "out of date" because a v2 is registered; the versions
+    are different tasks, so the package filters that one warning (and only that one: a user's
+    filters and Gymnasium's other warnings stand). In a fresh interpreter, with warnings shown."""
+    import subprocess
+    import sys
+
+    code = (
+        "import warnings, gymnasium as gym, redundant_env\n"
+        "gym.make('RedundantPuma-v1'); gym.make('RedundantPuma-v0')\n"
+        "warnings.warn('still shown', DeprecationWarning)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-W", "default", "-c", code], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert "out of date" not in done.stderr and "still shown" in done.stderr
