@@ -98,3 +98,41 @@ def test_serial_threaded_and_auto_give_the_same_bits():
         runs.append(np.array(obs))
     np.testing.assert_array_equal(runs[0], runs[1])
     np.testing.assert_array_equal(runs[0], runs[2])
+
+
+_TORCH_CHECK = """
+import numba, numpy as np, torch, gymnasium as gym
+import redundant_env
+torch.set_num_threads(1)
+out = {}
+for threads in (2, "auto"):
+    venv = gym.make_vec("RedundantPuma-v1", num_envs=64, threads=threads)
+    venv.reset(seed=0)
+    for _ in range(3000):  # auto: past its calibration (30 ms of kernel time on each kernel)
+        venv.step(np.zeros((64, 1), np.float32))
+    counts = venv.unwrapped.kernel_threads.counts
+    out[str(threads)] = [torch.get_num_threads(), numba.get_num_threads(), counts]
+print(out)
+"""
+
+
+def test_stepping_a_threaded_env_leaves_torchs_threads_alone():
+    """numba's OpenMP layer sets the calling thread's OpenMP count when its width is set, and
+    torch's CPU build reads the same count: the env puts torch's back (a fresh interpreter, so
+    that numba's layer starts here, with a pool of two whatever the machine has)."""
+    import ast
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("torch")
+    env = {**os.environ, "NUMBA_NUM_THREADS": "2", "OMP_NUM_THREADS": ""}
+    res = subprocess.run(
+        [sys.executable, "-c", _TORCH_CHECK], capture_output=True, text=True, env=env, timeout=600
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = ast.literal_eval(res.stdout.strip().splitlines()[-1])
+    assert out["2"][:2] == [1, 2]  # torch at its one thread, numba's threaded kernel at two
+    assert out["2"][2] == [0, 0]  # a fixed kernel is not counted
+    torch_threads, _, (_, threaded) = out["auto"]
+    assert torch_threads == 1 and threaded > 0  # auto's calibration ran the threaded kernel

@@ -17,6 +17,7 @@ kernels then compile afresh, once).
 from __future__ import annotations
 
 import hashlib
+import sys
 from pathlib import Path
 
 import numba
@@ -67,7 +68,20 @@ _width = [0]  # the thread count last set (numba's setting is per Python thread;
 
 
 def set_threads(n: int) -> None:
-    """Threads of the next threaded call (at most numba's pool size); a no-op when unchanged."""
+    """Threads of the next threaded call (at most numba's pool size); a no-op when unchanged.
+
+    Under numba's ``omp`` threading layer ``numba.set_num_threads`` (and the layer's launch, at
+    the first call) also sets the calling thread's OpenMP thread count, and torch's CPU build runs
+    on the same ``libgomp``: its ``torch.get_num_threads()`` *is* that count. A trainer that set
+    torch to one thread would find it at numba's width after the env's first threaded call, and
+    its gradient steps 50-100× slower on a busy machine. So where torch is loaded its thread
+    count is read before and put back after; numba's kernels keep their own width (numba passes
+    it to each parallel region), so the threaded kernel runs as wide as before
+    (``tests/test_threads.py`` checks both)."""
     if _width[0] != n:
+        torch = sys.modules.get("torch")
+        before = torch.get_num_threads() if torch is not None else None
         numba.set_num_threads(n)
+        if torch is not None and torch.get_num_threads() != before:
+            torch.set_num_threads(before)
         _width[0] = n
