@@ -160,21 +160,24 @@ def v1_agents_folder() -> Path:
     return AGENTS / "v1"
 
 
-#: The recipes whose agents have rows of their own, ``<algo>-<recipe>``, beside the plain
-#: ones (``<algo>``): their folders are ``leaderboards/agents/<version>-<recipe>``.
-ROW_RECIPES = ("robust",)
+#: The agent families that have rows of their own, ``<algo>-<family>``, beside the plain SB3
+#: agents (``<algo>``): a training recipe's (``robust``), the jax trainer's (``jax``: the
+#: same network and algorithm, trained by :mod:`baselines.training.jax_ppo`) and both
+#: (``robust-jax``); their folders are ``leaderboards/agents/<version>-<family>``
+#: (:func:`baselines.training.settings.agents_folder`).
+ROW_FAMILIES = ("robust", "jax", "robust-jax")
 
 
 def agent_folders(version: str = "v1", agents: Path | None = None) -> dict[str, list[tuple[str, Path]]]:
     """Each agent row's runs, ``{row: [(seed, folder), ...]}``: the plain agents of ``agents``
     (default: the version's folder, ``leaderboards/agents/v1`` or ``v2``) as ``<algo>`` and,
-    without ``agents``, those of each recipe of :data:`ROW_RECIPES` as ``<algo>-<recipe>``
+    without ``agents``, those of each family of :data:`ROW_FAMILIES` as ``<algo>-<family>``
     (found by name, nothing opened)."""
     from ..agents import AGENTS, discover
 
     out = dict(discover(Path(agents) if agents is not None else AGENTS / version))
     if agents is None:
-        for name in ROW_RECIPES:
+        for name in ROW_FAMILIES:
             out.update(
                 {f"{algo}-{name}": runs for algo, runs in discover(AGENTS / f"{version}-{name}").items()}
             )

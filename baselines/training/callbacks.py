@@ -53,18 +53,29 @@ def _evaluation_callback(
 
     class LeaderboardEval(BaseCallback):
         """Every ``eval_freq`` steps: the env's evaluation (``TrainSpec.evaluator``) with the
-        leaderboard's metrics; logs them and keeps the best model by the primary score (the return)."""
+        leaderboard's metrics; logs them and keeps the best model by the primary score (the return).
+        A row's ``wall_s`` is the run's wall time at the evaluation, ``train_s`` the same without
+        the evaluations before it (the training's own seconds, as the jax trainer's rows)."""
 
         def __init__(self) -> None:
             super().__init__()
             self.best = -np.inf if no_best else max((h["return"] for h in history), default=-np.inf)
             self.next_eval = (history[-1]["timesteps"] if history else 0) + eval_freq
+            #: seconds of the run's evaluations so far (``train_s``: the run's seconds without them;
+            #: a resumed run counts those before its last evaluation, where its history has them)
+            last = history[-1] if history else {}
+            self.eval_s = last["wall_s"] - last["train_s"] if "train_s" in last else 0.0
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_eval:
                 self.next_eval += eval_freq
+                start = clock()
                 m = evaluate_model(self.model)
-                row = {"timesteps": int(self.num_timesteps), "wall_s": clock()} | m
+                row = {
+                    "timesteps": int(self.num_timesteps),
+                    "wall_s": start,
+                    "train_s": start - self.eval_s,
+                } | m
                 history.append(row)
                 for k, v in row.items():
                     self.logger.record(f"leaderboard/{k}", v)
@@ -73,6 +84,7 @@ def _evaluation_callback(
                     self.best = m["return"]
                     self._keep_best(m["return"])
                 atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
+                self.eval_s += clock() - start
                 if on_eval is not None:
                     on_eval(row)
             return True

@@ -72,19 +72,20 @@ __all__ = [
 V1_AGENTS = AGENTS / "v1"
 #: A trial's keys that count in its key only where they differ from these (so that the keys of
 #: v1's plain trials, made before the keys existed, stay theirs).
-_KEY_DEFAULTS = {"env_id": V1_ID, "recipe": "plain"}
+_KEY_DEFAULTS = {"env_id": V1_ID, "recipe": "plain", "trainer": "sb3"}
 
 
 class Trial(dict):
     """One trial: ``algo``, ``seed``, ``timesteps``, ``num_envs``, ``hyperparams`` (all its SB3
-    arguments: the shipped ones with the grid point's over them), ``env_kwargs``, ``eval_freq``
-    and ``folder`` (relative to the output folder). A ``dict``, so that it travels to a Ray
-    worker as plain data."""
+    arguments: the shipped ones with the grid point's over them), ``env_kwargs``, ``eval_freq``,
+    ``folder`` (relative to the output folder), ``env_id``, ``recipe`` and ``trainer`` (``sb3``
+    or ``jax``). A ``dict``, so that it travels to a Ray worker as plain data."""
 
 
 def trial_key(trial: dict[str, Any]) -> str:
-    """A hash of what decides a trial's result (not where it is written); ``env_id`` and
-    ``recipe`` count where they are not v1 and the plain recipe (v1's shipped trials' keys)."""
+    """A hash of what decides a trial's result (not where it is written); ``env_id``,
+    ``recipe`` and ``trainer`` count where they are not v1, the plain recipe and SB3 (v1's
+    shipped trials' keys)."""
     keys = ("algo", "seed", "timesteps", "num_envs", "hyperparams", "env_kwargs", "eval_freq")
     picked = {k: trial[k] for k in keys}
     picked.update({k: trial[k] for k, default in _KEY_DEFAULTS.items() if trial.get(k, default) != default})
@@ -126,13 +127,20 @@ def plan(
     eval_freq: dict[str, int] | None = None,
     env_id: str = V1_ID,
     recipe_name: str = "plain",
+    trainer: str = "sb3",
 ) -> list[Trial]:
     """The trials of a run: every algorithm × grid point (or the shipped setting) × seed, on
-    ``env_id`` (v1 or v2) with the recipe ``recipe_name`` (:mod:`baselines.training.randomise`)."""
+    ``env_id`` (v1 or v2) with the recipe ``recipe_name`` (:mod:`baselines.training.randomise`),
+    trained by ``trainer`` (``sb3``, or ``jax``: PPO only)."""
+    from .jax_train import ALGOS, TRAINERS
     from .settings import recipe_settings, train_spec
 
     train_spec(env_id)
     chosen = recipe(recipe_name)
+    if trainer not in TRAINERS:
+        raise ValueError(f"trainer must be one of {TRAINERS}, got {trainer!r}")
+    if trainer == "jax" and set(algos) - set(ALGOS):
+        raise ValueError(f"the jax trainer has algos {ALGOS}, got {sorted(set(algos) - set(ALGOS))}")
 
     out: list[Trial] = []
     for algo in algos:
@@ -160,6 +168,7 @@ def plan(
                         folder=folder,
                         env_id=env_id,
                         recipe=recipe_name,
+                        trainer=trainer,
                     )
                 )
     return out
@@ -173,7 +182,8 @@ def _train_trial(trial: dict[str, Any], runs: str, command: str) -> dict[str, An
     # the run folder is the trial's own (its key in the name): a retry on the same node resumes
     # from its checkpoints, and another trial aimed at the same output folder never does
     run_dir = Path(runs) / f"{trial['folder']}.{trial_key(trial)}"
-    resume = bool(Checkpoints(run_dir / "checkpoints").newest_first())
+    trainer = trial.get("trainer", "sb3")  # the jax trainer writes no checkpoints: a retry reruns
+    resume = trainer == "sb3" and bool(Checkpoints(run_dir / "checkpoints").newest_first())
     cfg = train(
         trial["algo"],
         trial["timesteps"],
@@ -189,6 +199,7 @@ def _train_trial(trial: dict[str, Any], runs: str, command: str) -> dict[str, An
         env_kwargs=trial["env_kwargs"],
         command=command,
         recipe=trial["recipe"],
+        trainer=trainer,
     )
     cfg["trial"] = trial_key(trial)
     cfg["sweep_setting"] = trial["hyperparams"]
@@ -295,7 +306,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--recipe", default="plain", choices=sorted(RECIPES), help="baselines/training/randomise.py"
     )
-    r.add_argument("--out", type=Path, default=None, help="default: agents_folder(env, recipe)")
+    r.add_argument(
+        "--trainer",
+        default="sb3",
+        choices=["sb3", "jax"],
+        help='sb3, or jax (PPO with a compiled update; pip install -e ".[fast]")',
+    )
+    r.add_argument("--out", type=Path, default=None, help="default: agents_folder(env, recipe, trainer)")
     r.add_argument("--runs", type=Path, default=Path("runs") / "ray", help="training runs (on the workers)")
     r.add_argument("--retries", type=int, default=1)
     s = sub.add_parser("search", help="tune one algorithm on the train split (Ray Tune)")
@@ -363,8 +380,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     steps = _steps(ap, a.timesteps or [], a.recipe)
     try:
-        trials = plan(a.algos, a.seeds, steps, _parse_grid(a.grid), env_id=a.env, recipe_name=a.recipe)
-        out = a.out if a.out is not None else agents_folder(a.env, a.recipe)
+        trials = plan(
+            a.algos,
+            a.seeds,
+            steps,
+            _parse_grid(a.grid),
+            env_id=a.env,
+            recipe_name=a.recipe,
+            trainer=a.trainer,
+        )
+        out = a.out if a.out is not None else agents_folder(a.env, a.recipe, a.trainer)
         rec = run_trials(trials, out, a.runs, a.address, a.retries, command, a.num_cpus)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)

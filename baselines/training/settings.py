@@ -39,6 +39,7 @@ __all__ = [
     "TrainSpec",
     "agents_folder",
     "recipe_settings",
+    "train_command",
     "train_spec",
 ]
 
@@ -267,13 +268,25 @@ TRAIN_SPECS: dict[str, TrainSpec] = {
 }
 
 
-def agents_folder(env_id: str = V1_ID, recipe_name: str = "plain") -> Path:
-    """Where a sweep's agents go: ``leaderboards/agents/v1`` (v1, the plain recipe), else
-    ``leaderboards/agents/<v1|v2>-<recipe>`` (``v1-robust``: the boards' ``<algo>-robust`` rows)."""
+def agents_folder(env_id: str = V1_ID, recipe_name: str = "plain", trainer: str = "sb3") -> Path:
+    """Where a sweep's agents go: ``leaderboards/agents/v1`` (v1, the plain recipe, SB3), else
+    ``leaderboards/agents/<v1|v2>-<recipe>[-<trainer>]`` without ``plain`` (``v1-robust``: the
+    boards' ``<algo>-robust`` rows; ``v1-jax``: ``<algo>-jax``; ``v2-robust-jax``:
+    ``<algo>-robust-jax``; :data:`baselines.scoring.v1_scoring.ROW_FAMILIES`)."""
     from ..agents import AGENTS
 
     runs = train_spec(env_id).runs
-    return AGENTS / (runs if recipe_name == "plain" else f"{runs}-{recipe_name}")
+    parts = [p for p in (recipe_name, trainer) if p not in ("plain", "sb3")]
+    return AGENTS / "-".join([str(runs), *parts])
+
+
+def train_command(
+    algo: str, timesteps: int, seed: int, num_envs: int, env_id: str, recipe_name: str, trainer: str = "sb3"
+) -> str:
+    """The ``python -m baselines.training.train`` command line of a run (its config's ``command``)."""
+    cli = "python -m baselines.training.train" + ("" if trainer == "sb3" else f" --trainer {trainer}")
+    cli += f" --algo {algo} --timesteps {timesteps} --seed {seed} --num-envs {num_envs}"
+    return cli + (f" --recipe {recipe_name}" if recipe_name != "plain" else "") + train_spec(env_id).cli
 
 
 def train_spec(env_id: str) -> TrainSpec:

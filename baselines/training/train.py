@@ -74,9 +74,10 @@ from ..scoring.curves import plot_learning_curves
 from ..scoring.leaderboard import ENV_ID
 from .callbacks import BEST_RECORD, make_callbacks
 from .checkpoints import KEEP, Checkpoints, Clock, forget_best_after
+from .jax_train import TRAINERS, train_jax
 from .randomise import RECIPES, Recipe
 from .randomise import recipe as get_recipe
-from .settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, recipe_settings, train_spec
+from .settings import HYPERPARAMS, TRAIN_SPECS, V1_NUM_ENVS, recipe_settings, train_command, train_spec
 
 __all__ = ["AGENTS", "HYPERPARAMS", "Checkpoints", "main", "ship", "train"]
 
@@ -93,8 +94,9 @@ def _algo_class(algo: str):
     return classes[algo]
 
 
-def _default_run_dir(algo: str, seed: int, env_id: str) -> Path:
-    return RUNS / train_spec(env_id).runs / f"{algo}-seed{seed}"
+def _default_run_dir(algo: str, seed: int, env_id: str, trainer: str = "sb3") -> Path:
+    name = f"{algo}-seed{seed}" if trainer == "sb3" else f"{algo}-{trainer}-seed{seed}"
+    return RUNS / train_spec(env_id).runs / name
 
 
 def train(
@@ -114,6 +116,7 @@ def train(
     command: str | None = None,
     on_eval: Callable[[dict[str, Any]], None] | None = None,
     recipe: str | Recipe | None = None,
+    trainer: str = "sb3",
 ) -> dict[str, Any]:
     """Train (or resume) one agent on ``env_id`` (its :class:`~baselines.training.settings.TrainSpec`:
     the training env, settings, evaluation); returns its config (also written to ``run_dir``).
@@ -122,7 +125,17 @@ def train(
     options, for training and evaluation; ``on_eval``: called with each evaluation's row (a
     sweep's report); ``recipe``: how it trains (:mod:`baselines.training.randomise`; ``None``: the
     plain one, v1's shipped agents'). A checkpoint is written every ``checkpoint_freq`` steps, at
-    the end and on :class:`KeyboardInterrupt` (re-raised); see the module docs for ``resume``."""
+    the end and on :class:`KeyboardInterrupt` (re-raised); see the module docs for ``resume``.
+    ``trainer``: ``"sb3"`` (stable-baselines3) or ``"jax"`` (PPO's compiled learner,
+    :func:`baselines.training.jax_train.train_jax`: no checkpoints, so no ``resume``)."""
+    if trainer not in TRAINERS:
+        raise ValueError(f"trainer must be one of {TRAINERS}, got {trainer!r}")
+    if trainer == "jax":
+        if resume:
+            raise ValueError("the jax trainer writes no checkpoints: --resume is for the sb3 trainer")
+        run_dir = Path(run_dir or _default_run_dir(algo, seed, env_id, trainer))
+        return train_jax(algo, timesteps, seed, num_envs, run_dir, eval_freq, env_id, hyperparams,
+                         env_kwargs, command, on_eval, recipe)  # fmt: skip
     import torch
 
     cls, spec, chosen = _algo_class(algo), train_spec(env_id), get_recipe(recipe)
@@ -151,9 +164,9 @@ def train(
     _save_final(model, run_dir, checkpoints, clock)
     config = _config(algo, env_id, env_kwargs, seed, num_envs, settings, model, eval_freq, clock, history)
     config.update(recipe=chosen.record(), observation={"frames": chosen.frames})
-    cli = f"python -m baselines.training.train --algo {algo} --timesteps {timesteps} --seed {seed}"
-    cli += f" --num-envs {num_envs}" + (f" --recipe {chosen.name}" if chosen.name != "plain" else "")
-    config.update(command=command or cli + spec.cli, git_commit=git_commit(), versions=versions())
+    config["train_time_s"] = config["wall_time_s"] - callbacks.callbacks[0].eval_s  # without the evaluations
+    cli = train_command(algo, timesteps, seed, num_envs, env_id, chosen.name)
+    config.update(command=command or cli, git_commit=git_commit(), versions=versions())
     atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
     atomic_write_text(run_dir / HISTORY_FILE, json.dumps(history, indent=1) + "\n")
     return config
@@ -285,6 +298,13 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m baselines.training.train", description=__doc__.split("\n")[0]
     )
     ap.add_argument("--algo", default="sac", choices=sorted(HYPERPARAMS))
+    ap.add_argument(
+        "--trainer",
+        default="sb3",
+        choices=TRAINERS,
+        help="sb3 (stable-baselines3) or jax (PPO with a compiled update: the fast extra, "
+        'pip install -e ".[fast]"; no checkpoints)',
+    )
     ap.add_argument("--timesteps", type=int, default=50_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--env", default=ENV_ID, choices=sorted(TRAIN_SPECS), help="the env id to train on")
@@ -298,7 +318,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--num-envs", type=int, default=None, help=f"training envs (default: 1 on v0, {V1_NUM_ENVS} on v1)"
     )
-    ap.add_argument("--run-dir", type=Path, default=None, help="default: runs/<algo>-seed<S>")
+    ap.add_argument("--run-dir", type=Path, default=None, help="default: runs/<v1|v2>/<algo>[-jax]-seed<S>")
     ap.add_argument("--eval-freq", type=int, default=2_000, help="steps between evaluations")
     ap.add_argument(
         "--checkpoint-freq",
@@ -352,6 +372,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.allow_empty_buffer,
             env_id=args.env,
             recipe=args.recipe,
+            trainer=args.trainer,
         )
     except FileNotFoundError as exc:
         if not args.resume:
@@ -365,7 +386,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"best return {cfg['best_return']}"
     )
     if args.ship is not None:
-        run_dir = Path(args.run_dir or _default_run_dir(args.algo, args.seed, args.env))
+        run_dir = Path(args.run_dir or _default_run_dir(args.algo, args.seed, args.env, args.trainer))
         print(f"shipped to {ship(run_dir, args.ship)}")
     return 0
 
