@@ -154,7 +154,7 @@ def test_a_trial_of_the_jax_trainer_has_its_own_key_and_trains_on_ray(tmp_path, 
     before), gathered as any trial; other algorithms are refused before anything runs."""
     pytest.importorskip("jax")
     sb3 = plan(["ppo"], [0], {"ppo": 1024})[0]
-    jax_trial = plan(["ppo"], [0], {"ppo": 1024}, eval_freq={"ppo": 512}, trainer="jax")[0]
+    jax_trial = plan(["ppo"], [0], {"ppo": 2048}, eval_freq={"ppo": 1024}, trainer="jax")[0]
     assert "trainer" not in {k for k, v in sb3.items() if v != "sb3"} and jax_trial["trainer"] == "jax"
     assert trial_key(sb3) == trial_key({k: v for k, v in sb3.items() if k != "trainer"})  # old keys hold
     assert trial_key(jax_trial) != trial_key(sb3)
@@ -164,5 +164,5 @@ def test_a_trial_of_the_jax_trainer_has_its_own_key_and_trains_on_ray(tmp_path, 
     rec = run_trials([jax_trial], out, tmp_path / "runs", retries=0)
     assert rec["trials"]["ppo-seed0"]["status"] == "finished"
     cfg = json.loads((out / "ppo-seed0" / CONFIG_FILE).read_text())
-    assert cfg["trainer"] == "jax" and cfg["timesteps"] == 1024 and cfg["trial"] == trial_key(jax_trial)
+    assert cfg["trainer"] == "jax" and cfg["timesteps"] == 2048 and cfg["trial"] == trial_key(jax_trial)
     load_policy(out / "ppo-seed0", out)

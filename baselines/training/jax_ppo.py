@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .jax_nets import ACTIVATIONS, HostNet, Params, forward, init_params
+from .jax_nets import ACTIVATIONS, HostNet, Params, forward, init_params, sb3_policy
 
 __all__ = ["JaxPPO", "PPOConfig"]
 
@@ -300,6 +300,12 @@ class JaxPPO:
     def numpy_params(self) -> dict[str, np.ndarray]:
         """The current parameters as ``float32`` numpy arrays (SB3's names and shapes)."""
         return {k: np.asarray(v, dtype=np.float32) for k, v in self.params.items()}
+
+    def sb3_policy(self) -> Any:
+        """The current policy as the SB3 ``ActorCriticPolicy`` it is saved as (evaluation mode)."""
+        spaces = self.env.observation_space, self.env.action_space
+        cfg = self.cfg
+        return sb3_policy(self.numpy_params(), *spaces, cfg.net_arch, cfg.activation, cfg.log_std_init)
 
     def _load(self, params: dict[str, np.ndarray]) -> None:
         self._net.load(params)

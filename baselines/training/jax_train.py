@@ -34,7 +34,7 @@ from ..agents import CONFIG_FILE, HISTORY_FILE, POLICY_FILE, policy_settings, sa
 from .checkpoints import BEST_RECORD
 from .randomise import Recipe
 from .randomise import recipe as get_recipe
-from .settings import recipe_settings, train_command, train_spec
+from .settings import check_counts, recipe_settings, train_command, train_spec
 
 __all__ = ["ALGOS", "TRAINERS", "compile_cache", "start_jax", "train_jax"]
 
@@ -110,10 +110,10 @@ def train_jax(
     :func:`baselines.training.train.train`'s); returns its config (also in ``run_dir``)."""
     if algo not in ALGOS:
         raise ValueError(f"the jax trainer has algo {ALGOS}, got {algo!r}")
+    check_counts(timesteps=timesteps, num_envs=num_envs, eval_freq=eval_freq)
     start_jax(threads)
     import torch
 
-    from .jax_nets import sb3_policy
     from .jax_ppo import JaxPPO, PPOConfig
 
     spec, chosen = train_spec(env_id), get_recipe(recipe)
@@ -126,23 +126,14 @@ def train_jax(
     t0 = time.perf_counter()
     env = spec.make_env(env_id, num_envs, seed, env_kwargs, chosen)
     agent = JaxPPO(env, cfg, seed)
-
-    def build() -> Any:
-        spaces = env.observation_space, env.action_space
-        return sb3_policy(agent.numpy_params(), *spaces, cfg.net_arch, cfg.activation, cfg.log_std_init)
-
     score = spec.evaluator(env_id, env_kwargs, chosen)
-    evaluation = _Evaluation(run_dir, min(eval_freq, timesteps), score, build, t0, on_eval)
+    evaluation = _Evaluation(run_dir, min(eval_freq, timesteps), score, agent.sb3_policy, t0, on_eval)
     try:
         agent.learn(timesteps, evaluation)
     finally:
         env.close()
-    final = build()
-    save_policy(final, run_dir / f"final_{POLICY_FILE}")
-    if evaluation.best is None:  # no evaluation ran: the final policy
-        save_policy(final, run_dir / f"best_{POLICY_FILE}")
-        best = {"timesteps": agent.num_timesteps, "return": None}
-        atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
+    final = agent.sb3_policy()
+    _save(final, run_dir, evaluation, agent.num_timesteps)
     wall = time.perf_counter() - t0
     config = {
         "algo": algo, "trainer": "jax", "env_id": env_id, "env_kwargs": env_kwargs,
@@ -151,12 +142,20 @@ def train_jax(
         "eval_freq": evaluation.every, "wall_time_s": wall, "train_time_s": wall - evaluation.seconds,
         "xla_threads": threads, "torch_threads": 1, "best_return": evaluation.best,
         "recipe": chosen.record(), "observation": {"frames": chosen.frames},
+        "command": command or train_command(algo, timesteps, seed, num_envs, env_id, chosen.name, "jax"),
+        "git_commit": git_commit(), "versions": _versions(),
     }  # fmt: skip
-    cli = train_command(algo, timesteps, seed, num_envs, env_id, chosen.name, "jax")
-    config.update(command=command or cli, git_commit=git_commit(), versions=_versions())
     atomic_write_text(run_dir / CONFIG_FILE, json.dumps(config, indent=1) + "\n")
     atomic_write_text(run_dir / HISTORY_FILE, json.dumps(evaluation.history, indent=1) + "\n")
     return config
+
+
+def _save(final: Any, run_dir: Path, evaluation: _Evaluation, steps: int) -> None:
+    """The final policy, and the best one where no evaluation ran (the final policy)."""
+    save_policy(final, run_dir / f"final_{POLICY_FILE}")
+    if evaluation.best is None:
+        save_policy(final, run_dir / f"best_{POLICY_FILE}")
+        atomic_write_text(run_dir / BEST_RECORD, json.dumps({"timesteps": steps, "return": None}) + "\n")
 
 
 def _versions() -> dict[str, str]:

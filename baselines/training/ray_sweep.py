@@ -306,12 +306,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--recipe", default="plain", choices=sorted(RECIPES), help="baselines/training/randomise.py"
     )
-    r.add_argument(
-        "--trainer",
-        default="sb3",
-        choices=["sb3", "jax"],
-        help='sb3, or jax (PPO with a compiled update; pip install -e ".[fast]")',
-    )
+    r.add_argument("--trainer", default="sb3", choices=["sb3", "jax"], help='jax: PPO, the fast extra')
     r.add_argument("--out", type=Path, default=None, help="default: agents_folder(env, recipe, trainer)")
     r.add_argument("--runs", type=Path, default=Path("runs") / "ray", help="training runs (on the workers)")
     r.add_argument("--retries", type=int, default=1)

@@ -38,6 +38,7 @@ __all__ = [
     "V2_EVAL_SEEDS",
     "TrainSpec",
     "agents_folder",
+    "check_counts",
     "recipe_settings",
     "train_command",
     "train_spec",
@@ -278,6 +279,13 @@ def agents_folder(env_id: str = V1_ID, recipe_name: str = "plain", trainer: str 
     runs = train_spec(env_id).runs
     parts = [p for p in (recipe_name, trainer) if p not in ("plain", "sb3")]
     return AGENTS / "-".join([str(runs), *parts])
+
+
+def check_counts(**counts: object) -> None:
+    """``ValueError`` naming the first count that is no int ``>= 1``."""
+    for name, v in counts.items():
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
 
 
 def train_command(
