@@ -56,7 +56,11 @@ def _jax_forward(cfg: Any, params: dict[str, np.ndarray]) -> tuple[Callable[...,
             [mean + jnp.exp(p["log_std"]) * eps, value[:, None], log_prob[:, None]], axis=1
         )
 
-    return jax.jit(act), jax.jit(lambda p, obs: forward(p, obs, layers, cfg.activation))
+    def both(p: Any, obs: Any) -> Any:  # the mean and the value, one array to fetch
+        mean, value = forward(p, obs, layers, cfg.activation)
+        return jnp.concatenate([mean, value[:, None]], axis=1)
+
+    return jax.jit(act), jax.jit(both)
 
 
 def _updates(jax: Any, agent: Any, cfg: Any, n: int) -> dict[str, float]:

@@ -2,6 +2,7 @@
 
     python benchmarks/train_race.py [--env RedundantPuma-v1] [--seeds 0 1 2 3 4] [--timesteps 500000]
                                     [--eval-freq 10240] [--out race.json]
+    python benchmarks/train_race.py --algo sac --seeds 0 1 2 --timesteps 10000 --eval-freq 5000
     python benchmarks/train_race.py --threads-check [--num-envs 64] [--timesteps 200000] [--rounds 3]
 
 Both sides train PPO with the env's shipped settings (:func:`baselines.training.settings.recipe_settings`:
@@ -22,10 +23,12 @@ prints
   multi-criterion row's IQM on the same evaluation tasks (scored here, by the same scorer); a run
   that never reaches it counts as its whole ``train_s``;
 
-and the medians per side with their ratios. ``--threads-check``: the jax trainer at ``--num-envs``
+and the medians per side with their ratios. ``--algo sac`` races SAC the same way (its shipped
+settings: one arm, one gradient step per env-step). ``--threads-check``: the jax trainer at ``--num-envs``
 arms with the env option ``threads="auto"`` (the default) against ``threads=1``, ``--rounds``
-times alternating, env-steps/s and their ratio (the env's threaded kernel must not slow the
-learner: ``redundant_env/engine/_jit.py``'s ``set_threads``). Needs the ``fast`` extra.
+times alternating after a run that is not counted (it compiles the update for this shape into
+XLA's cache), env-steps/s and their ratio (the env's threaded kernel must not slow the learner:
+``redundant_env/engine/_jit.py``'s ``set_threads``). Needs the ``fast`` extra.
 """
 
 from __future__ import annotations
@@ -73,16 +76,17 @@ def run_one(
     target: float,
     num_envs: int | None = None,
     env_kwargs: dict[str, Any] | None = None,
+    algo: str = "ppo",
 ) -> dict[str, Any]:
     """One training run in a fresh process, as ``python -m baselines.training.train`` runs it
     (:func:`baselines.training.train.train`): its env-steps/s and its seconds to the line."""
     from baselines.training.settings import recipe_settings
 
-    n = num_envs or recipe_settings("ppo", env_id)[1]
+    n = num_envs or recipe_settings(algo, env_id)[1]
     with tempfile.TemporaryDirectory() as d:
         code = (
             "from baselines.training.train import train\n"
-            f"train('ppo', {timesteps}, {seed}, {n}, {d!r}, {eval_freq}, checkpoint_freq={timesteps}, "
+            f"train({algo!r}, {timesteps}, {seed}, {n}, {d!r}, {eval_freq}, checkpoint_freq={timesteps}, "
             f"progress=False, env_id={env_id!r}, env_kwargs={env_kwargs or {}!r}, trainer={trainer!r})"
         )
         t0 = time.perf_counter()
@@ -105,13 +109,13 @@ def run_one(
     }
 
 
-def race(env_id: str, seeds: list[int], timesteps: int, eval_freq: int) -> dict[str, Any]:
+def race(env_id: str, seeds: list[int], timesteps: int, eval_freq: int, algo: str = "ppo") -> dict[str, Any]:
     target = line(env_id)
     print(f"{env_id}: the multi-criterion line on the evaluation tasks is {target:.1f}", flush=True)
     runs = []
     for k, seed in enumerate(seeds):
         for trainer in ("sb3", "jax") if k % 2 == 0 else ("jax", "sb3"):
-            r = run_one(trainer, seed, env_id, timesteps, eval_freq, target)
+            r = run_one(trainer, seed, env_id, timesteps, eval_freq, target, algo=algo)
             runs.append(r)
             at = f"{r['to_line_s']:.1f} s ({r['passed_at_steps']} steps)" if r["passed_at_steps"] else "never"
             print(
@@ -120,6 +124,7 @@ def race(env_id: str, seeds: list[int], timesteps: int, eval_freq: int) -> dict[
                 flush=True,
             )
     out: dict[str, Any] = {
+        "algo": algo,
         "env": env_id,
         "line": target,
         "timesteps": timesteps,
@@ -155,6 +160,7 @@ def threads_check(num_envs: int, timesteps: int, rounds: int) -> dict[str, Any]:
     from baselines.scoring.v1_scoring import V1_ID
 
     rates: dict[str, list[float]] = {"auto": [], "1": []}
+    run_one("jax", 99, V1_ID, timesteps, timesteps, np.inf, num_envs, {"threads": 1})  # warm XLA's cache
     for k in range(rounds):
         for threads in ("auto", 1) if k % 2 == 0 else (1, "auto"):
             r = run_one("jax", k, V1_ID, timesteps, timesteps, np.inf, num_envs, {"threads": threads})
@@ -171,6 +177,7 @@ def threads_check(num_envs: int, timesteps: int, rounds: int) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--env", default="RedundantPuma-v1")
+    ap.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument(
         "--timesteps", type=int, default=None, help="per run (default 500000; --threads-check 200000)"
@@ -184,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.threads_check:
         result = threads_check(a.num_envs, a.timesteps or 200_000, a.rounds)
     else:
-        result = race(a.env, a.seeds, a.timesteps or 500_000, a.eval_freq)
+        result = race(a.env, a.seeds, a.timesteps or 500_000, a.eval_freq, a.algo)
         _print_race(result)
     if a.out is not None:
         a.out.write_text(json.dumps(result, indent=1) + "\n")

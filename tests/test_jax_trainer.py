@@ -176,11 +176,100 @@ def test_a_time_limit_end_is_bootstrapped_as_sb3_does():
     cfg = jax_ppo.PPOConfig(net_arch=(8, 8), n_steps=4, batch_size=4, gamma=0.9)
     agent = jax_ppo.JaxPPO(env, cfg, seed=0)
     last = np.array([0.3, -0.2, 0.5], np.float32)
-    infos = [{"TimeLimit.truncated": True, "terminal_observation": last}, {"TimeLimit.truncated": False,
-             "terminal_observation": last}, {"TimeLimit.truncated": True}]  # fmt: skip
+    infos = [
+        {"TimeLimit.truncated": True, "terminal_observation": last},
+        {"TimeLimit.truncated": False, "terminal_observation": last},
+        {"TimeLimit.truncated": True},
+    ]
     rewards = np.ones(3, np.float32)
     agent._bootstrap(rewards, np.array([True, True, True]), infos)
     policy = jax_nets.sb3_policy(agent.numpy_params(), space, act, (8, 8))
     with torch.no_grad():
         v = float(policy.predict_values(torch.from_numpy(last[None]))[0, 0])
     np.testing.assert_allclose(rewards, [1.0 + 0.9 * v, 1.0, 1.0], rtol=1e-6)
+
+
+def test_one_sac_step_is_sb3s_train():
+    """The same weights, minibatch and normal draws give SB3's ``SAC.train(1)``: the entropy
+    coefficient, the critics, the actor and the target critics, to float32 rounding."""
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import configure
+
+    from baselines.training import jax_sac
+
+    settings = {
+        "learning_rate": 3e-3,
+        "batch_size": 8,
+        "tau": 0.05,
+        "gamma": 0.9,
+        "learning_starts": 0,
+        "policy_kwargs": {"net_arch": [8, 8]},
+    }
+    model = SAC("MlpPolicy", make_vec_env("Pendulum-v1", n_envs=1, seed=0), seed=0, device="cpu", **settings)
+    model.set_logger(configure(None, []))
+    cfg = jax_sac.SACConfig.from_sb3(settings)
+    params = jax_sac.init_params(1, 3, 1, cfg)
+    model.policy.load_state_dict({k: torch.from_numpy(v) for k, v in params.items()})
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        o, o2 = rng.standard_normal((2, 1, 3)).astype(np.float32)
+        a = rng.uniform(-1, 1, (1, 1)).astype(np.float32)
+        done = np.array([rng.random() < 0.3])
+        info = [{"TimeLimit.truncated": bool(rng.random() < 0.5)}]
+        model.replay_buffer.add(o, o2, a, rng.standard_normal(1).astype(np.float32), done, info)
+    buf = model.replay_buffer
+    np.random.seed(5)  # noqa: NPY002  (SB3's buffer draws its minibatch from the legacy generator)
+    rows, arms = np.random.randint(0, 20, 8), np.random.randint(0, 1, 8)  # noqa: NPY002
+    batch = {
+        "obs": buf.observations[rows, arms],
+        "actions": buf.actions[rows, arms],
+        "rewards": buf.rewards[rows, arms],
+        "next_obs": buf.next_observations[rows, arms],
+        "dones": buf.dones[rows, arms] * (1 - buf.timeouts[rows, arms]),
+    }
+    torch.manual_seed(7)
+    normal = torch.distributions.Normal(torch.zeros(8, 1), torch.ones(8, 1))
+    eps = np.stack([normal.rsample().numpy(), normal.rsample().numpy()])  # the actor's two draws
+    np.random.seed(5)  # noqa: NPY002
+    torch.manual_seed(7)
+    model.train(gradient_steps=1, batch_size=8)
+    step, init = jax_sac.make_step(cfg, 1)
+    out = step(init(params), batch, eps, cfg.learning_rate, 1.0)
+    sb3 = {k: v.detach().numpy() for k, v in model.policy.state_dict().items()}
+    for k, v in out["params"].items():
+        np.testing.assert_allclose(np.asarray(v), sb3[k], rtol=2e-4, atol=2e-6, err_msg=k)
+    np.testing.assert_allclose(float(out["log_alpha"]), float(model.log_ent_coef.detach()[0]), atol=1e-7)
+    assert not np.allclose(params["actor.mu.weight"], sb3["actor.mu.weight"])  # the step moved the actor
+
+
+def test_a_sac_run_is_reproducible_and_ships_as_an_sb3_agent(tmp_path):
+    """SAC through the same entry: two runs of one seed write the same weights; the shipped
+    agent is an SB3 ``SACPolicy`` that the safe loader rebuilds and the scorer plays."""
+    from baselines.agents import load_policy
+    from baselines.policies import SB3Policy
+    from baselines.scoring.rows import run_episodes
+    from baselines.training.train import ship, train
+
+    kw = {
+        "timesteps": 400,
+        "seed": 2,
+        "num_envs": 2,
+        "eval_freq": 200,
+        "trainer": "jax",
+        "progress": False,
+        "hyperparams": {"learning_starts": 100, "batch_size": 32},
+        "env_kwargs": {"max_episode_steps": 40},
+        "env_id": "RedundantPuma-v1",
+    }
+    a = train("sac", run_dir=tmp_path / "a", **kw)
+    train("sac", run_dir=tmp_path / "b", **kw)
+    assert a["trainer"] == "jax" and a["policy"]["class"] == "SACPolicy" and a["timesteps"] == 400
+    assert (tmp_path / "a" / "best_policy.safetensors").read_bytes() == (
+        tmp_path / "b" / "best_policy.safetensors"
+    ).read_bytes()
+    out = ship(tmp_path / "a", tmp_path / "agents")
+    policy, _ = load_policy(out, tmp_path / "agents")
+    m = run_episodes(SB3Policy(policy, "sac-jax"), [0], "RedundantPuma-v1", max_episode_steps=30)[0][0]
+    assert m["steps"] == 30

@@ -159,7 +159,7 @@ def test_a_trial_of_the_jax_trainer_has_its_own_key_and_trains_on_ray(tmp_path, 
     assert trial_key(sb3) == trial_key({k: v for k, v in sb3.items() if k != "trainer"})  # old keys hold
     assert trial_key(jax_trial) != trial_key(sb3)
     with pytest.raises(ValueError, match="jax trainer"):
-        plan(["sac"], [0], {"sac": 300}, trainer="jax")
+        plan(["td3"], [0], {"td3": 300}, trainer="jax")
     out = tmp_path / "agents"
     rec = run_trials([jax_trial], out, tmp_path / "runs", retries=0)
     assert rec["trials"]["ppo-seed0"]["status"] == "finished"

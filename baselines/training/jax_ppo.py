@@ -94,6 +94,8 @@ class PPOConfig:
                 f"it takes {sorted(_DEFAULTS)} and policy_kwargs {sorted(_POLICY_DEFAULTS)}"
             )
         pk = dict(settings.get("policy_kwargs") or {})
+        if pk.get("use_sde", False) is False:  # SB3 writes use_sde=False into the settings it was given
+            pk.pop("use_sde", None)
         extra = sorted(set(pk) - set(_POLICY_DEFAULTS))
         if extra:
             raise ValueError(f"policy_kwargs {extra} are not settings of the jax trainer's MLP policy")

@@ -1,6 +1,6 @@
 """The fast trainer: :func:`train_jax`, :func:`baselines.training.train.train`'s run with the
-learner of :mod:`baselines.training.jax_ppo` (``--trainer jax``; the ``fast`` extra:
-``pip install -e ".[fast]"``, JAX and optax).
+learners of :mod:`baselines.training.jax_ppo` (PPO) and :mod:`baselines.training.jax_sac` (SAC)
+(``--trainer jax``; the ``fast`` extra: ``pip install -e ".[fast]"``, JAX and optax).
 
 A run is the SB3 run's, piece for piece: the same training env (the spec's, under the recipe),
 the same settings table (SB3's names and meaning), the same evaluation every ``eval_freq``
@@ -41,23 +41,36 @@ __all__ = ["ALGOS", "TRAINERS", "compile_cache", "start_jax", "train_jax"]
 #: The trainers of ``python -m baselines.training.train --trainer``.
 TRAINERS = ("sb3", "jax")
 #: The algorithms the jax trainer has.
-ALGOS = ("ppo",)
+ALGOS = ("ppo", "sac")
+
+
+def _learner(algo: str) -> tuple[Any, Any]:
+    """``(config class, learner class)`` of ``algo``: :mod:`~baselines.training.jax_ppo`'s or
+    :mod:`~baselines.training.jax_sac`'s."""
+    if algo == "sac":
+        from .jax_sac import JaxSAC, SACConfig
+
+        return SACConfig, JaxSAC
+    from .jax_ppo import JaxPPO, PPOConfig
+
+    return PPOConfig, JaxPPO
 
 
 def start_jax(threads: int = 1) -> Any:
     """Import JAX on the CPU with XLA on ``threads`` threads (1: no intra-op thread pool) and
     512-bit vectors where the CPU has them (``--xla_cpu_prefer_vector_width=512``: the update
-    ran 12-15 % faster with it on the development machine's AVX-512 cores; LLVM keeps to what
-    the CPU has) — XLA's flags, set before JAX's first import, else left as the process has
-    them (with a warning) — and its persistent compilation cache (:func:`compile_cache`); the
-    ``fast`` extra's message where JAX is not installed."""
+    ran about 5 % faster with it on the development machine's AVX-512 cores,
+    ``benchmarks/jax_parts.py``; LLVM keeps to what the CPU has). XLA's flags are set before
+    JAX's first import, else left as the process has them (with a warning); then JAX's
+    persistent compilation cache (:func:`compile_cache`). The ``fast`` extra's message where
+    JAX is not installed."""
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an int >= 1, got {threads!r}")
     if "jax" not in sys.modules:
         flags = os.environ.get("XLA_FLAGS", "")
         if threads == 1 and "xla_cpu_multi_thread_eigen" not in flags:
             flags += " --xla_cpu_multi_thread_eigen=false"
-        if "xla_cpu_prefer_vector_width" not in flags:  # the update 12-15 % faster here (AVX-512)
+        if "xla_cpu_prefer_vector_width" not in flags:  # the update about 5 % faster here (AVX-512)
             flags += " --xla_cpu_prefer_vector_width=512"
         os.environ["XLA_FLAGS"] = flags.strip()
         os.environ.setdefault("JAX_PLATFORMS", "cpu")
@@ -114,18 +127,17 @@ def train_jax(
     start_jax(threads)
     import torch
 
-    from .jax_ppo import JaxPPO, PPOConfig
-
     spec, chosen = train_spec(env_id), get_recipe(recipe)
     settings = {**recipe_settings(algo, env_id, chosen.name)[0], **(hyperparams or {})}
-    cfg = PPOConfig.from_sb3(settings, lr_decay=chosen.lr_decay)
+    config_class, learner = _learner(algo)
+    cfg = config_class.from_sb3(settings, lr_decay=chosen.lr_decay)
     env_kwargs = dict(env_kwargs or {})
     torch.set_num_threads(1)
     run_dir = Path(run_dir or Path("runs") / spec.runs / f"{algo}-jax-seed{seed}")  # train()'s default
     run_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     env = spec.make_env(env_id, num_envs, seed, env_kwargs, chosen)
-    agent = JaxPPO(env, cfg, seed)
+    agent = learner(env, cfg, seed)
     score = spec.evaluator(env_id, env_kwargs, chosen)
     evaluation = _Evaluation(run_dir, min(eval_freq, timesteps), score, agent.sb3_policy, t0, on_eval)
     try:

@@ -131,7 +131,7 @@ def plan(
 ) -> list[Trial]:
     """The trials of a run: every algorithm × grid point (or the shipped setting) × seed, on
     ``env_id`` (v1 or v2) with the recipe ``recipe_name`` (:mod:`baselines.training.randomise`),
-    trained by ``trainer`` (``sb3``, or ``jax``: PPO only)."""
+    trained by ``trainer`` (``sb3``, or ``jax``: PPO and SAC)."""
     from .jax_train import ALGOS, TRAINERS
     from .settings import recipe_settings, train_spec
 
@@ -306,7 +306,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--recipe", default="plain", choices=sorted(RECIPES), help="baselines/training/randomise.py"
     )
-    r.add_argument("--trainer", default="sb3", choices=["sb3", "jax"], help='jax: PPO, the fast extra')
+    r.add_argument("--trainer", default="sb3", choices=["sb3", "jax"], help="jax: PPO, SAC; the fast extra")
     r.add_argument("--out", type=Path, default=None, help="default: agents_folder(env, recipe, trainer)")
     r.add_argument("--runs", type=Path, default=Path("runs") / "ray", help="training runs (on the workers)")
     r.add_argument("--retries", type=int, default=1)

@@ -51,7 +51,7 @@ def train_sb3(
     on_eval: Callable[[dict[str, Any]], None] | None,
     recipe: str | Recipe | None,
 ) -> dict[str, Any]:
-    """:func:`train`'s run with stable-baselines3."""
+    """:func:`baselines.training.train.train`'s run with stable-baselines3."""
     import torch
 
     cls, spec, chosen = _algo_class(algo), train_spec(env_id), get_recipe(recipe)
@@ -184,4 +184,3 @@ def _save_final(model: Any, run_dir: Path, checkpoints: Checkpoints, clock: Cloc
         model.save(run_dir / "best_model.zip")
         best = {"timesteps": int(model.num_timesteps), "return": None}
         atomic_write_text(run_dir / BEST_RECORD, json.dumps(best) + "\n")
-

@@ -117,7 +117,7 @@ def train(
     sweep's report); ``recipe``: how it trains (:mod:`baselines.training.randomise`; ``None``: the
     plain one, v1's shipped agents'). A checkpoint is written every ``checkpoint_freq`` steps, at
     the end and on :class:`KeyboardInterrupt` (re-raised); see the module docs for ``resume``.
-    ``trainer``: ``"sb3"`` (stable-baselines3) or ``"jax"`` (PPO's compiled learner,
+    ``trainer``: ``"sb3"`` (stable-baselines3) or ``"jax"`` (PPO's and SAC's compiled learners,
     :func:`baselines.training.jax_train.train_jax`: no checkpoints, so no ``resume``)."""
     check_counts(timesteps=timesteps, num_envs=num_envs, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq)
     if trainer not in TRAINERS:
@@ -154,7 +154,7 @@ def _parser() -> argparse.ArgumentParser:
         "--trainer",
         default="sb3",
         choices=TRAINERS,
-        help="sb3 (stable-baselines3) or jax (PPO with a compiled update: the fast extra, "
+        help="sb3 (stable-baselines3) or jax (PPO and SAC with compiled updates: the fast extra, "
         'pip install -e ".[fast]"; no checkpoints)',
     )
     ap.add_argument("--timesteps", type=int, default=50_000)
