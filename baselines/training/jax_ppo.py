@@ -40,20 +40,20 @@ from .jax_nets import ACTIVATIONS, HostNet, Params, forward, init_params, sb3_po
 
 __all__ = ["JaxPPO", "PPOConfig"]
 
-#: SB3 ``PPO`` arguments this learner takes, with SB3's defaults.
-_DEFAULTS: dict[str, Any] = {
-    "learning_rate": 3e-4,
-    "n_steps": 2048,
-    "batch_size": 64,
-    "n_epochs": 10,
-    "gamma": 0.99,
-    "gae_lambda": 0.95,
-    "clip_range": 0.2,
-    "ent_coef": 0.0,
-    "vf_coef": 0.5,
-    "max_grad_norm": 0.5,
-    "normalize_advantage": True,
-}
+#: The SB3 ``PPO`` arguments this learner takes (their defaults: :class:`PPOConfig`'s, SB3's).
+_SB3_KEYS = (
+    "learning_rate",
+    "n_steps",
+    "batch_size",
+    "n_epochs",
+    "gamma",
+    "gae_lambda",
+    "clip_range",
+    "ent_coef",
+    "vf_coef",
+    "max_grad_norm",
+    "normalize_advantage",
+)
 #: ``policy_kwargs`` this learner takes (the MLP's; SB3's defaults below).
 _POLICY_DEFAULTS: dict[str, Any] = {"net_arch": [64, 64], "activation_fn": "Tanh", "log_std_init": 0.0}
 #: SB3 arguments with no effect on the learning, accepted and ignored.
@@ -63,7 +63,7 @@ _LOG_2PI = math.log(2.0 * math.pi)
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """The settings of a run, in SB3's names and meaning (see :data:`_DEFAULTS`); ``lr_decay``:
+    """The settings of a run, in SB3's names and meaning (SB3's defaults); ``lr_decay``:
     the learning rate falls linearly to 0 over the run (SB3's ``lr · progress_remaining``)."""
 
     learning_rate: float = 3e-4
@@ -87,11 +87,11 @@ class PPOConfig:
         """The config of SB3 ``PPO`` keyword arguments; ``ValueError`` naming a setting this
         learner does not have (``target_kl``, ``use_sde``, ``clip_range_vf``, schedules given as
         callables, ...) or a value out of range."""
-        unknown = sorted(set(settings) - set(_DEFAULTS) - {"policy_kwargs", *_INERT})
+        unknown = sorted(set(settings) - set(_SB3_KEYS) - {"policy_kwargs", *_INERT})
         if unknown:
             raise ValueError(
                 f"the jax trainer's PPO does not take the SB3 setting(s) {unknown}; "
-                f"it takes {sorted(_DEFAULTS)} and policy_kwargs {sorted(_POLICY_DEFAULTS)}"
+                f"it takes {sorted(_SB3_KEYS)} and policy_kwargs {sorted(_POLICY_DEFAULTS)}"
             )
         pk = dict(settings.get("policy_kwargs") or {})
         if pk.get("use_sde", False) is False:  # SB3 writes use_sde=False into the settings it was given
@@ -103,7 +103,7 @@ class PPOConfig:
         act = getattr(act, "__name__", act)
         if act not in ACTIVATIONS:
             raise ValueError(f"policy_kwargs activation_fn must be one of {ACTIVATIONS}, got {act!r}")
-        values = {**_DEFAULTS, **{k: v for k, v in settings.items() if k in _DEFAULTS}}
+        values = {k: v for k, v in settings.items() if k in _SB3_KEYS}
         cfg = cls(
             **values,
             net_arch=tuple(int(w) for w in pk.get("net_arch", _POLICY_DEFAULTS["net_arch"])),

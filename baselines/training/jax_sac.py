@@ -40,19 +40,20 @@ from .replay import ReplayBuffer
 
 __all__ = ["JaxSAC", "SACConfig"]
 
-_DEFAULTS: dict[str, Any] = {
-    "learning_rate": 3e-4,
-    "buffer_size": 1_000_000,
-    "learning_starts": 100,
-    "batch_size": 256,
-    "tau": 0.005,
-    "gamma": 0.99,
-    "train_freq": 1,
-    "gradient_steps": 1,
-    "ent_coef": "auto",
-    "target_update_interval": 1,
-    "target_entropy": "auto",
-}
+#: The SB3 ``SAC`` arguments this learner takes (their defaults: :class:`SACConfig`'s, SB3's).
+_SB3_KEYS = (
+    "learning_rate",
+    "buffer_size",
+    "learning_starts",
+    "batch_size",
+    "tau",
+    "gamma",
+    "train_freq",
+    "gradient_steps",
+    "ent_coef",
+    "target_update_interval",
+    "target_entropy",
+)
 _INERT = ("verbose", "device", "tensorboard_log", "seed", "stats_window_size")
 _LOG_STD = (-20.0, 2.0)
 _LOG_2PI = math.log(2.0 * math.pi)
@@ -83,7 +84,7 @@ class SACConfig:
         rate, …) or a bad value."""
         if lr_decay:
             raise ValueError("the jax trainer's SAC keeps its learning rate constant (no lr_decay recipe)")
-        unknown = sorted(set(settings) - set(_DEFAULTS) - {"policy_kwargs", *_INERT})
+        unknown = sorted(set(settings) - set(_SB3_KEYS) - {"policy_kwargs", *_INERT})
         if unknown:
             raise ValueError(f"the jax trainer's SAC does not take the SB3 setting(s) {unknown}")
         pk = dict(settings.get("policy_kwargs") or {})
@@ -92,7 +93,7 @@ class SACConfig:
         extra = sorted(set(pk) - {"net_arch", "n_critics"})
         if extra:
             raise ValueError(f"policy_kwargs {extra} are not settings of the jax trainer's SAC policy")
-        values = {**_DEFAULTS, **{k: v for k, v in settings.items() if k in _DEFAULTS}}
+        values = {k: v for k, v in settings.items() if k in _SB3_KEYS}
         cfg = cls(
             **values,
             net_arch=tuple(int(w) for w in pk.get("net_arch", (256, 256))),
