@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from .jax_nets import ACTIVATIONS, HostNet, Params, forward, init_params, sb3_policy
+from .settings import check_counts
 
 __all__ = ["JaxPPO", "PPOConfig"]
 
@@ -124,13 +125,7 @@ class PPOConfig:
         for name, v in positive.items():
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        for name, v in {
-            "n_steps": self.n_steps,
-            "batch_size": self.batch_size,
-            "n_epochs": self.n_epochs,
-        }.items():
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+        check_counts(n_steps=self.n_steps, batch_size=self.batch_size, n_epochs=self.n_epochs)
         for name, v in {"gamma": self.gamma, "gae_lambda": self.gae_lambda}.items():
             if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
                 raise ValueError(f"{name} must be a number in [0, 1], got {v!r}")

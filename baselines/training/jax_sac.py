@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from .replay import ReplayBuffer
+from .settings import check_counts
 
 __all__ = ["JaxSAC", "SACConfig"]
 
@@ -104,16 +105,14 @@ class SACConfig:
 
     def check(self) -> None:
         """``ValueError`` naming the first setting out of its range."""
-        for name in ("buffer_size", "batch_size", "train_freq", "gradient_steps", "target_update_interval"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+        names = ("buffer_size", "batch_size", "train_freq", "gradient_steps", "target_update_interval")
+        check_counts(**{name: getattr(self, name) for name in names})
         if not (isinstance(self.learning_starts, int) and self.learning_starts >= 0):
             raise ValueError(f"learning_starts must be an int >= 0, got {self.learning_starts!r}")
-        for name in ("learning_rate", "tau", "gamma"):
+        for name, top in (("learning_rate", 10.0), ("tau", 1.0), ("gamma", 1.0)):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0.0 < v <= (1.0 if name != "learning_rate" else 10.0)):
-                raise ValueError(f"{name} must be a number in (0, 1], got {v!r}")
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0.0 < v <= top):
+                raise ValueError(f"{name} must be a number in (0, {top:g}], got {v!r}")
         self.alpha0()  # the entropy coefficient's form
         if not 1 <= self.n_critics <= 10 or not self.net_arch:
             raise ValueError(
